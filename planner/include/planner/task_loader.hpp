@@ -1,0 +1,36 @@
+// Reading task files (planner.md §1) with every validation rule of §2.
+// Input is untrusted: every failure is a TaskError naming file, line and
+// column; nothing else escapes.
+#pragma once
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+
+#include "planner/task.hpp"
+
+namespace vap::planner {
+
+constexpr std::size_t kMaxTaskFileBytes = 16u * 1024u * 1024u;
+
+class TaskError : public std::runtime_error {
+ public:
+  TaskError(std::string file, SourceLocation location, const std::string& message);
+
+  const std::string& file() const { return file_; }
+  SourceLocation location() const { return location_; }
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string file_;
+  SourceLocation location_;
+  std::string message_;
+};
+
+// Parses and validates a task. `file` only labels error messages.
+Task parse_task(const std::string& text, const std::string& file);
+
+// Reads `path` (at most kMaxTaskFileBytes) and parses it.
+Task load_task_file(const std::string& path);
+
+}  // namespace vap::planner

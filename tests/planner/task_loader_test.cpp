@@ -1,0 +1,5 @@
+#include <gtest/gtest.h>
+
+#include "planner/task_loader.hpp"
+
+TEST(Placeholder, Builds) { SUCCEED(); }
