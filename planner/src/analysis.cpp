@@ -8,6 +8,7 @@ namespace vap::planner {
 
 bool same_cost(double a, double b) {
   if (a == b) return true;  // also both infeasible
+  if (!std::isfinite(a) || !std::isfinite(b)) return false;  // finite never ties infeasible
   return std::fabs(a - b) <= kTieTolerance * std::max(std::fabs(a), std::fabs(b));
 }
 

@@ -23,7 +23,20 @@ constexpr int kDenseLimit = 48;
 
 }  // namespace
 
-Evaluator::Evaluator(const Task& task) {
+// Linear-algebra buffers of solve_loop, reused across solves.
+struct Evaluator::LinearScratch {
+  Eigen::VectorXd x, b;
+  Eigen::MatrixXd dense;
+  Eigen::PartialPivLU<Eigen::MatrixXd> lu;
+  Eigen::SparseMatrix<double> sparse;
+  std::vector<Eigen::Triplet<double>> triplets;
+};
+
+Evaluator::~Evaluator() = default;
+Evaluator::Evaluator(Evaluator&&) noexcept = default;
+Evaluator& Evaluator::operator=(Evaluator&&) noexcept = default;
+
+Evaluator::Evaluator(const Task& task) : linear_(std::make_unique<LinearScratch>()) {
   compile(task);
   find_components();
   plan_ = all_manual_plan(task);
@@ -97,7 +110,6 @@ void Evaluator::compile(const Task& task) {
 void Evaluator::find_components() {
   const int n = static_cast<int>(nodes_.size());
   std::vector<std::vector<int>> out(n);
-  std::vector<std::uint8_t> self_loop(n, 0);
   for (int v = 0; v < n; ++v) {
     const CompiledNode& node = nodes_[v];
     for (int g = node.first_group; g < node.first_group + node.group_count; ++g) {
@@ -105,7 +117,6 @@ void Evaluator::find_components() {
       for (int e = cg.first_edge; e < cg.first_edge + cg.edge_count; ++e) out[v].push_back(edges_[e].to);
       for (int m = 0; m < 2; ++m) {
         if (cg.fail_goto[m] != kNoNode) out[v].push_back(cg.fail_goto[m]);
-        if (cg.fail_goto[m] == v) self_loop[v] = 1;
       }
     }
     std::sort(out[v].begin(), out[v].end());
@@ -158,7 +169,7 @@ void Evaluator::find_components() {
       } while (w != v);
       // Members in file order, so the solve is independent of DFS order.
       std::sort(members_.begin() + c.first_member, members_.end());
-      c.loop = c.member_count > 1 || self_loop[v];
+      c.loop = c.member_count > 1;  // a lone node's retry is solved in closed form
       components_.push_back(c);
     }
   }
@@ -191,7 +202,7 @@ bool Evaluator::enabled(const CompiledGroup& g) const {
   return true;
 }
 
-double Evaluator::group_value(const CompiledGroup& g, int m) const {
+double Evaluator::group_value(const CompiledGroup& g, int m, int node) const {
   double v = g.base[m];
   // Zero-probability targets are skipped so an unreachable dead end never
   // turns 0 * inf into NaN.
@@ -199,7 +210,13 @@ double Evaluator::group_value(const CompiledGroup& g, int m) const {
     const double q = edges_[e].q[m];
     if (q > 0.0) v += q * value_[edges_[e].to];
   }
-  if (g.fail_p[m] > 0.0 && g.fail_goto[m] != kNoNode) v += g.fail_p[m] * value_[g.fail_goto[m]];
+  const double f = g.fail_p[m];
+  if (f > 0.0 && g.fail_goto[m] != kNoNode) {
+    // A retry (goto the node itself) has the closed form v / (1 - f): the
+    // node's one-member failure loop, solved without the loop solver.
+    if (g.fail_goto[m] == node) return f < 1.0 ? v / (1.0 - f) : kInfeasible;
+    v += f * value_[g.fail_goto[m]];
+  }
   return v;
 }
 
@@ -223,7 +240,7 @@ bool Evaluator::solve_node(int n) {
     for (int g = 0; g < node.group_count; ++g) {
       const CompiledGroup& cg = groups_[node.first_group + g];
       if (!enabled(cg)) continue;
-      const double v = group_value(cg, m);
+      const double v = group_value(cg, m, n);
       if (v < best) {
         best = v;
         best_group = g;
@@ -289,8 +306,12 @@ bool Evaluator::solve_loop(const Component& c) {
 
   // Almost-sure reachability of the exits: shrink `in` until every member in
   // it can reach an exit while never leaving it.
-  std::vector<std::uint8_t> in(k, 1), reach(k, 0);
-  std::vector<int> policy(k, -1);
+  std::vector<std::uint8_t>& in = in_;
+  std::vector<std::uint8_t>& reach = reach_;
+  std::vector<int>& policy = policy_;
+  in.assign(k, 1);
+  reach.assign(k, 0);
+  policy.assign(k, -1);
   auto safe = [&](const Action& a) {
     if (!a.usable) return false;
     for (int j = a.first_internal; j < a.first_internal + a.internal_count; ++j) {
@@ -331,8 +352,10 @@ bool Evaluator::solve_loop(const Component& c) {
     if (same) break;
   }
 
-  std::vector<int> solved;  // local index -> row
-  std::vector<int> row_of(k, -1);
+  std::vector<int>& solved = solved_;  // row -> local index
+  std::vector<int>& row_of = row_of_;
+  solved.clear();
+  row_of.assign(k, -1);
   for (int i = 0; i < k; ++i) {
     if (in[i]) {
       row_of[i] = static_cast<int>(solved.size());
@@ -340,7 +363,8 @@ bool Evaluator::solve_loop(const Component& c) {
     }
   }
   const int rows = static_cast<int>(solved.size());
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(rows);
+  Eigen::VectorXd& x = linear_->x;
+  x.setZero(rows);
 
   auto action_value = [&](const Action& a) {
     double v = a.constant;
@@ -351,15 +375,16 @@ bool Evaluator::solve_loop(const Component& c) {
   };
 
   if (rows > 0) {
-    Eigen::VectorXd b(rows);
-    Eigen::MatrixXd dense;
-    Eigen::SparseMatrix<double> sparse;
-    std::vector<Eigen::Triplet<double>> triplets;
+    Eigen::VectorXd& b = linear_->b;
+    Eigen::MatrixXd& dense = linear_->dense;
+    Eigen::SparseMatrix<double>& sparse = linear_->sparse;
+    std::vector<Eigen::Triplet<double>>& triplets = linear_->triplets;
+    b.resize(rows);
     // Policies strictly improve, so there are finitely many iterations; the
     // bound only guards against a numerical pathology.
     for (int iteration = 0; iteration < 10000; ++iteration) {
       if (rows <= kDenseLimit) {
-        dense = Eigen::MatrixXd::Identity(rows, rows);
+        dense.setIdentity(rows, rows);
         for (int r = 0; r < rows; ++r) {
           const Action& a = actions_[policy[solved[r]]];
           b[r] = a.constant;
@@ -367,7 +392,8 @@ bool Evaluator::solve_loop(const Component& c) {
             dense(r, row_of[internal_[j].member]) -= internal_[j].p;
           }
         }
-        x = dense.partialPivLu().solve(b);
+        linear_->lu.compute(dense);
+        x = linear_->lu.solve(b);
       } else {
         triplets.clear();
         for (int r = 0; r < rows; ++r) {

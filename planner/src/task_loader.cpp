@@ -1,8 +1,11 @@
 #include "planner/task_loader.hpp"
 
+#include <yaml-cpp/depthguard.h>
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <initializer_list>
 #include <map>
@@ -54,7 +57,10 @@ const char* kind_name(const YAML::Node& node) {
 // node and throws a TaskError pointing at it.
 class Loader {
  public:
-  explicit Loader(std::string file) : file_(std::move(file)) {}
+  // `text_bytes`: the file's size, which bounds how much the loader may read
+  // (planner.md §2: no unbounded work, even through YAML aliases).
+  Loader(std::string file, std::size_t text_bytes)
+      : file_(std::move(file)), nodes_left_(kMaxYamlNodes), bytes_left_(2 * text_bytes + 1024) {}
 
   Task load(const YAML::Node& root);
 
@@ -79,7 +85,7 @@ class Loader {
   Module module(const YAML::Node& node, const std::string& what) const;
   void subtasks(const YAML::Node& node, Task& task);
   void graph(const YAML::Node& node, Task& task);
-  Node node_header(const YAML::Node& node, const Task& task, std::map<std::string, YAML::Node>& fields);
+  Node node_header(const YAML::Node& node, std::map<std::string, YAML::Node>& fields);
   void node_body(Node& out, const std::map<std::string, YAML::Node>& fields, const Task& task);
   Group group(const YAML::Node& node, const Node& owner, const Task& task,
               const std::array<FailureTransition, 2>& node_failure);
@@ -91,14 +97,43 @@ class Loader {
   int node_reference(const YAML::Node& node, const std::string& what);
 
   void check_success_cycles(const Task& task) const;
+  int subtask_reference(const std::string& id) const;
+
+  // An alias makes yaml-cpp share one node between many places, so a small
+  // file can expand to an exponential number of groups, edges or copies of a
+  // long string. Every node and scalar byte the loader reads is charged here;
+  // a file without aliases never runs out.
+  void charge_nodes(const YAML::Node& at, std::size_t count) const;
+  void charge_bytes(const YAML::Node& at, std::size_t count) const;
 
   std::string file_;
+  std::unordered_map<std::string, int> subtask_ids_;
   std::unordered_map<std::string, int> node_ids_;  // filled before any edge is read
+  mutable std::size_t nodes_left_;
+  mutable std::size_t bytes_left_;
 };
+
+void Loader::charge_nodes(const YAML::Node& at, std::size_t count) const {
+  if (count > nodes_left_) {
+    fail(at, "the task's aliases expand it to more than " + std::to_string(kMaxYamlNodes) + " YAML nodes");
+  }
+  nodes_left_ -= count;
+}
+
+void Loader::charge_bytes(const YAML::Node& at, std::size_t count) const {
+  if (count > bytes_left_) fail(at, "the task's aliases expand its text to over twice the file's size");
+  bytes_left_ -= count;
+}
+
+int Loader::subtask_reference(const std::string& id) const {
+  auto it = subtask_ids_.find(id);
+  return it == subtask_ids_.end() ? -1 : it->second;
+}
 
 std::map<std::string, YAML::Node> Loader::mapping(const YAML::Node& node, const std::string& what,
                                                   std::initializer_list<const char*> allowed) const {
   if (!node.IsMap()) fail(node, what + " must be a mapping, found " + kind_name(node));
+  charge_nodes(node, node.size());
   std::map<std::string, YAML::Node> out;
   for (const auto& kv : node) {
     const YAML::Node& key = kv.first;
@@ -118,11 +153,13 @@ std::map<std::string, YAML::Node> Loader::mapping(const YAML::Node& node, const 
 
 const YAML::Node& Loader::sequence(const YAML::Node& node, const std::string& what) const {
   if (!node.IsSequence()) fail(node, what + " must be a list, found " + kind_name(node));
+  charge_nodes(node, node.size());
   return node;
 }
 
 std::string Loader::scalar(const YAML::Node& node, const std::string& what) const {
   if (!node.IsScalar()) fail(node, what + " must be a scalar, found " + kind_name(node));
+  charge_bytes(node, node.Scalar().size());
   return node.Scalar();
 }
 
@@ -134,6 +171,7 @@ std::string Loader::identifier(const YAML::Node& node, const std::string& what) 
 
 double Loader::number(const YAML::Node& node, const std::string& what) const {
   if (!node.IsScalar()) fail(node, what + " must be a number, found " + kind_name(node));
+  charge_bytes(node, node.Scalar().size());
   double value = 0.0;
   if (!YAML::convert<double>::decode(node, value)) {
     fail(node, what + " must be a number, found '" + node.Scalar() + "'");
@@ -163,13 +201,14 @@ Module Loader::module(const YAML::Node& node, const std::string& what) const {
 }
 
 void Loader::subtasks(const YAML::Node& node, Task& task) {
-  std::set<std::string> seen;
   for (const YAML::Node& item : sequence(node, "'subtasks'")) {
     auto f = mapping(item, "a subtask", {"id", "name", "autonomous", "manual", "behavior"});
     if (!f.count("id")) fail(item, "subtask needs an 'id'");
     Subtask s;
     s.id = identifier(f["id"], "subtask id");
-    if (!seen.insert(s.id).second) fail(f["id"], "duplicate subtask id '" + s.id + "'");
+    if (!subtask_ids_.emplace(s.id, static_cast<int>(task.subtasks.size())).second) {
+      fail(f["id"], "duplicate subtask id '" + s.id + "'");
+    }
     s.name = f.count("name") ? scalar(f["name"], "subtask name") : s.id;
     if (f.count("behavior")) s.behavior = identifier(f["behavior"], "subtask behavior");
     for (Mode m : {Mode::Autonomous, Mode::Manual}) {
@@ -230,11 +269,12 @@ std::array<FailureTransition, 2> Loader::failure(const YAML::Node& node, const N
 
 std::vector<Condition> Loader::conditions(const YAML::Node& node, const Task& task) const {
   if (!node.IsMap()) fail(node, std::string("'when' must be a mapping of subtask id to mode, found ") + kind_name(node));
+  charge_nodes(node, node.size());
   std::vector<Condition> out;
   std::set<int> seen;
   for (const auto& kv : node) {
     const std::string id = scalar(kv.first, "'when' key");
-    const int s = task.subtask_index(id);
+    const int s = subtask_reference(id);
     if (s < 0) fail(kv.first, "'when' names unknown subtask '" + id + "'");
     if (!seen.insert(s).second) fail(kv.first, "duplicate subtask '" + id + "' in 'when'");
     const std::string mode = scalar(kv.second, "'when' mode");
@@ -352,7 +392,7 @@ Group Loader::group(const YAML::Node& node, const Node& owner, const Task& task,
   return g;
 }
 
-Node Loader::node_header(const YAML::Node& node, const Task& task, std::map<std::string, YAML::Node>& fields) {
+Node Loader::node_header(const YAML::Node& node, std::map<std::string, YAML::Node>& fields) {
   fields = mapping(node, "a node", {"id", "subtask", "next", "on_failure"});
   if (!fields.count("id")) fail(node, "node needs an 'id'");
   Node out;
@@ -360,7 +400,7 @@ Node Loader::node_header(const YAML::Node& node, const Task& task, std::map<std:
   out.location = location_of(node);
   if (fields.count("subtask")) {
     const std::string s = identifier(fields["subtask"], "node subtask");
-    out.subtask = task.subtask_index(s);
+    out.subtask = subtask_reference(s);
     if (out.subtask < 0) fail(fields["subtask"], "node '" + out.id + "' names unknown subtask '" + s + "'");
   }
   return out;
@@ -385,7 +425,7 @@ void Loader::graph(const YAML::Node& node, Task& task) {
   std::vector<std::map<std::string, YAML::Node>> fields(nodes.size());
   std::size_t i = 0;
   for (const YAML::Node& n : nodes) {
-    Node header = node_header(n, task, fields[i]);
+    Node header = node_header(n, fields[i]);
     if (!node_ids_.emplace(header.id, static_cast<int>(task.nodes.size())).second) {
       fail(fields[i]["id"], "duplicate node id '" + header.id + "'");
     }
@@ -481,6 +521,115 @@ Task Loader::load(const YAML::Node& root) {
   return task;
 }
 
+
+// Task files are UTF-8 text (a leading byte order mark is allowed). Rejects a
+// NUL byte or an invalid UTF-8 sequence where it is, counting columns in bytes
+// as yaml-cpp does (the byte order mark takes no column).
+void check_text(const std::string& text, const std::string& file) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(text.data());
+  const std::size_t size = text.size();
+  std::size_t i = 0;
+  if (size >= 3 && bytes[0] == 0xEF && bytes[1] == 0xBB && bytes[2] == 0xBF) i = 3;
+  int line = 1;
+  std::size_t line_start = i;
+  while (i < size) {
+    const unsigned char c = bytes[i];
+    auto where = [&] { return SourceLocation{line, static_cast<int>(i - line_start) + 1}; };
+    if (c == 0) throw TaskError(file, where(), "binary data (a NUL byte) in a YAML file");
+    if (c < 0x80) {
+      if (c == '\n') {
+        ++line;
+        line_start = i + 1;
+      }
+      ++i;
+      continue;
+    }
+    // Length and smallest code point of a well-formed sequence (RFC 3629).
+    std::size_t length = 0;
+    unsigned code = 0, least = 0;
+    if (c >= 0xC2 && c <= 0xDF) {
+      length = 2, code = c & 0x1Fu, least = 0x80;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+      length = 3, code = c & 0x0Fu, least = 0x800;
+    } else if (c >= 0xF0 && c <= 0xF4) {
+      length = 4, code = c & 0x07u, least = 0x10000;
+    }
+    bool valid = length > 0 && i + length <= size;
+    for (std::size_t k = 1; valid && k < length; ++k) {
+      valid = (bytes[i + k] & 0xC0u) == 0x80u;
+      code = (code << 6) | (bytes[i + k] & 0x3Fu);
+    }
+    valid = valid && code >= least && code <= 0x10FFFF && !(code >= 0xD800 && code <= 0xDFFF);
+    if (!valid) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "0x%02X", c);
+      throw TaskError(file, where(), std::string("invalid UTF-8 (byte ") + hex + "): task files are UTF-8 text");
+    }
+    i += length;
+  }
+}
+
+// Reads the YAML events once, without building yaml-cpp's tree (which costs
+// some hundred bytes a node): rejects syntax errors, a second document and
+// more than kMaxYamlNodes nodes, and remembers where the deepest collection
+// began, since yaml-cpp's nesting-depth error points past the whole flow
+// collection.
+class EventScan : public YAML::EventHandler {
+ public:
+  explicit EventScan(const std::string& file) : file_(file) {}
+
+  YAML::Mark last_collection() const { return last_collection_; }
+  YAML::Mark document() const { return document_; }
+
+  void OnDocumentStart(const YAML::Mark& mark) override { document_ = mark; }
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark& mark, YAML::anchor_t) override { count(mark); }
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override { count(mark); }
+  void OnScalar(const YAML::Mark& mark, const std::string&, YAML::anchor_t, const std::string&) override {
+    count(mark);
+  }
+  void OnSequenceStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t,
+                       YAML::EmitterStyle::value) override {
+    count(mark);
+    last_collection_ = mark;
+  }
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark& mark, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {
+    count(mark);
+    last_collection_ = mark;
+  }
+  void OnMapEnd() override {}
+
+ private:
+  void count(const YAML::Mark& mark) {
+    if (++nodes_ > kMaxYamlNodes) {
+      throw TaskError(file_, location_of(mark),
+                      "more than " + std::to_string(kMaxYamlNodes) + " YAML nodes in the file");
+    }
+  }
+
+  const std::string& file_;
+  std::size_t nodes_ = 0;
+  YAML::Mark last_collection_ = YAML::Mark::null_mark();
+  YAML::Mark document_ = YAML::Mark::null_mark();
+};
+
+void scan_events(const std::string& text, const std::string& file) {
+  std::istringstream in(text);
+  EventScan scan(file);
+  try {
+    YAML::Parser parser(in);
+    if (parser.HandleNextDocument(scan) && parser.HandleNextDocument(scan)) {
+      throw TaskError(file, location_of(scan.document()), "a second YAML document (a task file holds one)");
+    }
+  } catch (const YAML::DeepRecursion&) {
+    throw TaskError(file, location_of(scan.last_collection()),
+                    "YAML nesting too deep: lists and mappings nested some hundreds of levels");
+  } catch (const YAML::Exception& e) {
+    throw TaskError(file, location_of(e.mark), "YAML syntax: " + e.msg);
+  }
+}
+
 }  // namespace
 
 Task parse_task(const std::string& text, const std::string& file) {
@@ -489,20 +638,8 @@ Task parse_task(const std::string& text, const std::string& file) {
                     "file is " + std::to_string(text.size()) + " bytes, over the limit of " +
                         std::to_string(kMaxTaskFileBytes) + " (16 MiB)");
   }
-  if (text.find('\0') != std::string::npos) {
-    // Report where the first NUL is: YAML cannot contain one.
-    const std::size_t at = text.find('\0');
-    int line = 1, column = 1;
-    for (std::size_t i = 0; i < at; ++i) {
-      if (text[i] == '\n') {
-        ++line;
-        column = 1;
-      } else {
-        ++column;
-      }
-    }
-    throw TaskError(file, {line, column}, "binary data (a NUL byte) in a YAML file");
-  }
+  check_text(text, file);
+  scan_events(text, file);
   YAML::Node root;
   try {
     root = YAML::Load(text);
@@ -510,7 +647,7 @@ Task parse_task(const std::string& text, const std::string& file) {
     throw TaskError(file, location_of(e.mark), "YAML syntax: " + e.msg);
   }
   try {
-    return Loader(file).load(root);
+    return Loader(file, text.size()).load(root);
   } catch (const YAML::Exception& e) {
     // yaml-cpp may still throw on odd nodes (e.g. a bad conversion).
     throw TaskError(file, location_of(e.mark), e.msg);

@@ -22,23 +22,27 @@
 #   |                         +--> n_yaw_first --> n_height_second --+
 #   +--(xy manual)--> n_xy_manual_first --> n_select_after_xy --+ (same two branches)
 #   * "A1 must be preceded by P3" (§6.1): the only path for autonomous XY is
-#     select -> xy. Manual XY needs no selection first, so a second path from S
-#     (enabled only when the plan runs xy manually) positions the camera over the
-#     object by hand and then selects it; this also suits the autonomous selector,
-#     which picks the item nearest the centre of the view (§6.2.1). Both paths run
-#     the same modules with the same numbers, so they tie in expected cost; the
-#     select-first path is listed first (tie -> file order).
+#     select -> xy. Manual XY needs no selection first, so a second group at S,
+#     enabled only in plans that run xy manually, positions the camera over the
+#     object by hand and then selects it (this also suits the autonomous
+#     selector, which picks the item nearest the centre of the view, §6.2.1).
 #   * "P2 and P4 are generally interchangeable, but both must precede P5" (§6.1):
-#     after XY+selection there are two single-edge groups (model II choice), lower
-#     then rotate, or rotate then lower. The tables do not separate the two
-#     orders, so they also tie; "lower, then rotate" is listed first because §6.2.1
-#     reports it tends to perform better.
+#     after XY and selection there are two single-edge groups (model II choice):
+#     lower then rotate, or rotate then lower.
+#   * Both choices run the same two modules with the same numbers, in either
+#     order. Because a failure restarts the task, the order still matters:
+#     E(a then b) - E(b then a) = c_a*(1-p_b) - c_b*(1-p_a), so the planner puts
+#     first the step with the smaller cost/(1-p). (§6.2.1 reports "lower, then
+#     rotate" tended to work better for users; the tables carry no such effect,
+#     so it is not modelled, but that branch is listed first so it wins ties.)
 #   * Starting with P2 is left out, as the thesis's T_G leaves it out (§6.1).
 #
 # Failures: the tables' failure rates count hard faults (§6.2.1: collisions,
 # failed grasp, lost tracking; "the entire process must be restarted"), and for
 # manual modules also soft errors; the tables do not split the two, so every
 # failure is treated as a hard fault: pay the reset cost and go back to S.
+# (Were the soft errors known, a manual re-attempt would be written per module:
+# on_failure: {autonomous: {cost: 3, goto: S}, manual: {cost: 0, goto: <node>}}.)
 # Reset cost R = 3 s: returning the arm to the stored imaging pose (fig. 6.1) is
 # one straight, perception-free move under the V_LIM = 0.40 m/s cap (§4.1.16);
 # we take it as about one autonomous XY move (2.8 s in tables 6.1/6.2), rounded

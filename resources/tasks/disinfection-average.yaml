@@ -23,7 +23,6 @@
 #   S --+------------------------------> n_align   (only when alignment is manual)
 #       +--> n_target --> n_align --> n_track --> n_kin --+--> n_mode --> n_place --> n_cover --> G
 #                                                         +--(kinematics manual)--> n_place
-#   n_cover_fallback (no subtask) --> n_place | n_track   (equal shares)
 #   * S -> n_target is not guarded: with manual alignment target identification
 #     is "unnecessary" but not forbidden, so the planner chooses (it is never the
 #     cheaper group here); with autonomous alignment it is the only enabled group.
@@ -50,15 +49,24 @@
 #       failure "need only fail back to target alignment" -> goto n_align, cost 0
 #       (re-running alignment and tracking is charged by those nodes).
 #   P5 tracking_mode, model I: like P3 -> reset (R, goto S).
-#   P6 placement, model II (mixed): our assumption, since the thesis only names
-#       the model: autonomous placement follows the computed bounds, so a miss
-#       goes back to P4 to re-assign them (goto n_kin, cost 0); a manual miss is
-#       a soft error, the operator re-attempts (goto n_place, cost 0).
-#   P7 coverage, model III: "all failures must transition to earlier states":
-#       goto the pass-through node n_cover_fallback, which splits the failures
-#       over re-placing the end effector (n_place) and re-correcting the tracking
-#       (n_track). The thesis gives no split; we use equal shares. Cost 0: the
+#   P6 placement, model II (mixed, failure depends on the module); the thesis
+#       names only the model, so the targets are our assumption: the robot does
+#       not re-attempt a module by itself (thesis §6.2.1), so an autonomous miss
+#       is corrected by the operator, as for P1/P2: one manual placement,
+#       15 s (table 5.1), then on to coverage (goto n_cover); a manual miss is a
+#       soft error, the operator re-attempts (goto n_place, cost 0).
+#   P7 coverage, model III: "the coverage algorithm is contingent on placement
+#       ... all failures must transition to earlier states": goto n_place
+#       (re-place the end effector, then run the trajectory again). Cost 0: the
 #       aborted trajectory's time is already in the module's cost per execution.
+#
+# Note on magnitudes: §5.2 records a significant fault as a failure of every
+# module run before it, so the table probabilities are low (down to 0.13), and
+# with the reset and retry loops above (every failure is paid for by running
+# modules again) the expected costs come out in the hundreds to thousands of
+# seconds, far above the thesis's 42-79 s in tables 5.2 and 5.4, whose failure
+# costs and graph are not given. That is a property of the data under this
+# model, not a mistake in the numbers.
 format: vap-task/1
 name: disinfection-average
 cost_unit: s
@@ -127,13 +135,10 @@ graph:
       subtask: placement
       next: [{to: n_cover}]
       on_failure:                                # model II (our choice of targets)
-        autonomous: {cost: 0, goto: n_kin}
-        manual: {cost: 0, goto: n_place}
+        autonomous: {cost: 15, goto: n_cover}   # operator corrects the placement
+        manual: {cost: 0, goto: n_place}           # soft error: re-attempt
     - id: n_cover
       subtask: coverage
       next: [{to: G}]
-      on_failure: {cost: 0, goto: n_cover_fallback}   # model III: back to earlier states
-    - id: n_cover_fallback       # pass-through: no subtask, cost 0, always "succeeds"
-      next:
-        - edges: [{to: n_place, share: 0.5}, {to: n_track, share: 0.5}]
+      on_failure: {cost: 0, goto: n_place}         # model III: back to placement
     - id: G                      # handle covered

@@ -33,3 +33,4 @@ add_test(NAME task_loader_fuzz_replay
 
 add_executable(planner_bench planner_bench.cpp)
 target_link_libraries(planner_bench PRIVATE vap_planner_test_support vap::warnings)
+target_compile_definitions(planner_bench PRIVATE VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks")

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <vector>
 
 #include "planner/task.hpp"
@@ -23,6 +24,9 @@ constexpr double kInfeasible = std::numeric_limits<double>::infinity();
 class Evaluator {
  public:
   explicit Evaluator(const Task& task);
+  ~Evaluator();
+  Evaluator(Evaluator&&) noexcept;
+  Evaluator& operator=(Evaluator&&) noexcept;
 
   // Solves the whole graph under `plan`; returns E(S) (kInfeasible when the
   // goal cannot be reached with certainty).
@@ -67,8 +71,8 @@ class Evaluator {
   void find_components();
   int mode_index(int node) const;
   bool enabled(const CompiledGroup& g) const;
-  // Value of a group given the current values of its targets.
-  double group_value(const CompiledGroup& g, int mode) const;
+  // Value of a group of `node` given the current values of its targets.
+  double group_value(const CompiledGroup& g, int mode, int node) const;
   // Recomputes one component; returns whether any value changed.
   bool solve_component(int component);
   bool solve_node(int node);
@@ -124,6 +128,10 @@ class Evaluator {
   std::vector<Action> actions_;
   std::vector<Internal> internal_;
   std::vector<int> first_action_;
+  std::vector<std::uint8_t> in_, reach_;
+  std::vector<int> policy_, solved_, row_of_;
+  struct LinearScratch;
+  std::unique_ptr<LinearScratch> linear_;
 };
 
 // One-shot evaluation with the full per-node result.

@@ -12,6 +12,10 @@
 namespace vap::planner {
 
 constexpr std::size_t kMaxTaskFileBytes = 16u * 1024u * 1024u;
+// Most YAML nodes a task file may hold, counting each alias as a full copy of
+// what it names (yaml-cpp's tree costs some hundred bytes a node, and aliases
+// can expand a small file exponentially).
+constexpr std::size_t kMaxYamlNodes = 1000000;
 
 class TaskError : public std::runtime_error {
  public:

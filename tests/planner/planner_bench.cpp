@@ -1,0 +1,174 @@
+// Planner benchmarks (issue 2, "Performance"). Prints numbers; asserts none.
+//
+//   build/tests/planner/planner_bench [--quick]
+//
+// One thread. Each case repeats until it has run for a while and reports the
+// time per operation.
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "planner/analysis.hpp"
+#include "planner/evaluator.hpp"
+#include "planner/task_loader.hpp"
+#include "random_task.hpp"
+
+using namespace vap::planner;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+// Runs `op` until `min_seconds` have passed; returns seconds per call.
+double time_per_call(const std::function<void()>& op, double min_seconds) {
+  op();  // warm up
+  long calls = 0;
+  const auto t0 = Clock::now();
+  double elapsed = 0.0;
+  do {
+    op();
+    ++calls;
+    elapsed = seconds_since(t0);
+  } while (elapsed < min_seconds);
+  return elapsed / static_cast<double>(calls);
+}
+
+std::string human(double seconds) {
+  char buffer[64];
+  if (seconds < 1e-6) {
+    std::snprintf(buffer, sizeof buffer, "%.0f ns", seconds * 1e9);
+  } else if (seconds < 1e-3) {
+    std::snprintf(buffer, sizeof buffer, "%.2f us", seconds * 1e6);
+  } else if (seconds < 1.0) {
+    std::snprintf(buffer, sizeof buffer, "%.2f ms", seconds * 1e3);
+  } else {
+    std::snprintf(buffer, sizeof buffer, "%.2f s", seconds);
+  }
+  return buffer;
+}
+
+// A sequential task at scale: `k` switchable subtasks, each run at `width`
+// parallel nodes of its layer (the strategies of thesis fig. 6.2, widened).
+// Every node offers one to three groups into the next layer (models I, II,
+// III), manual modules retry on failure (a one-node failure loop), and some
+// groups depend on the previous subtask's mode.
+Task layered_task(int k, int width, std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  Task t;
+  t.name = "layered-" + std::to_string(k);
+  t.cost_unit = "s";
+  for (int i = 0; i < k; ++i) {
+    Subtask s;
+    s.id = "s" + std::to_string(i);
+    s.name = s.id;
+    s.modules[0] = Module{0.5 + 0.5 * u(rng), 1.0 + 10.0 * u(rng)};
+    s.modules[1] = Module{0.5 + 0.5 * u(rng), 1.0 + 10.0 * u(rng)};
+    t.subtasks.push_back(s);
+  }
+  auto node_id = [&](int layer, int j) { return layer * width + j + 1; };  // 0 is S
+  const int count = k * width + 2;
+  t.nodes.resize(count);
+  t.start = 0;
+  t.goal = count - 1;
+  t.nodes[0].id = "S";
+  t.nodes[t.goal].id = "G";
+  for (int j = 0; j < width; ++j) {
+    Group g;
+    g.edges.push_back(Edge{node_id(0, j), 1.0, {0, 0}, {}});
+    t.nodes[0].groups.push_back(g);
+  }
+  for (int layer = 0; layer < k; ++layer) {
+    for (int j = 0; j < width; ++j) {
+      const int n = node_id(layer, j);
+      Node& node = t.nodes[n];
+      node.id = "n" + std::to_string(layer) + "_" + std::to_string(j);
+      node.subtask = layer;
+      const int groups = 1 + static_cast<int>(u(rng) * 3);
+      for (int g = 0; g < groups; ++g) {
+        Group group;
+        const int edges = layer + 1 == k ? 1 : 1 + static_cast<int>(u(rng) * 2);
+        for (int e = 0; e < edges; ++e) {
+          const int to = layer + 1 == k ? t.goal : node_id(layer + 1, static_cast<int>(u(rng) * width));
+          group.edges.push_back(Edge{to, 1.0 / edges, {0, 0}, {}});
+        }
+        group.on_failure[0] = FailureTransition{2.0 * u(rng), kNoNode};
+        group.on_failure[1] = FailureTransition{1.0 * u(rng), n};  // manual: retry
+        if (g > 0 && layer > 0) group.when.push_back(Condition{layer - 1, g % 2 ? Mode::Autonomous : Mode::Manual});
+        node.groups.push_back(group);
+      }
+    }
+  }
+  return t;
+}
+
+void report(const char* what, double seconds, const char* budget) {
+  std::printf("%-62s %12s   (budget %s)\n", what, human(seconds).c_str(), budget);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  const double min_seconds = quick ? 0.05 : 0.5;
+
+  std::printf("Planner benchmark, one thread%s\n\n", quick ? " (quick)" : "");
+  const std::vector<std::string> examples = {"bin-picking-uncluttered-trial3", "disinfection-average"};
+  for (const std::string& name : examples) {
+    const Task task = load_task_file(std::string(VAP_TASKS_DIR) + "/" + name + ".yaml");
+    Evaluator evaluator(task);
+    const Plan plan = all_manual_plan(task);
+    char line[160];
+    std::snprintf(line, sizeof line, "evaluate one plan: %s (%zu nodes)", name.c_str(), task.nodes.size());
+    report(line, time_per_call([&] { evaluator.evaluate(plan); }, min_seconds), "2 us");
+    std::snprintf(line, sizeof line, "whole analysis (VAP, VAP+, exact): %s", name.c_str());
+    report(line, time_per_call([&] { analyze(task, {}); }, min_seconds), "1 ms");
+  }
+
+  {
+    const Task task = layered_task(20, 3, 7);
+    Evaluator evaluator(task);
+    ExactOptimum exact;
+    const auto t0 = Clock::now();
+    exact = exact_optimum(task, evaluator);
+    const double s = seconds_since(t0);
+    char line[160];
+    std::snprintf(line, sizeof line, "exact optimum, 20 switchable subtasks (%zu nodes, %llu plans)", task.nodes.size(),
+                  static_cast<unsigned long long>(exact.plans_evaluated));
+    report(line, s, "5 s");
+  }
+  {
+    testing::RandomTaskOptions options;
+    options.subtasks = 20;
+    options.fixed_subtasks = 2;
+    options.nodes_per_subtask = 3;
+    const Task task = testing::random_task(11, options);
+    Evaluator evaluator(task);
+    const auto t0 = Clock::now();
+    const ExactOptimum exact = exact_optimum(task, evaluator);
+    char line[160];
+    std::snprintf(line, sizeof line, "exact optimum, 20 switchable, random graph with loops (%zu nodes)",
+                  task.nodes.size());
+    report(line, seconds_since(t0), "5 s");
+    (void)exact;
+  }
+
+  std::printf("\nVAP+ greedy levels (K levels, K - j candidate flips at level j, incremental):\n");
+  for (int k : {10, 100, 1000}) {
+    const Task task = layered_task(k, 5, 3);
+    Evaluator evaluator(task);
+    const auto t0 = Clock::now();
+    const VapPlus result = vap_plus(task, evaluator);
+    const double s = seconds_since(t0);
+    char line[160];
+    std::snprintf(line, sizeof line, "VAP+ greedy, %d switchable subtasks (%zu nodes), optimum level %d", k,
+                  task.nodes.size(), result.optimal_level);
+    report(line, s, k == 1000 ? "2 s" : "-");
+  }
+  return 0;
+}

@@ -1,0 +1,19 @@
+// An independent solver for planner.md §3, written from the spec and not
+// from evaluator.cpp: value iteration on the Task itself, with
+// infeasibility decided by graph search. Slow and simple on purpose.
+#pragma once
+
+#include <vector>
+
+#include "planner/task.hpp"
+
+namespace vap::planner::testing {
+
+struct ReferenceResult {
+  double expected_cost;             // +inf when infeasible
+  std::vector<double> node_costs;   // per node, file order
+};
+
+ReferenceResult reference_solve(const Task& task, const Plan& plan);
+
+}  // namespace vap::planner::testing
