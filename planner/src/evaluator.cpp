@@ -61,6 +61,8 @@ void Evaluator::compile(const Task& task) {
     if (node.subtask >= 0) subtask_nodes_[node.subtask].push_back(n);
     for (const Group& g : node.groups) {
       CompiledGroup cg{};
+      // A mode the subtask lacks never runs: no failure edge (not node 0).
+      cg.fail_goto[0] = cg.fail_goto[1] = kNoNode;
       cg.first_edge = static_cast<int>(edges_.size());
       cg.edge_count = static_cast<int>(g.edges.size());
       cg.first_condition = static_cast<int>(conditions_.size());
@@ -426,6 +428,46 @@ bool Evaluator::solve_loop(const Component& c) {
         }
       }
       if (!improved) break;
+    }
+
+    // Ties go to the first group, as in solve_node: switch each member to
+    // its first action within the tolerance of the best, then keep the
+    // switch only where the trial still ends (a tie may be a free loop that
+    // never ends). Members that still reach an exit under the switched
+    // policy reach it through members that keep their switch, so the
+    // policy stays proper.
+    std::vector<int> tied;  // allocated only when there is a tie
+    for (int r = 0; r < rows; ++r) {
+      const int i = solved[r];
+      for (int ai = first_action_[i]; ai < policy[i]; ++ai) {
+        if (!safe(actions_[ai])) continue;
+        if (action_value(actions_[ai]) <= x[r] + kImprovement * std::max(1.0, std::fabs(x[r]))) {
+          if (tied.empty()) tied = policy;
+          tied[i] = ai;
+          break;
+        }
+      }
+    }
+    if (!tied.empty()) {
+      std::fill(reach.begin(), reach.end(), 0);
+      for (bool grew = true; grew;) {
+        grew = false;
+        for (int i : solved) {
+          if (reach[i]) continue;
+          const Action& a = actions_[tied[i]];
+          bool progress = a.exits;
+          for (int j = a.first_internal; !progress && j < a.first_internal + a.internal_count; ++j) {
+            progress = reach[internal_[j].member];
+          }
+          if (progress) {
+            reach[i] = 1;
+            grew = true;
+          }
+        }
+      }
+      for (int i : solved) {
+        if (reach[i]) policy[i] = tied[i];
+      }
     }
   }
 

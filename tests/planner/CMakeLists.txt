@@ -20,7 +20,10 @@ add_executable(planner_tests
 target_link_libraries(planner_tests PRIVATE vap_planner_test_support GTest::gtest_main vap::warnings)
 target_compile_definitions(planner_tests PRIVATE
   VAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
-  VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks")
+  VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks"
+  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>")
+# The corpus and CLI tests run the real vap-plan.
+add_dependencies(planner_tests vap-plan)
 gtest_discover_tests(planner_tests DISCOVERY_TIMEOUT 60)
 
 # The libFuzzer entry point, built here as a plain program that replays a
@@ -30,6 +33,19 @@ add_executable(task_loader_fuzz_replay fuzz_task_loader.cpp fuzz_replay_main.cpp
 target_link_libraries(task_loader_fuzz_replay PRIVATE vap::planner vap::warnings)
 add_test(NAME task_loader_fuzz_replay
   COMMAND task_loader_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/bad ${PROJECT_SOURCE_DIR}/resources/tasks)
+
+# The real fuzz target (scripts/fuzz): configure with clang++, -DVAP_FUZZ=ON
+# and the sanitizer flags in CMAKE_CXX_FLAGS, so the planner is instrumented too.
+option(VAP_FUZZ "Build the libFuzzer target task_loader_fuzz (needs clang)" OFF)
+if(VAP_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "VAP_FUZZ needs clang++ (libFuzzer), not ${CMAKE_CXX_COMPILER_ID}")
+  endif()
+  add_executable(task_loader_fuzz fuzz_task_loader.cpp)
+  target_compile_options(task_loader_fuzz PRIVATE -fsanitize=fuzzer)
+  target_link_options(task_loader_fuzz PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(task_loader_fuzz PRIVATE vap::planner vap::warnings)
+endif()
 
 add_executable(planner_bench planner_bench.cpp)
 target_link_libraries(planner_bench PRIVATE vap_planner_test_support vap::warnings)

@@ -1,0 +1,24 @@
+# expect: 16:34: 'when' mode must be 'autonomous' or 'manual', found 'auto'
+# rule: `when` with an unknown mode
+format: vap-task/1
+name: t
+subtasks:
+  - id: a
+    autonomous: {p: 0.9, cost: 1}
+    manual: {p: 0.8, cost: 2}
+  - id: b
+    manual: {p: 0.5, cost: 1}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - id: S
+      next: [{to: n_a, when: {a: auto}}]
+    - id: n_a
+      subtask: a
+      next: [{to: n_b}]
+      on_failure: {cost: 1, goto: S}
+    - id: n_b
+      subtask: b
+      next: [{to: G}]
+    - id: G
