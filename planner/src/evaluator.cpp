@@ -306,14 +306,49 @@ bool Evaluator::solve_loop(const Component& c) {
   }
   first_action_[k] = static_cast<int>(actions_.size());
 
-  // Almost-sure reachability of the exits: shrink `in` until every member in
-  // it can reach an exit while never leaving it.
   std::vector<std::uint8_t>& in = in_;
   std::vector<std::uint8_t>& reach = reach_;
   std::vector<int>& policy = policy_;
   in.assign(k, 1);
   reach.assign(k, 0);
   policy.assign(k, -1);
+  // Which members end the trial for sure under `candidate` (one action per
+  // member, -1 for none); returns whether all of them do.
+  auto proper = [&](const std::vector<int>& candidate) {
+    std::fill(reach.begin(), reach.end(), 0);
+    int reached = 0;
+    for (bool grew = true; grew;) {
+      grew = false;
+      for (int i = 0; i < k; ++i) {
+        if (reach[i] || candidate[i] < 0) continue;
+        const Action& a = actions_[candidate[i]];
+        bool progress = a.exits;
+        for (int j = a.first_internal; !progress && j < a.first_internal + a.internal_count; ++j) {
+          progress = reach[internal_[j].member];
+        }
+        if (progress) {
+          reach[i] = 1;
+          ++reached;
+          grew = true;
+        }
+      }
+    }
+    return reached == k;
+  };
+
+  // Warm start: the policy the component had before, if its groups are still
+  // enabled and usable and it still ends the trial from every member, makes
+  // the reachability search unnecessary and policy iteration converge at once
+  // (the Gray-code search and VAP+ change one subtask at a time).
+  bool warm = true;
+  for (int i = 0; i < k && warm; ++i) {
+    for (int ai = first_action_[i]; ai < first_action_[i + 1]; ++ai) {
+      if (actions_[ai].group == group_[member[i]] && actions_[ai].usable) policy[i] = ai;
+    }
+    warm = policy[i] >= 0;
+  }
+  warm = warm && proper(policy);
+
   auto safe = [&](const Action& a) {
     if (!a.usable) return false;
     for (int j = a.first_internal; j < a.first_internal + a.internal_count; ++j) {
@@ -321,7 +356,10 @@ bool Evaluator::solve_loop(const Component& c) {
     }
     return true;
   };
-  for (;;) {
+  // Otherwise almost-sure reachability of the exits: shrink `in` until every
+  // member in it can reach an exit while never leaving it; the action that
+  // first made each member reach is a proper policy to start from.
+  while (!warm) {
     std::fill(reach.begin(), reach.end(), 0);
     bool grew = true;
     while (grew) {
@@ -449,22 +487,10 @@ bool Evaluator::solve_loop(const Component& c) {
       }
     }
     if (!tied.empty()) {
-      std::fill(reach.begin(), reach.end(), 0);
-      for (bool grew = true; grew;) {
-        grew = false;
-        for (int i : solved) {
-          if (reach[i]) continue;
-          const Action& a = actions_[tied[i]];
-          bool progress = a.exits;
-          for (int j = a.first_internal; !progress && j < a.first_internal + a.internal_count; ++j) {
-            progress = reach[internal_[j].member];
-          }
-          if (progress) {
-            reach[i] = 1;
-            grew = true;
-          }
-        }
+      for (int i = 0; i < k; ++i) {
+        if (!in[i]) tied[i] = -1;
       }
+      proper(tied);
       for (int i : solved) {
         if (reach[i]) policy[i] = tied[i];
       }

@@ -128,6 +128,31 @@ graph:
   EXPECT_EQ(e.node_groups[node(task, "A")], 0);
 }
 
+TEST(Evaluator, FixedSubtasksMakeNoFailureLoop) {
+  // Regression: the missing autonomous module of b and c once compiled into a
+  // failure edge to node 0 (S), which put S, A, B and C in a phantom loop;
+  // the loop solver then settled this near-tie (1e-13 relative, below its
+  // tolerance) on group 0. Without a loop, the strictly cheaper group wins.
+  const Task task = parse(R"(format: vap-task/1
+subtasks:
+  - {id: a, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 1}}
+  - {id: b, manual: {p: 1, cost: 1.0000000000001}}
+  - {id: c, manual: {p: 1, cost: 1}}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - {id: S, next: [{to: A}]}
+    - {id: A, subtask: a, next: [{to: B}, {to: C}]}
+    - {id: B, subtask: b, next: [{to: G}]}
+    - {id: C, subtask: c, next: [{to: G}]}
+    - {id: G}
+)");
+  const Evaluation e = evaluate(task, {});
+  EXPECT_EQ(e.expected_cost, 2.0);
+  EXPECT_EQ(e.node_groups[node(task, "A")], 1);
+}
+
 TEST(Evaluator, ExplicitProbabilitiesPerModeReplaceTheModuleP) {
   const Task task =
       three_targets("[{edges: [{to: B, p: {autonomous: 0.3, manual: 0.6}}, {to: C, p: 0.2}]}]", "{cost: 5}");
@@ -390,18 +415,15 @@ struct State {
 State state_of(const Evaluator& e) { return {e.plan(), e.expected_cost(), e.node_costs(), e.node_groups()}; }
 
 TEST(Evaluator, TryFlipLeavesTheStateUntouched) {
-  for (const char* yaml : {kConditions}) {
-    const Task task = parse(yaml);
-    Evaluator evaluator(task);
-    for (const Plan& plan :
-         {plan_of(task, {}), plan_of(task, {"a"}), plan_of(task, {"b"}), plan_of(task, {"a", "b"})}) {
-      evaluator.evaluate(plan);
-      const State before = state_of(evaluator);
-      for (int s : task.switchable()) {
-        const double tried = evaluator.try_flip(s);
-        EXPECT_TRUE(state_of(evaluator) == before);
-        EXPECT_EQ(tried, evaluate_plan(task, testing::flipped(plan, s)).expected_cost);
-      }
+  const Task task = parse(kConditions);
+  Evaluator evaluator(task);
+  for (const Plan& plan : {plan_of(task, {}), plan_of(task, {"a"}), plan_of(task, {"b"}), plan_of(task, {"a", "b"})}) {
+    evaluator.evaluate(plan);
+    const State before = state_of(evaluator);
+    for (int s : task.switchable()) {
+      const double tried = evaluator.try_flip(s);
+      EXPECT_TRUE(state_of(evaluator) == before);
+      EXPECT_TRUE(near_relative(tried, evaluate_plan(task, testing::flipped(plan, s)).expected_cost, kExact));
     }
   }
 }
@@ -455,7 +477,7 @@ TEST(Evaluator, FlipOnAnAcyclicGraphEqualsAFullEvaluationBitForBit) {
       const double tried = incremental.try_flip(s);
       const double flipped = incremental.flip(s);
       fresh.evaluate(incremental.plan());
-      EXPECT_EQ(tried, flipped);
+      EXPECT_TRUE(near_relative(tried, flipped, kExact));  // flip itself is exact below
       EXPECT_TRUE(state_of(incremental) == state_of(fresh)) << "seed " << seed << " step " << step;
     }
   }

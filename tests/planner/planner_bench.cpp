@@ -55,9 +55,10 @@ std::string human(double seconds) {
 // A sequential task at scale: `k` switchable subtasks, each run at `width`
 // parallel nodes of its layer (the strategies of thesis fig. 6.2, widened).
 // Every node offers one to three groups into the next layer (models I, II,
-// III), manual modules retry on failure (a one-node failure loop), and some
-// groups depend on the previous subtask's mode.
-Task layered_task(int k, int width, std::uint64_t seed) {
+// III) and some groups depend on the previous subtask's mode. A failure ends
+// the trial at a failure cost (thesis eq. 3.8); with `retries`, a manual
+// failure is retried instead (a one-node failure loop).
+Task layered_task(int k, int width, std::uint64_t seed, bool retries) {
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   Task t;
@@ -98,7 +99,7 @@ Task layered_task(int k, int width, std::uint64_t seed) {
           group.edges.push_back(Edge{to, 1.0 / edges, {0, 0}, {}});
         }
         group.on_failure[0] = FailureTransition{2.0 * u(rng), kNoNode};
-        group.on_failure[1] = FailureTransition{1.0 * u(rng), n};  // manual: retry
+        group.on_failure[1] = FailureTransition{1.0 * u(rng), retries ? n : kNoNode};
         if (g > 0 && layer > 0) group.when.push_back(Condition{layer - 1, g % 2 ? Mode::Autonomous : Mode::Manual});
         node.groups.push_back(group);
       }
@@ -131,7 +132,7 @@ int main(int argc, char** argv) {
   }
 
   {
-    const Task task = layered_task(20, 3, 7);
+    const Task task = layered_task(20, 3, 7, true);
     Evaluator evaluator(task);
     ExactOptimum exact;
     const auto t0 = Clock::now();
@@ -158,17 +159,21 @@ int main(int argc, char** argv) {
     (void)exact;
   }
 
-  std::printf("\nVAP+ greedy levels (K levels, K - j candidate flips at level j, incremental):\n");
-  for (int k : {10, 100, 1000}) {
-    const Task task = layered_task(k, 5, 3);
-    Evaluator evaluator(task);
-    const auto t0 = Clock::now();
-    const VapPlus result = vap_plus(task, evaluator);
-    const double s = seconds_since(t0);
-    char line[160];
-    std::snprintf(line, sizeof line, "VAP+ greedy, %d switchable subtasks (%zu nodes), optimum level %d", k,
-                  task.nodes.size(), result.optimal_level);
-    report(line, s, k == 1000 ? "2 s" : "-");
+  for (bool retries : {false, true}) {
+    std::printf("\nVAP+ greedy levels, layered graph of width 5, %s:\n",
+                retries ? "manual failures retried (changes reach S undiminished)"
+                        : "failures end the trial (changes shrink on the way up)");
+    for (int k : {10, 100, 1000}) {
+      const Task task = layered_task(k, 5, 3, retries);
+      Evaluator evaluator(task);
+      const auto t0 = Clock::now();
+      const VapPlus result = vap_plus(task, evaluator);
+      const double s = seconds_since(t0);
+      char line[160];
+      std::snprintf(line, sizeof line, "VAP+ greedy, %d switchable subtasks (%zu nodes), optimum level %d", k,
+                    task.nodes.size(), result.optimal_level);
+      report(line, s, k == 1000 ? "2 s" : "-");
+    }
   }
   return 0;
 }
