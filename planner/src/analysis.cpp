@@ -52,16 +52,40 @@ VapPlus vap_plus(const Task& task, Evaluator& evaluator) {
   level.expected_cost = evaluator.evaluate(all_manual_plan(task));
   out.levels.push_back(level);
   std::vector<std::uint8_t> autonomous(task.subtasks.size(), 0);
+  struct Candidate {
+    double bound;
+    int subtask;
+  };
+  struct Tried {
+    double cost;
+    int subtask;
+  };
+  std::vector<Candidate> candidates;
+  std::vector<Tried> tried;
   for (std::size_t j = 0; j < switchable.size(); ++j) {
+    // Exact greedy step, pruned: candidates in order of a lower bound on
+    // their cost; once the bound exceeds the best exact cost found, no later
+    // candidate can win (thesis lemma 1 makes each step local; the bound
+    // makes most candidates need no re-evaluation at all).
+    candidates.clear();
+    for (int s : switchable) {
+      if (!autonomous[s]) candidates.push_back({evaluator.flip_lower_bound(s), s});
+    }
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const Candidate& a, const Candidate& b) { return a.bound < b.bound; });
+    double least = kInfeasible;
+    tried.clear();
+    for (const Candidate& c : candidates) {
+      if (!tried.empty() && cheaper(least, c.bound)) break;
+      const double cost = evaluator.try_flip(c.subtask);
+      tried.push_back({cost, c.subtask});
+      least = std::min(least, cost);
+    }
+    // The first in file order of those that tie with the least cost; a
+    // finite cost never ties an infeasible one.
     int best = -1;
-    double best_cost = kInfeasible;
-    for (int s : switchable) {  // file order: the first of equal costs wins
-      if (autonomous[s]) continue;
-      const double cost = evaluator.try_flip(s);
-      if (best < 0 || cheaper(cost, best_cost)) {
-        best = s;
-        best_cost = cost;
-      }
+    for (const Tried& t : tried) {
+      if (same_cost(t.cost, least) && (best < 0 || t.subtask < best)) best = t.subtask;
     }
     autonomous[best] = 1;
     level.level = static_cast<int>(j + 1);

@@ -172,6 +172,7 @@ void Evaluator::find_components() {
       // Members in file order, so the solve is independent of DFS order.
       std::sort(members_.begin() + c.first_member, members_.end());
       c.loop = c.member_count > 1;  // a lone node's retry is solved in closed form
+      has_loops_ = has_loops_ || c.loop;
       components_.push_back(c);
     }
   }
@@ -521,6 +522,7 @@ double Evaluator::evaluate(const Plan& plan) {
     if (!has_mode_[s][index_of(plan[s])]) throw std::invalid_argument("plan runs a module the subtask does not have");
   }
   plan_ = plan;
+  bounds_ready_ = false;
   for (std::size_t c = 0; c < components_.size(); ++c) solve_component(static_cast<int>(c));
   return value_[start_];
 }
@@ -552,6 +554,7 @@ double Evaluator::propagate(int subtask, bool keep) {
     }
   }
   const double result = value_[start_];
+  if (keep) bounds_ready_ = false;
   if (!keep) {
     for (auto it = undo_.rbegin(); it != undo_.rend(); ++it) {
       value_[it->node] = it->value;
@@ -563,6 +566,82 @@ double Evaluator::propagate(int subtask, bool keep) {
     plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
   }
   return result;
+}
+
+void Evaluator::prepare_bounds() {
+  reach_bound_.assign(nodes_.size(), 0.0);
+  reach_bound_[start_] = 1.0;
+  std::vector<double> most(nodes_.size(), 0.0);  // per target, for one node
+  std::vector<int> targets;
+  for (int c = static_cast<int>(components_.size()) - 1; c >= 0; --c) {  // parents first
+    const int n = members_[components_[c].first_member];
+    const double r = std::min(1.0, reach_bound_[n]);  // each node is visited at most once
+    if (r == 0.0 || n == goal_) continue;
+    const CompiledNode& node = nodes_[n];
+    // Any group, in either mode, may be the one a plan and its policy use
+    // (the flip being bounded changes modes and `when`): per target, the
+    // largest probability of moving there (a retry's closed form: q / (1 - f)).
+    // A mode the subtask lacks compiles to zero probabilities.
+    for (int g = node.first_group; g < node.first_group + node.group_count; ++g) {
+      for (int m = 0; m < 2; ++m) {
+        // Edges of one group to the same target add up.
+        group_transfers(groups_[g], m, n, transfers_);
+        std::sort(transfers_.begin(), transfers_.end());
+        for (std::size_t i = 0; i < transfers_.size();) {
+          const int to = transfers_[i].first;
+          double p = 0.0;
+          for (; i < transfers_.size() && transfers_[i].first == to; ++i) p += transfers_[i].second;
+          if (most[to] == 0.0) targets.push_back(to);
+          most[to] = std::max(most[to], p);
+        }
+      }
+    }
+    for (int t : targets) {
+      reach_bound_[t] += r * most[t];
+      most[t] = 0.0;
+    }
+    targets.clear();
+  }
+  bounds_ready_ = true;
+}
+
+// Where a group of `node` moves in mode `m`, with the weight of each target's
+// value in the group's value: its transition probability, scaled by
+// 1 / (1 - f) for a retry (the closed form of group_value).
+void Evaluator::group_transfers(const CompiledGroup& g, int m, int node,
+                                std::vector<std::pair<int, double>>& out) const {
+  out.clear();
+  const double f = g.fail_p[m];
+  const bool retry = f > 0.0 && g.fail_goto[m] == node;
+  if (retry && f >= 1.0) return;  // never leaves
+  const double scale = retry ? 1.0 / (1.0 - f) : 1.0;
+  for (int e = g.first_edge; e < g.first_edge + g.edge_count; ++e) {
+    if (edges_[e].q[m] > 0.0) out.emplace_back(edges_[e].to, edges_[e].q[m] * scale);
+  }
+  if (f > 0.0 && !retry && g.fail_goto[m] != kNoNode) out.emplace_back(g.fail_goto[m], f);
+}
+
+double Evaluator::flip_lower_bound(int subtask) {
+  if (subtask < 0 || subtask >= static_cast<int>(switchable_.size()) || !switchable_[subtask]) {
+    throw std::invalid_argument("only a switchable subtask can change mode");
+  }
+  const double now = value_[start_];
+  if (has_loops_ || !(now < kInfeasible)) return -kInfeasible;
+  if (!bounds_ready_) prepare_bounds();
+  plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+  double fall = 0.0;
+  for (int n : subtask_nodes_[subtask]) {
+    if (reach_bound_[n] == 0.0) continue;
+    const CompiledNode& node = nodes_[n];
+    const int m = mode_index(n);
+    double best = kInfeasible;
+    for (int g = node.first_group; g < node.first_group + node.group_count; ++g) {
+      if (enabled(groups_[g])) best = std::min(best, group_value(groups_[g], m, n));
+    }
+    if (best < value_[n]) fall += std::min(1.0, reach_bound_[n]) * (value_[n] - best);
+  }
+  plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+  return std::isfinite(fall) ? now - fall : -kInfeasible;
 }
 
 double Evaluator::try_flip(int subtask) { return propagate(subtask, false); }

@@ -269,6 +269,30 @@ TEST_F(RandomTasks, IncrementalUpdatesMatchAFreshEvaluation) {  // (c)
   }
 }
 
+// VAP+ prunes candidates with flip_lower_bound, so it must never exceed the
+// cost the flip really gives, and it must know something on acyclic graphs.
+TEST_F(RandomTasks, FlipLowerBoundNeverExceedsTheFlippedCost) {
+  int informative = 0, compared = 0;
+  for (const Case& c : cases_) {
+    SCOPED_TRACE(describe(c));
+    const Task task = testing::random_task(c.seed, c.options);
+    std::mt19937_64 rng(c.seed + 1);
+    Evaluator evaluator(task);
+    for (int round = 0; round < 4; ++round) {
+      evaluator.evaluate(testing::random_plan(task, rng));
+      for (int s : task.switchable()) {
+        const double bound = evaluator.flip_lower_bound(s);
+        const double cost = evaluator.try_flip(s);
+        ++compared;
+        if (bound > -kInfeasible) ++informative;
+        EXPECT_TRUE(at_most(bound, cost, kTolerance)) << "subtask " << task.subtasks[s].id << " round " << round;
+      }
+    }
+  }
+  EXPECT_GT(compared, 1000);
+  EXPECT_GT(informative, compared / 10);
+}
+
 TEST_F(RandomTasks, ExactOptimumIsTheBruteForceMinimumAndBoundsEveryLevel) {  // (d)
   for (const Case& c : cases_) {
     SCOPED_TRACE(describe(c));

@@ -36,6 +36,8 @@ struct VapPlus {
   bool convex = true;
   int convexity_fails_at = -1;       // first level whose second difference is negative
 };
+// Each level flips the subtask with the least E(S); of those within the tie
+// tolerance of the least, the first in file order.
 VapPlus vap_plus(const Task& task, Evaluator& evaluator);
 
 struct ExactOptimum {

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <utility>
 #include <vector>
 
 #include "planner/task.hpp"
@@ -37,6 +38,12 @@ class Evaluator {
   double try_flip(int subtask);
   // After evaluate(): switch `subtask` to the other mode and update values.
   double flip(int subtask);
+  // After evaluate(): a cheap lower bound on try_flip(subtask), or -inf where
+  // none is known (failure loops of several nodes, infeasible values).
+  // E(S) can fall by at most each changed node's own improvement, judged on
+  // the current values, times the most probability any policy gives to
+  // reaching it (the performance-difference lemma over an acyclic graph).
+  double flip_lower_bound(int subtask);
 
   const Plan& plan() const { return plan_; }
   double expected_cost() const { return value_[start_]; }
@@ -78,6 +85,8 @@ class Evaluator {
   bool solve_node(int node);
   bool solve_loop(const Component& c);
   double propagate(int subtask, bool keep);
+  void prepare_bounds();
+  void group_transfers(const CompiledGroup& g, int mode, int node, std::vector<std::pair<int, double>>& out) const;
   void set_value(int node, double value, int group);
 
   std::vector<CompiledNode> nodes_;
@@ -111,6 +120,13 @@ class Evaluator {
   };
   std::vector<Saved> undo_;
   std::vector<std::uint8_t> saved_;  // node already in undo_
+
+  // flip_lower_bound: per node, an upper bound on the probability that a
+  // trial reaches it under any policy (valid while bounds_ready_).
+  bool bounds_ready_ = false;
+  bool has_loops_ = false;
+  std::vector<double> reach_bound_;
+  std::vector<std::pair<int, double>> transfers_;
 
   // Scratch space of solve_loop, kept to avoid allocating per solve.
   struct Action {
