@@ -32,7 +32,8 @@ gtest_discover_tests(planner_tests DISCOVERY_TIMEOUT 60)
 add_executable(task_loader_fuzz_replay fuzz_task_loader.cpp fuzz_replay_main.cpp)
 target_link_libraries(task_loader_fuzz_replay PRIVATE vap::planner vap::warnings)
 add_test(NAME task_loader_fuzz_replay
-  COMMAND task_loader_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/bad ${PROJECT_SOURCE_DIR}/resources/tasks)
+  COMMAND task_loader_fuzz_replay ${CMAKE_CURRENT_SOURCE_DIR}/data/bad ${CMAKE_CURRENT_SOURCE_DIR}/data/good
+          ${PROJECT_SOURCE_DIR}/resources/tasks)
 
 # The real fuzz target (scripts/fuzz): configure with clang++, -DVAP_FUZZ=ON
 # and the sanitizer flags in CMAKE_CXX_FLAGS, so the planner is instrumented too.

@@ -11,8 +11,10 @@
 namespace vap::planner {
 namespace {
 
+using testing::chain_yaml;
 using testing::near_relative;
 using testing::parse;
+using testing::task_yaml;
 
 constexpr double kExact = 1e-12;
 
@@ -31,16 +33,10 @@ std::vector<int> flipped_order(const VapPlus& v) {
 // A chain S -> one node per subtask (file order) -> G; failures end the
 // trial at no cost. `subtasks` is the YAML list of subtasks.
 Task chain(const std::string& subtasks, const std::string& extra_groups_of_first = "") {
-  const Task shape = parse("format: vap-task/1\nsubtasks:\n" + subtasks +
-                           "graph: {start: S, goal: G, nodes: [{id: S, next: [{to: G}]}, {id: G}]}\n");
-  std::string nodes = "    - {id: S, next: [{to: N0}]}\n";
-  for (std::size_t i = 0; i < shape.subtasks.size(); ++i) {
-    const std::string next = i + 1 < shape.subtasks.size() ? "N" + std::to_string(i + 1) : "G";
-    nodes += "    - {id: N" + std::to_string(i) + ", subtask: " + shape.subtasks[i].id + ", next: [{to: " + next + "}" +
-             (i == 0 ? extra_groups_of_first : "") + "]}\n";
-  }
-  return parse("format: vap-task/1\nsubtasks:\n" + subtasks + "graph:\n  start: S\n  goal: G\n  nodes:\n" + nodes +
-               "    - {id: G}\n");
+  const Task shape = parse(chain_yaml(subtasks, {}));
+  std::vector<testing::ChainStep> steps;
+  for (const Subtask& s : shape.subtasks) steps.push_back({s.id, "", steps.empty() ? extra_groups_of_first : ""});
+  return parse(chain_yaml(subtasks, steps));
 }
 
 const char* const kRanking = R"(  - {id: a, autonomous: {p: 0.8, cost: 5}, manual: {p: 1, cost: 1}}
@@ -97,21 +93,11 @@ TEST(VapPlus, EqualFlipsGoToTheFirstInFileOrder) {
 TEST(VapPlus, AFiniteCostBeatsAnInfeasibleOne) {
   // a and c never succeed autonomously and retry forever; b is dearer
   // autonomously but feasible.
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 0, cost: 1}, manual: {p: 1, cost: 1}}
+  const Task task = parse(chain_yaml(R"(  - {id: a, autonomous: {p: 0, cost: 1}, manual: {p: 1, cost: 1}}
   - {id: b, autonomous: {p: 1, cost: 5}, manual: {p: 1, cost: 1}}
   - {id: c, autonomous: {p: 0, cost: 1}, manual: {p: 1, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - {id: A, subtask: a, next: [{to: B}], on_failure: {goto: A}}
-    - {id: B, subtask: b, next: [{to: C}]}
-    - {id: C, subtask: c, next: [{to: G}], on_failure: {goto: C}}
-    - {id: G}
-)");
+)",
+                                     {{"a", "{goto: A}"}, {"b"}, {"c", "{goto: C}"}}));
   Evaluator evaluator(task);
   const VapPlus v = vap_plus(task, evaluator);
   // Then a and c are both infeasible: file order.
@@ -225,26 +211,16 @@ TEST(Analysis, GreedyGapIsZeroWhenVapPlusFindsTheOptimum) {
 // fixed step W only to the plans named in `cheap_when` (a YAML list of `when`
 // maps), and the dear step L to every plan.
 Task cheap_for(const std::string& cheap_groups) {
-  return parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 1, cost: 0}, manual: {p: 1, cost: 0}}
-  - {id: b, autonomous: {p: 1, cost: 0}, manual: {p: 1, cost: 0}}
-  - {id: c, autonomous: {p: 1, cost: 0}, manual: {p: 1, cost: 0}}
-  - {id: d, autonomous: {p: 1, cost: 0}, manual: {p: 1, cost: 0}}
-  - {id: w, manual: {p: 1, cost: 1}}
-  - {id: l, manual: {p: 1, cost: 5}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - id: S
-      next:
-)" + cheap_groups +
-               R"(        - {to: L}
+  std::string subtasks;
+  for (const char* id : {"a", "b", "c", "d"}) {
+    subtasks += std::string("  - {id: ") + id + ", autonomous: {p: 1, cost: 0}, manual: {p: 1, cost: 0}}\n";
+  }
+  return parse(task_yaml(subtasks + "  - {id: w, manual: {p: 1, cost: 1}}\n  - {id: l, manual: {p: 1, cost: 5}}\n",
+                         "    - id: S\n      next:\n" + cheap_groups + R"(        - {to: L}
     - {id: W, subtask: w, next: [{to: G}]}
     - {id: L, subtask: l, next: [{to: G}]}
     - {id: G}
-)");
+)"));
 }
 
 TEST(ExactOptimum, TiesGoToMoreAutonomousSubtasks) {
@@ -280,19 +256,9 @@ TEST(ExactOptimum, TiesOfEqualSizeGoToTheSetFirstInFileOrder) {
 }
 
 TEST(Analysis, ATaskWithoutSwitchableSubtasksHasOneLevel) {
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, manual: {p: 0.5, cost: 2}}
-  - {id: b, autonomous: {p: 0.8, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - {id: A, subtask: a, next: [{to: B}], on_failure: {goto: A}}
-    - {id: B, subtask: b, next: [{to: G}]}
-    - {id: G}
-)");
+  const Task task =
+      parse(chain_yaml("  - {id: a, manual: {p: 0.5, cost: 2}}\n  - {id: b, autonomous: {p: 0.8, cost: 1}}\n",
+                       {{"a", "{goto: A}"}, {"b"}}));
   const double cost = 2 / 0.5 + 1;
   const Analysis a = analyze(task, {});
   EXPECT_TRUE(a.switchable.empty());
@@ -315,19 +281,10 @@ graph:
 
 TEST(Analysis, ATaskWhosePlansAreAllInfeasible) {
   // a never succeeds in either mode and is retried forever.
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 0, cost: 1}, manual: {p: 0, cost: 1}}
+  const Task task = parse(chain_yaml(R"(  - {id: a, autonomous: {p: 0, cost: 1}, manual: {p: 0, cost: 1}}
   - {id: b, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 2}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: B}]}
-    - {id: B, subtask: b, next: [{to: A}]}
-    - {id: A, subtask: a, next: [{to: G}], on_failure: {cost: 1, goto: A}}
-    - {id: G}
-)");
+)",
+                                     {{"b"}, {"a", "{cost: 1, goto: A}"}}));
   const Analysis a = analyze(task, {});
   EXPECT_EQ(a.all_manual, kInfeasible);
   EXPECT_EQ(a.all_autonomous, kInfeasible);

@@ -12,9 +12,11 @@
 namespace vap::planner {
 namespace {
 
+using testing::chain_yaml;
 using testing::near_relative;
 using testing::parse;
 using testing::plan_of;
+using testing::task_yaml;
 
 constexpr double kExact = 1e-12;  // hand-computed values: only rounding differs
 
@@ -27,34 +29,17 @@ int node(const Task& task, const std::string& id) { return task.node_index(id); 
 // a: autonomous {0.9, 2}, manual {0.5, 1}; b, c, d fixed with p 1 and costs
 // 10, 3, 1. The node A running `a` gets its groups from `a_next`.
 Task three_targets(const std::string& a_next, const std::string& a_failure = "{cost: 4}") {
-  return parse(R"(format: vap-task/1
-subtasks:
-  - id: a
-    autonomous: {p: 0.9, cost: 2}
-    manual: {p: 0.5, cost: 1}
-  - id: b
-    manual: {p: 1, cost: 10}
-  - id: c
-    manual: {p: 1, cost: 3}
-  - id: d
-    manual: {p: 1, cost: 1}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - id: S
-      next: [{to: A}]
-    - id: A
-      subtask: a
-      next: )" +
-               a_next + R"(
-      on_failure: )" +
-               a_failure + R"(
-    - {id: B, subtask: b, next: [{to: G}]}
+  return parse(task_yaml(R"(  - {id: a, autonomous: {p: 0.9, cost: 2}, manual: {p: 0.5, cost: 1}}
+  - {id: b, manual: {p: 1, cost: 10}}
+  - {id: c, manual: {p: 1, cost: 3}}
+  - {id: d, manual: {p: 1, cost: 1}}
+)",
+                         "    - {id: S, next: [{to: A}]}\n    - {id: A, subtask: a, next: " + a_next +
+                             ", on_failure: " + a_failure + "}\n" + R"(    - {id: B, subtask: b, next: [{to: G}]}
     - {id: C, subtask: c, next: [{to: G}]}
     - {id: D, subtask: d, next: [{to: G}]}
-    - id: G
-)");
+    - {id: G}
+)"));
 }
 
 TEST(Evaluator, ModelIPicksTheCheapestSingleEdgeGroup) {
@@ -109,20 +94,13 @@ TEST(Evaluator, TiesBetweenGroupsGoToTheFirst) {
 TEST(Evaluator, TiesInsideAFailureLoopGoToTheFirstGroupToo) {
   // A's groups lead to the same step c, directly or through the free
   // pass-through B; every failure restarts at S, so A sits in a loop.
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: c, manual: {p: 0.5, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
+  const Task task = parse(task_yaml("  - {id: c, manual: {p: 0.5, cost: 1}}\n", R"(    - {id: S, next: [{to: A}]}
     - {id: A, next: [{to: B}, {to: C}]}
     - {id: B, next: [{to: D}]}
     - {id: C, subtask: c, next: [{to: G}], on_failure: {goto: S}}
     - {id: D, subtask: c, next: [{to: G}], on_failure: {goto: S}}
     - {id: G}
-)");
+)"));
   const Evaluation e = evaluate(task, {});
   EXPECT_TRUE(near_relative(e.expected_cost, 1 / 0.5, kExact));
   EXPECT_EQ(e.node_groups[node(task, "A")], 0);
@@ -133,21 +111,16 @@ TEST(Evaluator, FixedSubtasksMakeNoFailureLoop) {
   // failure edge to node 0 (S), which put S, A, B and C in a phantom loop;
   // the loop solver then settled this near-tie (1e-13 relative, below its
   // tolerance) on group 0. Without a loop, the strictly cheaper group wins.
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 1}}
+  const Task task = parse(task_yaml(R"(  - {id: a, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 1}}
   - {id: b, manual: {p: 1, cost: 1.0000000000001}}
   - {id: c, manual: {p: 1, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
+)",
+                                    R"(    - {id: S, next: [{to: A}]}
     - {id: A, subtask: a, next: [{to: B}, {to: C}]}
     - {id: B, subtask: b, next: [{to: G}]}
     - {id: C, subtask: c, next: [{to: G}]}
     - {id: G}
-)");
+)"));
   const Evaluation e = evaluate(task, {});
   EXPECT_EQ(e.expected_cost, 2.0);
   EXPECT_EQ(e.node_groups[node(task, "A")], 1);
@@ -163,15 +136,10 @@ TEST(Evaluator, ExplicitProbabilitiesPerModeReplaceTheModuleP) {
 
 // a: autonomous {1, 1}, manual {1, 2}; b: {1, 1} both. Node A has a group
 // enabled when b is manual and one enabled when both run autonomously.
-const char* const kConditions = R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 2}}
+const std::string kConditions = task_yaml(R"(  - {id: a, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 2}}
   - {id: b, autonomous: {p: 1, cost: 1}, manual: {p: 1, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
+)",
+                                          R"(    - {id: S, next: [{to: A}]}
     - id: A
       subtask: a
       next:
@@ -179,7 +147,7 @@ graph:
         - {to: G, when: {a: autonomous, b: autonomous}}
     - {id: B, subtask: b, next: [{to: G}]}
     - {id: G}
-)";
+)");
 
 TEST(Evaluator, WhenConditionsEnableAndDisableGroups) {
   const Task task = parse(kConditions);
@@ -207,28 +175,13 @@ TEST(Evaluator, ANodeWithNoEnabledGroupIsADeadEnd) {
 
 // X is a dead end unless `a` runs manually; C is a plain fixed step.
 Task with_dead_end(const std::string& a_module, const std::string& a_next, const std::string& a_failure) {
-  return parse(R"(format: vap-task/1
-subtasks:
-  - id: a
-    autonomous: )" +
-               a_module + R"(
-    manual: {p: 1, cost: 1}
-  - {id: c, manual: {p: 1, cost: 3}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - id: A
-      subtask: a
-      next: )" +
-               a_next + R"(
-      on_failure: )" +
-               a_failure + R"(
-    - {id: X, next: [{to: G, when: {a: manual}}]}
+  return parse(task_yaml(
+      "  - {id: a, autonomous: " + a_module + ", manual: {p: 1, cost: 1}}\n  - {id: c, manual: {p: 1, cost: 3}}\n",
+      "    - {id: S, next: [{to: A}]}\n    - {id: A, subtask: a, next: " + a_next + ", on_failure: " + a_failure +
+          "}\n" + R"(    - {id: X, next: [{to: G, when: {a: manual}}]}
     - {id: C, subtask: c, next: [{to: G}]}
     - {id: G}
-)");
+)"));
 }
 
 TEST(Evaluator, AGroupThatMayReachADeadEndIsInfeasible) {
@@ -262,32 +215,16 @@ TEST(Evaluator, OutcomesOfProbabilityZeroDoNotCount) {
 }
 
 TEST(Evaluator, FailureTransitionsDependOnTheModuleThatRan) {
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 0.5, cost: 1}, manual: {p: 0.5, cost: 1}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - id: A
-      subtask: a
-      next: [{to: G}]
-      on_failure:
-        autonomous: {cost: 8, goto: S}
-        manual: {cost: 2}
-    - {id: G}
-)");
+  const Task task = parse(chain_yaml("  - {id: a, autonomous: {p: 0.5, cost: 1}, manual: {p: 0.5, cost: 1}}\n",
+                                     {{"a", "{autonomous: {cost: 8, goto: S}, manual: {cost: 2}}"}}));
   EXPECT_TRUE(near_relative(evaluate(task, {"a"}).expected_cost, (1 + 0.5 * 8) / 0.5, kExact));  // retry via S
   EXPECT_TRUE(near_relative(evaluate(task, {}).expected_cost, 1 + 0.5 * 2, kExact));             // the trial ends
 }
 
 // One subtask retried on failure: E = (c + (1 - p) cf) / p.
 Task retry(double p, double cost, double failure_cost) {
-  return parse("format: vap-task/1\nsubtasks:\n  - {id: a, manual: {p: " + std::to_string(p) +
-               ", cost: " + std::to_string(cost) + "}}\ngraph:\n  start: S\n  goal: G\n  nodes:\n" +
-               "    - {id: S, next: [{to: A}]}\n" + "    - {id: A, subtask: a, next: [{to: G}], on_failure: {cost: " +
-               std::to_string(failure_cost) + ", goto: A}}\n    - {id: G}\n");
+  return parse(chain_yaml("  - {id: a, manual: {p: " + std::to_string(p) + ", cost: " + std::to_string(cost) + "}}\n",
+                          {{"a", "{cost: " + std::to_string(failure_cost) + ", goto: A}"}}));
 }
 
 TEST(Evaluator, RetryingASubtaskCostsItsCostOverP) {
@@ -305,21 +242,12 @@ TEST(Evaluator, AModuleThatNeverSucceedsRetriedForeverIsInfeasible) {
 }
 
 TEST(Evaluator, ResetToStartChainHasTheClosedForm) {
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 0.9, cost: 2}, manual: {p: 0.6, cost: 1}}
+  const std::string reset = "{cost: 1.5, goto: S}";
+  const Task task = parse(chain_yaml(R"(  - {id: a, autonomous: {p: 0.9, cost: 2}, manual: {p: 0.6, cost: 1}}
   - {id: b, manual: {p: 0.8, cost: 3}}
   - {id: c, autonomous: {p: 0.5, cost: 4}, manual: {p: 0.7, cost: 6}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - {id: A, subtask: a, next: [{to: B}], on_failure: {cost: 1.5, goto: S}}
-    - {id: B, subtask: b, next: [{to: C}], on_failure: {cost: 1.5, goto: S}}
-    - {id: C, subtask: c, next: [{to: G}], on_failure: {cost: 1.5, goto: S}}
-    - {id: G}
-)");
+)",
+                                     {{"a", reset}, {"b", reset}, {"c", reset}}));
   // With every failure paying r and restarting:
   // E(S) = (c1 + p1 c2 + p1 p2 c3 + r (1 - p1 p2 p3)) / (p1 p2 p3).
   auto closed_form = [](double p1, double c1, double p2, double c2, double p3, double c3, double r) {
@@ -336,19 +264,8 @@ graph:
 }
 
 TEST(Evaluator, FallingBackToTheSubtaskBeforeHasTheClosedForm) {
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, manual: {p: 0.5, cost: 2}}
-  - {id: b, manual: {p: 0.5, cost: 4}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - {id: A, subtask: a, next: [{to: B}]}
-    - {id: B, subtask: b, next: [{to: G}], on_failure: {goto: A}}
-    - {id: G}
-)");
+  const Task task = parse(chain_yaml("  - {id: a, manual: {p: 0.5, cost: 2}}\n  - {id: b, manual: {p: 0.5, cost: 4}}\n",
+                                     {{"a"}, {"b", "{goto: A}"}}));
   // E_A = c_a + p_a E_B (a failure of a ends the trial), E_B = c_b + (1 - p_b) E_A.
   const double ea = (2 + 0.5 * 4) / (1 - 0.5 * 0.5);
   const Evaluation e = evaluate(task, {});
@@ -357,22 +274,17 @@ graph:
 }
 
 // X passes through; its group 0 never succeeds (explicit p 0) and its failure
-// goes back to S for free: a zero-cost loop that never ends.
-const char* const kZeroCostLoop = R"(format: vap-task/1
-subtasks:
-  - {id: w, manual: {p: 1, cost: 5}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: X}]}
-    - id: X
-      next:
-        - {edges: [{to: G, p: 0}], on_failure: {goto: S}}
-)";
+// goes back to S for free: a zero-cost loop that never ends. `more_groups` of
+// X follow.
+Task zero_cost_loop(const std::string& more_groups) {
+  return parse(
+      task_yaml("  - {id: w, manual: {p: 1, cost: 5}}\n",
+                "    - {id: S, next: [{to: X}]}\n    - {id: X, next: [{edges: [{to: G, p: 0}], on_failure: {goto: S}}" +
+                    more_groups + "]}\n    - {id: W, subtask: w, next: [{to: G}]}\n    - {id: G}\n"));
+}
 
 TEST(Evaluator, AZeroCostLoopThatNeverEndsIsInfeasible) {
-  const Task task = parse(std::string(kZeroCostLoop) + "    - {id: W, subtask: w, next: [{to: G}]}\n    - {id: G}\n");
+  const Task task = zero_cost_loop("");
   const Evaluation e = evaluate(task, {});
   EXPECT_FALSE(e.feasible());
   EXPECT_EQ(e.node_costs[node(task, "X")], kInfeasible);
@@ -381,8 +293,7 @@ TEST(Evaluator, AZeroCostLoopThatNeverEndsIsInfeasible) {
 TEST(Evaluator, AZeroCostLoopWithAnExitTakesTheExit) {
   // Looping costs nothing, but only the exit ever reaches the goal. Both
   // groups satisfy E(X) = E(X | g); the first would never end the trial.
-  const Task task = parse(std::string(kZeroCostLoop) +
-                          "        - {to: W}\n    - {id: W, subtask: w, next: [{to: G}]}\n    - {id: G}\n");
+  const Task task = zero_cost_loop(", {to: W}");
   const Evaluation e = evaluate(task, {});
   EXPECT_EQ(e.expected_cost, 5.0);
   EXPECT_EQ(e.node_groups[node(task, "X")], 1);
@@ -429,22 +340,11 @@ TEST(Evaluator, TryFlipLeavesTheStateUntouched) {
 }
 
 TEST(Evaluator, TryFlipAndFlipInAFailureLoopMatchAFreshEvaluation) {
-  const Task task = parse(R"(format: vap-task/1
-subtasks:
-  - {id: a, autonomous: {p: 0.9, cost: 2}, manual: {p: 0.6, cost: 1}}
+  const Task task = parse(chain_yaml(R"(  - {id: a, autonomous: {p: 0.9, cost: 2}, manual: {p: 0.6, cost: 1}}
   - {id: b, autonomous: {p: 0.3, cost: 1}, manual: {p: 0.8, cost: 3}}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - {id: S, next: [{to: A}]}
-    - id: A
-      subtask: a
-      next: [{to: B}, {to: G, when: {b: autonomous}}]
-      on_failure: {cost: 1.5, goto: S}
-    - {id: B, subtask: b, next: [{to: G}], on_failure: {manual: {cost: 1, goto: B}, autonomous: {goto: A}}}
-    - {id: G}
-)");
+)",
+                                     {{"a", "{cost: 1.5, goto: S}", ", {to: G, when: {b: autonomous}}"},
+                                      {"b", "{manual: {cost: 1, goto: B}, autonomous: {goto: A}}"}}));
   Evaluator evaluator(task);
   evaluator.evaluate(plan_of(task, {}));
   for (int s : {0, 1, 1, 0, 0, 1}) {

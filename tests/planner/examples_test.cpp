@@ -4,33 +4,20 @@
 
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include "planner/analysis.hpp"
 #include "planner/report.hpp"
 #include "planner/task_loader.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace vap::planner;
+using vap::planner::testing::read_file;
 
 namespace {
 
-std::vector<fs::path> example_files() {
-  std::vector<fs::path> files;
-  for (const auto& entry : fs::directory_iterator(VAP_TASKS_DIR)) {
-    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
-std::string read(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+std::vector<fs::path> example_files() { return vap::planner::testing::yaml_files(VAP_TASKS_DIR); }
 
 }  // namespace
 
@@ -64,7 +51,7 @@ TEST(Examples, EveryPlanOfEveryExampleIsFeasible) {
 
 TEST(Examples, HeaderSaysTheGraphIsAReconstruction) {
   for (const auto& file : example_files()) {
-    const std::string text = read(file);
+    const std::string text = read_file(file);
     EXPECT_NE(text.find("not in its text"), std::string::npos) << file;
     EXPECT_NE(text.find("TABLE"), std::string::npos) << file << " cites no thesis table";
   }
@@ -73,7 +60,7 @@ TEST(Examples, HeaderSaysTheGraphIsAReconstruction) {
 // README shows `vap-plan FILE` output after a marker line
 // <!-- vap-plan-output: FILE --> in a ```text block; it must stay true.
 TEST(Examples, ReadmeExampleOutputIsCurrent) {
-  const std::string readme = read(fs::path(VAP_TASKS_DIR) / ".." / ".." / "README.md");
+  const std::string readme = read_file(fs::path(VAP_TASKS_DIR) / ".." / ".." / "README.md");
   const std::string marker = "<!-- vap-plan-output: ";
   const auto at = readme.find(marker);
   ASSERT_NE(at, std::string::npos) << "README has no vap-plan example";

@@ -3,24 +3,24 @@
 // `FILE:LINE:COL: error: ...` pointing at the right place, both by the
 // library and by the real vap-plan (exit code 2, the message on stderr).
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
-#include <iterator>
 #include <set>
 #include <string>
 #include <vector>
 
 #include "planner/task_loader.hpp"
 #include "run_process.hpp"
+#include "test_util.hpp"
 
 namespace vap::planner {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::run_process;
+using testing::error_prefix;
+using testing::run_vap_plan;
 
 const fs::path kBadDir = fs::path(VAP_TEST_DATA_DIR) / "bad";
 
@@ -66,17 +66,13 @@ std::vector<std::string> corpus_files() {
   return names;
 }
 
-std::string location_prefix(const std::string& file, int line, int column) {
-  return file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": error: ";
-}
-
 // Checks a TaskError against where and what it must say.
 ::testing::AssertionResult rejected_as(const std::string& path, const Expectation& want) {
   try {
     load_task_file(path);
   } catch (const TaskError& e) {
     const std::string what = e.what();
-    const std::string prefix = location_prefix(path, want.line, want.column);
+    const std::string prefix = error_prefix(path, want.line, want.column);
     if (what.compare(0, prefix.size(), prefix) != 0) {
       return ::testing::AssertionFailure() << "message '" << what << "' does not start with '" << prefix << "'";
     }
@@ -94,14 +90,14 @@ std::string location_prefix(const std::string& file, int line, int column) {
 }
 
 ::testing::AssertionResult vap_plan_rejects(const std::string& path, const Expectation& want) {
-  const auto r = run_process(VAP_PLAN_EXE, {path});
+  const auto r = run_vap_plan({path});
   if (r.timed_out) return ::testing::AssertionFailure() << "vap-plan did not finish in time";
   if (r.exit_code != 2) {
     return ::testing::AssertionFailure() << "exit code " << r.exit_code << " (signal " << r.signal
                                          << "), stderr: " << r.err;
   }
   if (!r.out.empty()) return ::testing::AssertionFailure() << "unexpected stdout: " << r.out;
-  const std::string prefix = location_prefix(path, want.line, want.column);
+  const std::string prefix = error_prefix(path, want.line, want.column);
   if (r.err.compare(0, prefix.size(), prefix) != 0 || r.err.find(want.message) == std::string::npos) {
     return ::testing::AssertionFailure() << "stderr '" << r.err << "' is not '" << prefix << "..." << want.message
                                          << "...'";
@@ -171,44 +167,20 @@ TEST(MalformedCorpus, ExpectationLinesAreParsedStrictly) {
 }
 
 // Generated inputs: written into a fresh temporary directory per test.
-class GeneratedInput : public ::testing::Test {
+class GeneratedInput : public testing::TempDirTest {
  protected:
-  void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "vap-malformed-XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
-  std::string write(const std::string& name, const std::string& bytes) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream out(path, std::ios::binary);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    EXPECT_TRUE(out.good());
-    return path;
-  }
+  GeneratedInput() : TempDirTest("vap-malformed") {}
   void expect_rejected(const std::string& name, const std::string& bytes, const Expectation& want) {
     const std::string path = write(name, bytes);
     EXPECT_TRUE(rejected_as(path, want)) << name;
     EXPECT_TRUE(vap_plan_rejects(path, want)) << name;
   }
-  fs::path dir_;
 };
 
-const std::string kValidTask =
-    "format: vap-task/1\n"
-    "subtasks:\n"
-    "  - id: a\n"
-    "    manual: {p: 0.5, cost: 1}\n"
-    "graph:\n"
-    "  start: S\n"
-    "  goal: G\n"
-    "  nodes:\n"
-    "    - {id: S, next: [{to: n}]}\n"
-    "    - {id: n, subtask: a, next: [{to: G}]}\n"
-    "    - {id: G}\n";
+const std::string kValidTask = testing::task_yaml("  - id: a\n    manual: {p: 0.5, cost: 1}\n",
+                                                  "    - {id: S, next: [{to: n}]}\n"
+                                                  "    - {id: n, subtask: a, next: [{to: G}]}\n"
+                                                  "    - {id: G}\n");
 
 TEST_F(GeneratedInput, EmptyFile) { expect_rejected("empty.yaml", "", {1, 1, "the file is empty"}); }
 
@@ -335,7 +307,7 @@ TEST_F(GeneratedInput, FileOfExactlyTheLimitLoads) {
   text.resize(kMaxTaskFileBytes, 'x');
   const std::string path = write("limit.yaml", text);
   EXPECT_EQ(load_task_file(path).nodes.size(), 3u);
-  const auto r = run_process(VAP_PLAN_EXE, {path, "--json"});
+  const auto r = run_vap_plan({path, "--json"});
   EXPECT_EQ(r.exit_code, 0) << r.err;
 }
 
@@ -347,7 +319,7 @@ TEST_F(GeneratedInput, MissingFile) {
 
 TEST_F(GeneratedInput, DirectoryInsteadOfAFile) {
   const std::string path = dir_.string();
-  const auto r = run_process(VAP_PLAN_EXE, {path});
+  const auto r = run_vap_plan({path});
   EXPECT_EQ(r.exit_code, 2) << r.err;
   EXPECT_EQ(r.err.rfind(path + ":1:1: error: ", 0), 0u) << r.err;
   EXPECT_THROW(load_task_file(path), TaskError);

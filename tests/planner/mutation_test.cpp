@@ -1,6 +1,6 @@
 // Seeded, deterministic mutation test of the loader: valid task texts (the
-// bundled examples, with and without their comments, and a few written here)
-// mutated by byte flips, deletions, YAML metacharacters, line duplication
+// bundled examples, with and without their comments, data/good and one written
+// here) mutated by byte flips, deletions, YAML metacharacters, line duplication
 // and swaps, number replacement, id renames and truncation. Each mutant must
 // either load (and then analyse to costs >= 0 or +inf, never NaN) or be
 // rejected by a TaskError pointing inside the file; anything else fails.
@@ -9,14 +9,12 @@
 #include <algorithm>
 #include <cctype>
 #include <cstdint>
-#include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
 #include "planner/task_loader.hpp"
 #include "task_invariants.hpp"
+#include "test_util.hpp"
 
 namespace vap::planner {
 namespace {
@@ -41,61 +39,9 @@ struct Rng {
   }
 };
 
-const char* const kValidTexts[] = {
-    // Every feature of planner.md §1 in block style.
-    R"(format: vap-task/1
-name: mutation-seed
-cost_unit: s
-subtasks:
-  - id: select
-    name: Object selection
-    autonomous: {p: 0.7, cost: 5.4}
-    manual: {p: 0.6, cost: 3.2}
-  - id: xy
-    autonomous: {p: 0.9, cost: 2}
-    manual: {p: 0.5, cost: 1.5}
-  - id: grasp
-    manual: {p: 0.8, cost: 5.2}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - id: S
-      next: [{to: n_select}, {to: n_xy, when: {xy: manual}}]
-    - id: n_select
-      subtask: select
-      next:
-        - {to: n_xy}
-        - edges: [{to: n_a, share: 0.6}, {to: n_b, share: 0.4}]
-          when: {xy: manual}
-          on_failure: {cost: 4}
-        - {to: n_a, p: 0.25, when: {select: autonomous}, on_failure: {cost: 1, goto: n_a}}
-      on_failure: {cost: 10, goto: S}
-    - id: n_xy
-      subtask: xy
-      next:
-        - edges:
-            - {to: n_grasp, p: {autonomous: 0.5, manual: 0.25}}
-            - {to: n_fix, p: {autonomous: 0.25, manual: 0.5}}
-      on_failure:
-        autonomous: {cost: 8, goto: S}
-        manual: {cost: 2, goto: n_select}
-    - id: n_a
-      next: [{to: n_grasp}]
-    - id: n_b
-      next: [{edges: [{to: n_grasp}, {to: n_fix}]}]
-    - id: n_fix
-      subtask: grasp
-      next: [{to: G}]
-      on_failure: {goto: n_select}
-    - id: n_grasp
-      subtask: grasp
-      next: [{to: G}]
-      on_failure: {manual: {cost: 0.5, goto: n_grasp}}
-    - id: G
-)",
-    // Flow style, anchors and aliases.
-    R"(format: vap-task/1
+// Flow style, anchors and aliases: a seed besides data/good/every-feature.yaml
+// (every feature of planner.md §1 in block style) and the bundled examples.
+const char* const kFlowStyle = R"(format: vap-task/1
 subtasks: [{id: a, autonomous: {p: 0.9, cost: 1}, manual: {p: 0.8, cost: 2}},
            {id: b, autonomous: {p: 0.3, cost: 1}, manual: {p: 0.95, cost: 4}},
            {id: c, autonomous: {p: 1, cost: 0}}]
@@ -105,8 +51,7 @@ graph: {start: S, goal: G, nodes: [
   {id: nb, subtask: b, next: [{to: nc}], on_failure: *reset},
   {id: nc, subtask: c, next: [{to: G}], on_failure: {cost: 1, goto: nc}},
   {id: G}]}
-)",
-};
+)";
 
 std::string strip_comment_lines(const std::string& text) {
   std::string out;
@@ -123,15 +68,9 @@ std::string strip_comment_lines(const std::string& text) {
 }
 
 std::vector<std::string> seeds() {
-  std::vector<std::string> out(std::begin(kValidTexts), std::end(kValidTexts));
-  std::vector<std::filesystem::path> files;
-  for (const auto& entry : std::filesystem::directory_iterator(VAP_TASKS_DIR)) {
-    if (entry.path().extension() == ".yaml") files.push_back(entry.path());
-  }
-  std::sort(files.begin(), files.end());
-  for (const auto& path : files) {
-    std::ifstream in(path, std::ios::binary);
-    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<std::string> out = {testing::every_feature_task(), kFlowStyle};
+  for (const auto& path : testing::yaml_files(VAP_TASKS_DIR)) {
+    const std::string text = testing::read_file(path);
     out.push_back(text);
     out.push_back(strip_comment_lines(text));
   }
@@ -323,8 +262,7 @@ TEST(Mutation, MutantsLoadOrFailWithALocation) {
       }
     } catch (const TaskError& e) {
       ++rejected;
-      const std::string prefix = "mutant.yaml:" + std::to_string(e.location().line) + ":" +
-                                 std::to_string(e.location().column) + ": error: ";
+      const std::string prefix = testing::error_prefix("mutant.yaml", e.location().line, e.location().column);
       if (!location_inside(text, e.location()) || std::string(e.what()).rfind(prefix, 0) != 0 || e.message().empty()) {
         ++failures;
         ADD_FAILURE() << "mutant " << i << ": error outside the file or badly formed: " << e.what()

@@ -109,4 +109,9 @@ inline ProcessResult run_process(const std::string& program, const std::vector<s
   return result;
 }
 
+#ifdef VAP_PLAN_EXE
+// Runs the vap-plan built with the tests.
+inline ProcessResult run_vap_plan(const std::vector<std::string>& args) { return run_process(VAP_PLAN_EXE, args); }
+#endif
+
 }  // namespace vap::planner::testing

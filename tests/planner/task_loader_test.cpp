@@ -5,6 +5,7 @@
 #include <string>
 
 #include "planner/task_loader.hpp"
+#include "test_util.hpp"
 
 namespace vap::planner {
 namespace {
@@ -31,7 +32,7 @@ Task parse(const std::string& text) { return parse_task(text, "t.yaml"); }
   try {
     parse(text);
   } catch (const TaskError& e) {
-    const std::string prefix = "t.yaml:" + std::to_string(line) + ":" + std::to_string(column) + ": error: ";
+    const std::string prefix = testing::error_prefix("t.yaml", line, column);
     const std::string what = e.what();
     if (what.rfind(prefix, 0) != 0 || what.find(message) == std::string::npos) {
       return ::testing::AssertionFailure() << "got '" << what << "', want '" << prefix << "..." << message << "...'";
@@ -41,60 +42,8 @@ Task parse(const std::string& text) { return parse_task(text, "t.yaml"); }
   return ::testing::AssertionFailure() << "accepted";
 }
 
-// Every key of §1 once.
-const std::string kFull = R"(format: vap-task/1
-name: Full example
-cost_unit: min
-subtasks:
-  - id: select
-    name: Object selection
-    behavior: object_selection
-    autonomous: {p: 0.7, cost: 5.4}
-    manual: {p: 0.6, cost: 3.2}
-  - id: xy
-    autonomous: {p: 0.9, cost: 2}
-    manual: {p: 0.5, cost: 1.5}
-  - id: grasp
-    manual: {p: 0.8, cost: 5.2}
-graph:
-  start: S
-  goal: G
-  nodes:
-    - id: S
-      next: [{to: n_select}]
-    - id: n_select
-      subtask: select
-      next:
-        - {to: n_xy}
-        - edges: [{to: n_a, share: 0.6}, {to: n_b, share: 0.4}]
-          when: {xy: manual}
-          on_failure: {cost: 4}
-        - edges: [{to: n_a}, {to: n_b}, {to: n_xy}]
-        - {to: n_a, p: 0.25, when: {select: autonomous, xy: manual}, on_failure: {cost: 1, goto: n_a}}
-      on_failure: {cost: 10, goto: S}
-    - id: n_xy
-      subtask: xy
-      next:
-        - edges:
-            - {to: n_grasp, p: {autonomous: 0.5, manual: 0.25}}
-            - {to: n_fix, p: {autonomous: 0.25, manual: 0.5}}
-      on_failure:
-        autonomous: {cost: 8, goto: S}
-        manual: {cost: 2}
-    - id: n_a
-      next: [{to: n_grasp}]
-    - id: n_b
-      next: [{to: n_grasp}]
-    - id: n_fix
-      subtask: grasp
-      next: [{to: G}]
-      on_failure: {goto: n_select}
-    - id: n_grasp
-      subtask: grasp
-      next: [{to: G}]
-      on_failure: {manual: {cost: 0.5, goto: n_grasp}}
-    - id: G
-)";
+// Every key of §1 once (data/good/every-feature.yaml).
+const std::string kFull = testing::every_feature_task();
 
 enum NodeIndex { kS, kSelect, kXy, kA, kB, kFix, kGrasp, kG };
 
@@ -283,18 +232,14 @@ graph:
   EXPECT_EQ(t.nodes[1].groups[0].edges[1].p[M], 0.5);
 }
 
-const std::string kHead = R"(format: vap-task/1
-subtasks:
-  - id: a
+// Up to "  nodes:", for the tests to give the nodes.
+const std::string kHead = testing::task_yaml(R"(  - id: a
     autonomous: {p: 0.9, cost: 1}
     manual: {p: 0.8, cost: 2}
   - id: b
     manual: {p: 0.5, cost: 1}
-graph:
-  start: S
-  goal: G
-  nodes:
-)";
+)",
+                                             "");
 
 TEST(TaskLoader, SharesOutsideTheTolerance) {
   EXPECT_TRUE(rejected_at_marker(kHead + R"(    - id: S

@@ -2,14 +2,12 @@
 // JSON schema (checked with a strict JSON parser written here) and the text
 // table. Costs are checked against values worked out by hand for a small task.
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <set>
@@ -20,13 +18,13 @@
 #include "planner/analysis.hpp"
 #include "planner/task_loader.hpp"
 #include "run_process.hpp"
+#include "test_util.hpp"
 
 namespace vap::planner {
 namespace {
 
 namespace fs = std::filesystem;
 using testing::ProcessResult;
-using testing::run_process;
 
 // ---- A strict JSON parser (RFC 8259): no trailing commas, no NaN, no
 // leading zeros, no duplicate keys, valid escapes and UTF-8, nothing after
@@ -274,25 +272,15 @@ graph:
 constexpr double kAAutonomous = 3.35 / 0.9;
 constexpr double kAllManual = 2.5;
 
-class VapPlan : public ::testing::Test {
+class VapPlan : public testing::TempDirTest {
  protected:
+  VapPlan() : TempDirTest("vap-cli") {}
   void SetUp() override {
-    std::string pattern = (fs::temp_directory_path() / "vap-cli-XXXXXX").string();
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
+    ASSERT_NO_FATAL_FAILURE(TempDirTest::SetUp());
     task_ = write("task.yaml", kTask);
   }
-  void TearDown() override {
-    std::error_code ignored;
-    fs::remove_all(dir_, ignored);
-  }
-  std::string write(const std::string& name, const std::string& text) {
-    const std::string path = (dir_ / name).string();
-    std::ofstream(path) << text;
-    return path;
-  }
   static ProcessResult run(const std::vector<std::string>& args) {
-    ProcessResult r = run_process(VAP_PLAN_EXE, args);
+    ProcessResult r = testing::run_vap_plan(args);
     EXPECT_FALSE(r.timed_out);
     return r;
   }
@@ -316,7 +304,6 @@ class VapPlan : public ::testing::Test {
       return Json{};
     }
   }
-  fs::path dir_;
   std::string task_;
 };
 
@@ -414,9 +401,8 @@ TEST_F(VapPlan, JsonHasExactlyTheSchemaKeys) {
 }
 
 TEST_F(VapPlan, JsonMatchesTheLibraryOnTheBundledExamples) {
-  for (const auto& entry : fs::directory_iterator(VAP_TASKS_DIR)) {
-    if (entry.path().extension() != ".yaml") continue;
-    const std::string path = entry.path().string();
+  for (const fs::path& file : testing::yaml_files(VAP_TASKS_DIR)) {
+    const std::string path = file.string();
     const Json j = run_json({path, "--json"});
     const Task task = load_task_file(path);
     const Analysis a = analyze(task, AnalysisOptions{});
