@@ -21,6 +21,8 @@ constexpr double kImprovement = 1e-12;
 // Components at most this large are solved with a dense LU.
 constexpr int kDenseLimit = 48;
 
+Mode other(Mode mode) { return mode == Mode::Autonomous ? Mode::Manual : Mode::Autonomous; }
+
 }  // namespace
 
 // Linear-algebra buffers of solve_loop, reused across solves.
@@ -531,7 +533,7 @@ double Evaluator::propagate(int subtask, bool keep) {
   if (subtask < 0 || subtask >= static_cast<int>(switchable_.size()) || !switchable_[subtask]) {
     throw std::invalid_argument("only a switchable subtask can change mode");
   }
-  plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+  plan_[subtask] = other(plan_[subtask]);
   logging_ = !keep;
   std::size_t lowest = dirty_.size();
   for (int n : subtask_nodes_[subtask]) {
@@ -563,7 +565,7 @@ double Evaluator::propagate(int subtask, bool keep) {
     }
     undo_.clear();
     logging_ = false;
-    plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+    plan_[subtask] = other(plan_[subtask]);
   }
   return result;
 }
@@ -628,7 +630,7 @@ double Evaluator::flip_lower_bound(int subtask) {
   const double now = value_[start_];
   if (has_loops_ || !(now < kInfeasible)) return -kInfeasible;
   if (!bounds_ready_) prepare_bounds();
-  plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+  plan_[subtask] = other(plan_[subtask]);
   double fall = 0.0;
   for (int n : subtask_nodes_[subtask]) {
     if (reach_bound_[n] == 0.0) continue;
@@ -640,7 +642,7 @@ double Evaluator::flip_lower_bound(int subtask) {
     }
     if (best < value_[n]) fall += std::min(1.0, reach_bound_[n]) * (value_[n] - best);
   }
-  plan_[subtask] = plan_[subtask] == Mode::Autonomous ? Mode::Manual : Mode::Autonomous;
+  plan_[subtask] = other(plan_[subtask]);
   return std::isfinite(fall) ? now - fall : -kInfeasible;
 }
 
