@@ -21,6 +21,7 @@ add_library(vap::warnings ALIAS vap_warnings)
 target_compile_options(vap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion)
 
 add_subdirectory(planner)
+add_subdirectory(vision)
 add_subdirectory(app)
 
 if(VAP_BUILD_TESTS)

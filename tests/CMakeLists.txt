@@ -1,3 +1,4 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 add_subdirectory(planner)
+add_subdirectory(vision)

@@ -1,0 +1,7 @@
+add_executable(vision_tests
+  depth_test.cpp
+  grasp_test.cpp
+  tabletop_renderer_test.cpp
+)
+target_link_libraries(vision_tests PRIVATE vap::vision GTest::gtest_main vap::warnings)
+gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60)

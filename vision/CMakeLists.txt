@@ -1,0 +1,11 @@
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+
+add_library(vap_vision STATIC
+  src/depth.cpp
+  src/grasp.cpp
+  src/tabletop_renderer.cpp
+)
+add_library(vap::vision ALIAS vap_vision)
+target_include_directories(vap_vision PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
+target_include_directories(vap_vision SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(vap_vision PUBLIC ${OpenCV_LIBS} PRIVATE vap::warnings)

@@ -1,0 +1,95 @@
+// Depth processing of thesis §4.1.1 and §4.1.3: conversion to metres with
+// holes, depth segmentation (alg. 4.5), the distance to the imaging plane from
+// the depth histogram, and the HUD distances (centre, left, right).
+//
+// Input depth: CV_16UC1 in millimetres or CV_32FC1 in metres. A pixel is a
+// hole, never a value, when it is 0, NaN, +-inf, negative, or outside
+// [min_range_m, max_range_m] (after conversion to metres).
+//
+// Errors: every function taking a depth Mat throws std::invalid_argument when
+// the Mat is empty or its type is neither CV_16UC1 nor CV_32FC1 (the message
+// names the type, e.g. "depth: unsupported type CV_8UC3"), and when the config
+// fails validate() (the message names the key). Inputs with no valid pixel
+// (all holes, 1x1 hole) are not errors: they give empty results (nullopt, no
+// regions).
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+
+namespace vap::vision {
+
+struct DepthConfig {
+  // Valid range in metres, inclusive; anything outside is a hole.
+  double min_range_m = 0.1;
+  double max_range_m = 10.0;
+
+  // --- Plane distance (§4.1.1) ---
+  double plane_bin_m = 0.005;  // histogram bin width (thesis: 0.5 cm)
+  // A histogram peak counts only if the pixels within +-plane_peak_window_bins
+  // of it hold at least this fraction of the valid pixels (rejects noise
+  // pixels, flying pixels and the tops of small objects).
+  double plane_min_peak_fraction = 0.1;
+  int plane_peak_window_bins = 2;
+  int plane_stride = 2;  // sample every n-th pixel in x and y
+
+  // --- HUD distances ---
+  // Centre: a centred window of this fraction of the frame width and height.
+  double hud_center_fraction = 0.2;
+  // Left / right: the leftmost / rightmost fraction of the width, full height.
+  double hud_side_fraction = 1.0 / 3.0;
+  int hud_stride = 4;  // sample every n-th pixel in x and y
+  // At most about this many samples per region: on large frames the stride
+  // grows so the cost stays bounded whatever the resolution.
+  int hud_max_samples = 4096;
+  // A region gets a value only if at least this fraction of its sampled
+  // pixels (and at least one) is valid.
+  double hud_min_valid_fraction = 0.1;
+
+  // --- Depth segmentation (alg. 4.5) ---
+  int segmentation_blur_ksize = 5;  // box blur aperture of the unsharp mask, odd >= 3
+
+  // Throws std::invalid_argument naming the offending key.
+  void validate() const;
+};
+
+// Human-readable OpenCV type name, e.g. "CV_16UC1".
+std::string mat_type_name(int type);
+
+// Depth in metres as CV_32FC1, holes as NaN.
+cv::Mat depth_to_meters(const cv::Mat& depth, const DepthConfig& config = {});
+
+// Valid-pixel mask, CV_8UC1 (255 valid, 0 hole).
+cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config = {});
+
+// Distance from the camera to the imaging plane (the table / bin floor the
+// objects rest on): histogram of valid depths with plane_bin_m bins; of the
+// peaks holding at least plane_min_peak_fraction of the valid pixels, the one
+// nearest the camera (smallest depth). The value is the mean depth of the
+// pixels within the peak window. nullopt when no peak qualifies.
+std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& config = {});
+
+struct HudDistances {
+  // Median of the valid depths, metres (§4.1.1 says "average"; the median is
+  // robust to flying pixels at object edges).
+  std::optional<double> center_m;
+  std::optional<double> left_m;
+  std::optional<double> right_m;
+};
+HudDistances hud_distances(const cv::Mat& depth, const DepthConfig& config = {});
+
+struct DepthSegmentation {
+  cv::Mat labels;  // CV_32SC1, 0 = boundary or hole, 1..region_count
+  int region_count = 0;
+  cv::Mat edges;               // CV_8UC1, 255 on the Canny boundaries
+  double low_threshold = 0.0;  // Canny thresholds used, in units of D_unsharp (m^2)
+  double high_threshold = 0.0;
+};
+// Thesis alg. 4.5: unsharp mask of the depth, Canny with thresholds at the
+// quarter points of the unsharp range, regions = 4-connected non-boundary
+// valid pixels. Reuses per-thread scratch buffers (thread-safe; the returned
+// Mats are fresh).
+DepthSegmentation segment_depth(const cv::Mat& depth, const DepthConfig& config = {});
+
+}  // namespace vap::vision

@@ -1,0 +1,250 @@
+#include "vision/grasp.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+#include "vision/depth.hpp"  // mat_type_name
+
+namespace vap::vision {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / kPi;
+
+// [0, 180)
+double mod180(double deg) {
+  double a = std::fmod(deg, 180.0);
+  if (a < 0.0) a += 180.0;
+  if (a >= 180.0) a -= 180.0;
+  return a;
+}
+
+// Screen angle (counter-clockwise from +x, y up on screen) of an image vector.
+double screen_angle_deg(double dx, double dy_image) { return std::atan2(-dy_image, dx) * kRadToDeg; }
+
+double angle_diff180(double a, double b) {
+  const double d = mod180(a - b);
+  return std::min(d, 180.0 - d);
+}
+
+bool finite(const cv::Point2f& p) { return std::isfinite(p.x) && std::isfinite(p.y); }
+
+// Long-axis angle of a cv::RotatedRect from its corners, screen convention.
+double rotated_rect_long_axis_deg(const cv::RotatedRect& r) {
+  cv::Point2f p[4];
+  r.points(p);
+  const cv::Point2f e0 = p[1] - p[0];
+  const cv::Point2f e1 = p[2] - p[1];
+  const cv::Point2f e = (e0.dot(e0) >= e1.dot(e1)) ? e0 : e1;
+  return mod180(screen_angle_deg(e.x, e.y));
+}
+
+GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspConfig& config) {
+  config.validate();
+  if (points.empty()) return GraspPose{};
+  for (const auto& p : points) {
+    if (!finite(p)) throw std::invalid_argument("grasp: contour has a non-finite point");
+  }
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(points, hull);
+  GraspPose pose = grasp_from_box(minimal_area_box(hull), config);
+  if (pose.valid && !pose.ambiguous) {
+    const double long_axis = mod180(pose.angle_deg + 90.0);
+    pose.min_area_rect_disagreement_deg = angle_diff180(long_axis, rotated_rect_long_axis_deg(cv::minAreaRect(hull)));
+  }
+  return pose;
+}
+
+}  // namespace
+
+void GraspConfig::validate() const {
+  if (!(std::isfinite(square_tolerance) && square_tolerance >= 0.0 && square_tolerance < 1.0)) {
+    throw std::invalid_argument("GraspConfig.square_tolerance: must be in [0, 1)");
+  }
+}
+
+std::array<cv::Point2f, 4> minimal_area_box(const std::vector<cv::Point2f>& points) {
+  std::array<cv::Point2f, 4> box{};
+  if (points.empty()) return box;
+  std::vector<cv::Point2f> hull;
+  cv::convexHull(points, hull);
+  if (hull.size() == 1) {
+    box.fill(hull[0]);
+    return box;
+  }
+  // Rotating calipers: the minimal box has a side collinear with a hull edge.
+  double best_area = -1.0;
+  const std::size_t n = hull.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const cv::Point2d a = hull[i];
+    const cv::Point2d b = hull[(i + 1) % n];
+    const cv::Point2d e = b - a;
+    const double len = std::hypot(e.x, e.y);
+    if (len <= 0.0) continue;
+    const cv::Point2d u = e / len;
+    const cv::Point2d v(-u.y, u.x);
+    double umin = 1e300;
+    double umax = -1e300;
+    double vmin = 1e300;
+    double vmax = -1e300;
+    for (const auto& pf : hull) {
+      const cv::Point2d p = pf;
+      const double pu = p.dot(u);
+      const double pv = p.dot(v);
+      umin = std::min(umin, pu);
+      umax = std::max(umax, pu);
+      vmin = std::min(vmin, pv);
+      vmax = std::max(vmax, pv);
+    }
+    const double area = (umax - umin) * (vmax - vmin);
+    if (best_area < 0.0 || area < best_area * (1.0 - 1e-12)) {
+      best_area = area;
+      box[0] = cv::Point2f(u * umin + v * vmin);
+      box[1] = cv::Point2f(u * umax + v * vmin);
+      box[2] = cv::Point2f(u * umax + v * vmax);
+      box[3] = cv::Point2f(u * umin + v * vmax);
+    }
+  }
+  return box;
+}
+
+// Eq. 4.3-4.9. Notation of fig. 4.7: the axis-aligned box spans x in
+// [P1, P3], y in [q1, q4] (image y down). The minimal box touches it at four
+// vertices: the top one (x1, q1), the right one (P3, y2), the bottom one
+// (x3, q4) and the left one (P1, y4).
+//   w = sqrt((x1-P1)^2 + (q4-y2)^2)      (4.3)  edge left -> top vertex
+//   h = sqrt((x3-P1)^2 + (q4-y4)^2)      (4.4)  edge left -> bottom vertex
+//   A_bb = (P3-P1)(q4-q1), A_ob = w h    (4.5, 4.6)
+//   A_bb - A_ob = (h^2 + w^2) sin(2 theta) / 2                (4.7, 4.8)
+//   theta = 1/2 asin(2 (A_bb - A_ob) / (h^2 + w^2))            (4.9)
+// Notes on the equations:
+// - (4.3) uses (q4 - y2) where the edge's own vertical leg is (y4 - q1); the
+//   two are equal for a rectangle (central symmetry), so it is correct as
+//   printed, not a misprint.
+// - (4.9) gives theta only in [0, 45] deg: asin folds theta and 90 - theta
+//   together, and the area difference cannot tell the rotation sense. It is
+//   also ill-conditioned near 45 deg. So the angle used here is the same
+//   rotation taken from the same contact terms with atan2:
+//   theta_w = atan2(q4 - y2, x1 - P1) in [0, 90), the screen angle of the w
+//   edge (it rises to the right on screen). fold(theta_w) = eq. 4.9's theta,
+//   which is kept in thesis_theta_deg. The long axis is the w edge if w >= h,
+//   else the h edge (theta_w - 90); the fingers close perpendicular to it,
+//   along the short edge, per the contract in grasp.hpp.
+GraspPose grasp_from_box(const std::array<cv::Point2f, 4>& corners, const GraspConfig& config) {
+  config.validate();
+  GraspPose pose;
+  for (const auto& c : corners) {
+    if (!finite(c)) return pose;
+  }
+  pose.valid = true;
+  pose.corners = corners;
+  cv::Point2d center(0.0, 0.0);
+  for (const auto& c : corners) center += cv::Point2d(c) * 0.25;
+  pose.center = cv::Point2f(center);
+
+  // Left contact vertex: least x, ties least y (so the w edge is in [0, 90)).
+  int l = 0;
+  for (int i = 1; i < 4; ++i) {
+    const auto& c = corners[static_cast<std::size_t>(i)];
+    const auto& b = corners[static_cast<std::size_t>(l)];
+    if (c.x < b.x || (c.x == b.x && c.y < b.y)) l = i;
+  }
+  const cv::Point2d L = corners[static_cast<std::size_t>(l)];
+  const cv::Point2d na = corners[static_cast<std::size_t>((l + 1) % 4)];
+  const cv::Point2d nb = corners[static_cast<std::size_t>((l + 3) % 4)];
+  const cv::Point2d R = corners[static_cast<std::size_t>((l + 2) % 4)];
+  // Of the two neighbours of L, the top contact is the one at the larger
+  // screen angle, the other the bottom contact.
+  const bool a_is_top = screen_angle_deg(na.x - L.x, na.y - L.y) >= screen_angle_deg(nb.x - L.x, nb.y - L.y);
+  const cv::Point2d T = a_is_top ? na : nb;
+  const cv::Point2d B = a_is_top ? nb : na;
+
+  double P1 = L.x;
+  double P3 = L.x;
+  double q1 = L.y;
+  double q4 = L.y;
+  for (const auto& c : corners) {
+    P1 = std::min(P1, static_cast<double>(c.x));
+    P3 = std::max(P3, static_cast<double>(c.x));
+    q1 = std::min(q1, static_cast<double>(c.y));
+    q4 = std::max(q4, static_cast<double>(c.y));
+  }
+  const double x1 = T.x;
+  const double y2 = R.y;
+  const double x3 = B.x;
+  const double y4 = L.y;
+  const double w = std::hypot(x1 - P1, q4 - y2);  // (4.3)
+  const double h = std::hypot(x3 - P1, q4 - y4);  // (4.4)
+  const double a_bb = (P3 - P1) * (q4 - q1);      // (4.5)
+  const double a_ob = w * h;                      // (4.6)
+  const double ww_hh = w * w + h * h;
+  if (ww_hh > 0.0) {
+    const double s = std::clamp(2.0 * (a_bb - a_ob) / ww_hh, 0.0, 1.0);
+    pose.thesis_theta_deg = 0.5 * std::asin(s) * kRadToDeg;  // (4.9)
+  }
+  pose.long_side_px = std::max(w, h);
+  pose.short_side_px = std::min(w, h);
+
+  if (pose.long_side_px <= 0.0) {  // a single point: no orientation
+    pose.ambiguous = true;
+    return pose;
+  }
+  double long_axis = 0.0;
+  if (pose.short_side_px <= 1e-9 * pose.long_side_px) {
+    // Degenerate box (a segment): one of L's edges has zero length and no
+    // direction; the long axis is the other one.
+    const cv::Point2d e = (w >= h) ? (T - L) : (B - L);
+    long_axis = mod180(screen_angle_deg(e.x, e.y));
+  } else {
+    const double theta_w = std::atan2(q4 - y2, x1 - P1) * kRadToDeg;  // [0, 90]
+    long_axis = mod180(w >= h ? theta_w : theta_w - 90.0);
+  }
+  if (pose.long_side_px - pose.short_side_px <= config.square_tolerance * pose.long_side_px) {
+    pose.ambiguous = true;
+    pose.angle_deg = std::fmod(long_axis, 90.0);  // the box edge in [0, 90)
+    if (pose.angle_deg < 0.0) pose.angle_deg += 90.0;
+    return pose;
+  }
+  pose.angle_deg = mod180(long_axis + 90.0);
+  return pose;
+}
+
+GraspPose grasp_from_contour(const std::vector<cv::Point2f>& contour, const GraspConfig& config) {
+  return grasp_from_points(contour, config);
+}
+
+GraspPose grasp_from_contour(const std::vector<cv::Point>& contour, const GraspConfig& config) {
+  std::vector<cv::Point2f> pts(contour.begin(), contour.end());
+  return grasp_from_points(pts, config);
+}
+
+GraspPose grasp_from_mask(const cv::Mat& mask, const GraspConfig& config) {
+  config.validate();
+  if (mask.empty()) throw std::invalid_argument("grasp: empty mask");
+  if (mask.type() != CV_8UC1) {
+    throw std::invalid_argument("grasp: unsupported mask type " + mat_type_name(mask.type()) + " (expected CV_8UC1)");
+  }
+  // The hull of the region is the hull of each row's extreme pixels.
+  std::vector<cv::Point2f> pts;
+  for (int y = 0; y < mask.rows; ++y) {
+    const uchar* row = mask.ptr<uchar>(y);
+    int first = -1;
+    int last = -1;
+    for (int x = 0; x < mask.cols; ++x) {
+      if (row[x] != 0) {
+        if (first < 0) first = x;
+        last = x;
+      }
+    }
+    if (first < 0) continue;
+    pts.emplace_back(static_cast<float>(first), static_cast<float>(y));
+    if (last != first) pts.emplace_back(static_cast<float>(last), static_cast<float>(y));
+  }
+  return grasp_from_points(pts, config);
+}
+
+}  // namespace vap::vision
