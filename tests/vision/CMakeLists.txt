@@ -5,3 +5,6 @@ add_executable(vision_tests
 )
 target_link_libraries(vision_tests PRIVATE vap::vision GTest::gtest_main vap::warnings)
 gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(vision_bench vision_bench.cpp)
+target_link_libraries(vision_bench PRIVATE vap::vision vap::warnings)

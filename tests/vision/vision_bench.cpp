@@ -1,0 +1,84 @@
+// Vision benchmarks (issue 3, "Performance"). Prints numbers; asserts none.
+//
+//   build/tests/vision/vision_bench [--quick]
+//
+// Each stage at 640x480 and 1280x720 on rendered tabletop frames (default
+// noise), with one OpenCV thread and with OpenCV's default thread count.
+#include <opencv2/core.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "vision/depth.hpp"
+#include "vision/grasp.hpp"
+#include "vision/tabletop_renderer.hpp"
+
+using namespace vap::vision;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// Milliseconds per call of `op`, repeated for at least `min_seconds`.
+double ms_per_call(const std::function<void()>& op, double min_seconds) {
+  op();  // warm up (allocations, caches)
+  long calls = 0;
+  const auto t0 = Clock::now();
+  double elapsed = 0.0;
+  do {
+    op();
+    ++calls;
+    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
+  } while (elapsed < min_seconds);
+  return elapsed * 1e3 / static_cast<double>(calls);
+}
+
+CameraIntrinsics intrinsics_for(int width, int height) {
+  CameraIntrinsics k;
+  k.width = width;
+  k.height = height;
+  k.fx = k.fy = 615.0 * width / 640.0;  // same field of view at every size
+  k.cx = width / 2.0;
+  k.cy = height / 2.0;
+  return k;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const bool quick = argc > 1 && std::strcmp(argv[1], "--quick") == 0;
+  const double min_seconds = quick ? 0.05 : 0.5;
+  const int default_threads = cv::getNumThreads();
+
+  std::printf("Vision benchmark (ms per call)%s\n", quick ? " (quick)" : "");
+  for (const auto& size : std::vector<std::pair<int, int>>{{640, 480}, {1280, 720}}) {
+    RenderOptions render_options;
+    render_options.intrinsics = intrinsics_for(size.first, size.second);
+    SceneOptions scene_options;
+    scene_options.intrinsics = render_options.intrinsics;
+    const TabletopRenderer renderer(render_options);
+    const TabletopScene scene = make_uncluttered_scene(1, scene_options);
+    const TabletopFrame frame = renderer.render(scene, 1);
+    cv::Mat object_mask = frame.labels == 1;
+
+    for (const int threads : {1, default_threads}) {
+      cv::setNumThreads(threads);
+      std::printf("\n%dx%d, %d OpenCV thread%s\n", size.first, size.second, threads, threads == 1 ? "" : "s");
+      auto row = [&](const char* what, double ms, const char* budget) {
+        std::printf("  %-44s %9.3f   %s\n", what, ms, budget);
+      };
+      row("render a tabletop frame (default noise)", ms_per_call([&] { renderer.render(scene, 2); }, min_seconds),
+          "");
+      row("HUD distances", ms_per_call([&] { hud_distances(frame.depth); }, min_seconds),
+          size.first == 640 ? "budget 0.5" : "");
+      row("plane distance", ms_per_call([&] { plane_distance_m(frame.depth); }, min_seconds), "");
+      row("depth segmentation (alg. 4.5)", ms_per_call([&] { segment_depth(frame.depth); }, min_seconds), "");
+      row("grasp angle of one object mask", ms_per_call([&] { grasp_from_mask(object_mask); }, min_seconds), "");
+    }
+  }
+  std::printf("\nNot yet measured: colour segmentation, fusion, tracking, the whole pipeline (issue 3 in progress).\n");
+  return 0;
+}
