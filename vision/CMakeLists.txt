@@ -1,8 +1,11 @@
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
 
 add_library(vap_vision STATIC
+  src/background_difference.cpp
+  src/color_segmentation.cpp
   src/depth.cpp
   src/grasp.cpp
+  src/identification.cpp
   src/tabletop_renderer.cpp
 )
 add_library(vap::vision ALIAS vap_vision)

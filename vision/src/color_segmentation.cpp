@@ -1,0 +1,469 @@
+// Colour segmentation, thesis §4.1.2. Readings of the thesis text:
+//
+// Alg. 4.1 / eq. 4.2 (localized gamma transform)
+//  * Eq. 4.2 writes the exponent as (1/n) K_n(V_in), alg. 4.1 as
+//    [1 - C_blur]. The two disagree (no "1 -" in the equation; a 1/n factor
+//    not in the algorithm). With the equation's exponent a dark neighbourhood
+//    would give exponent ~0 and turn black pixels white, and with the 1/n the
+//    exponent would never exceed 1/n, washing out the whole image, against
+//    "without washing out others". We follow the algorithm: exponent =
+//    1 - K_n, and read the 1/n of eq. 4.2 as a misprint.
+//  * "for i from 0 to n" runs n + 1 times, but K_n is "n steps of blurring":
+//    we blur exactly n times (gamma_blur_steps).
+//  * "blur" and its aperture are not given; the text says "multiple blur
+//    filters of varying aperture size". We use box blurs (cv::blur, OpenCV's
+//    "blur") with aperture gamma_blur_ksize * i (made odd) at step i.
+//  * The blur runs on "a black and white copy" (grey), but C_gamma feeds the
+//    per-colour Canny of alg. 4.3-4.4, so the exponent (one per pixel, from
+//    the grey copy) is applied to each of B, G, R.
+//  * Values are normalised to [0, 1] (a power law on 0..255 with exponents
+//    below 1 is not a gamma transform); A = 1, then scaled back to 0..255.
+//    0^e is 0 (and 1 for e = 0, like pow). K_n is quantised to 256 levels and
+//    the power law tabulated (an exponent error below 1/510).
+//
+// Alg. 4.2 (histogram thresholds)
+//  * The text says "integral average over the two partitions" but the
+//    algorithm takes half the count of each partition, i.e. its median, and
+//    the following text says this "approximates the locations of the
+//    quartiles": we take medians.
+//  * Both sums include the bin avg_x; we put bin floor(mean) in the lower
+//    part only (otherwise it is counted twice).
+//  * U_thresh is written as argsum over the cumulative sum from 0, which would
+//    land in the lower part (upper_sum is at most half the pixels). We
+//    accumulate from the start of the upper part, as the lower threshold does
+//    from 0 (the median of the upper part).
+//  * argsum_s sum_0^x is read as the least x whose cumulative count reaches s.
+//
+// Alg. 4.3 (local complexity)
+//  * C_comp = convolve(C_contours) is single-channel, yet Canny is run on
+//    "C_comp^color" for red, green and blue, and the text calls it "a
+//    complexity scaling metric by which edges are selected". We read C_comp
+//    as a per-pixel scale D applied to each colour channel of C_gamma: D is
+//    the edge density (fraction of edge pixels in a uniform complexity_ksize
+//    window) times the window side, capped at 1 (one curve crossing the
+//    window gives D = 1). Smooth areas get D = 0 and no edges, as the text
+//    says this stage "performs poorly on highly smooth low-frequency areas".
+//  * Scaling the raw channel (C_gamma^c * D) was tried first: the step of D
+//    at the window border became a false outline on both sides of every
+//    edge. We scale the local contrast instead,
+//    C_comp^c = mean^c + D * (C_gamma^c - mean^c), mean = box blur of the same
+//    window: where D = 1 the channel is unchanged, where D = 0 only its smooth
+//    local mean remains, whose gradients stay below the thresholds.
+//
+// Thresholds (alg. 4.2-4.4): the histogram thresholds are grey levels used as
+// limits on the Sobel gradient magnitude (4x a grey-level step for aperture
+// 3). On the rendered tabletop the gamma image is bright (thresholds ~180-200)
+// and the thesis values miss most outlines, so both Canny stages use them
+// times canny_threshold_scale (default 0.4, chosen on 100 seeded scenes; 1 =
+// the thesis). The thresholds stay tied to the image histogram.
+//
+// Alg. 4.4 (pseudo-unsharp mask)
+//  * C_filter * C_gamma is read as the per-pixel product, with values in
+//    [0, 1]; negative C_filter (a dark pixel beside a bright one) is clipped
+//    to 0 so the result is an 8-bit image for Canny. For U_thresh = 0 (a black
+//    image) the scale L/U is taken as 0.
+//  * The product is not renormalised by 1 / (1 - L/U): with L/U ~ 0.9 that
+//    gain amplified the table texture and sensor noise into edges everywhere.
+//
+// Joining: §4.1.1 says "logical NOR of the two tracks' output", §4.1.2 and
+// issue 3 say OR; NOR of two edge maps would mark the non-edge pixels, which
+// is the same partition read the other way round. We OR the edge maps. The
+// regions are "defined by the segment boundaries": fill_regions fills every
+// closed outline (the table, reachable from the frame border, stays out, and
+// open texture or shadow fragments are opened away), then split_regions cuts
+// the filled areas along the edges inside them, so touching objects come out
+// as separate patches (§4.1.1: "different objects are segmented out, at the
+// expense of segmenting portions of the same item"). The marching-squares
+// labelling of the thesis is cv::connectedComponentsWithStats plus
+// cv::findContours.
+#include "vision/color_segmentation.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <opencv2/core/check.hpp>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+#include <string>
+
+namespace vap::vision {
+namespace {
+
+void require(bool ok, const std::string& key, const std::string& what) {
+  if (!ok) throw std::invalid_argument("color segmentation config: " + key + " " + what);
+}
+
+bool odd_at_least_3(int k) { return k >= 3 && k % 2 == 1; }
+
+int make_odd(int k) { return k % 2 == 0 ? k + 1 : k; }
+
+// Checks an input image: empty, dimensions, size and type.
+void check_image(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  if (image.empty()) throw std::invalid_argument("color segmentation: empty image");
+  if (image.dims != 2) {
+    throw std::invalid_argument("color segmentation: image has " + std::to_string(image.dims) +
+                                " dimensions (expected 2)");
+  }
+  const int type = image.type();
+  if (type != CV_8UC3 && type != CV_8UC1 && type != CV_8UC4) {
+    throw std::invalid_argument("color segmentation: unsupported type " + cv::typeToString(type) +
+                                " (expected CV_8UC3, CV_8UC1 or CV_8UC4)");
+  }
+  const long long pixels = static_cast<long long>(image.rows) * image.cols;
+  if (pixels > config.max_image_pixels) {
+    throw std::invalid_argument("color segmentation: image of " + std::to_string(image.cols) + "x" +
+                                std::to_string(image.rows) + " exceeds max_image_pixels (" +
+                                std::to_string(config.max_image_pixels) + ")");
+  }
+}
+
+cv::Mat to_gray(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  check_image(image, config);
+  if (image.type() == CV_8UC1) return image;
+  cv::Mat gray;
+  cv::cvtColor(image, gray, image.type() == CV_8UC4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray;
+}
+
+// Canny on each channel of an 8-bit 3-channel image, OR-ed.
+cv::Mat canny_per_channel(const cv::Mat& image8u3, const CannyThresholds& t, const ColorSegmentationConfig& config) {
+  std::array<cv::Mat, 3> channels;
+  cv::split(image8u3, channels.data());
+  cv::Mat out = cv::Mat::zeros(image8u3.size(), CV_8UC1);
+  cv::Mat edges;
+  for (const cv::Mat& channel : channels) {
+    cv::Canny(channel, edges, t.lower, t.upper, config.canny_aperture, config.canny_l2_gradient);
+    out |= edges;
+  }
+  return out;
+}
+
+void check_thresholds(const CannyThresholds& t) {
+  if (!std::isfinite(t.lower) || !std::isfinite(t.upper) || t.lower < 0.0 || t.upper < t.lower) {
+    throw std::invalid_argument("color segmentation: thresholds must be finite with 0 <= lower <= upper");
+  }
+}
+
+CannyThresholds scaled(const CannyThresholds& t, const ColorSegmentationConfig& config) {
+  return {t.lower * config.canny_threshold_scale, t.upper * config.canny_threshold_scale};
+}
+
+cv::Mat ellipse_kernel(int radius) {
+  return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
+}
+
+}  // namespace
+
+void ColorSegmentationConfig::validate() const {
+  require(gamma_blur_steps >= 1, "gamma_blur_steps", "must be >= 1");
+  require(odd_at_least_3(gamma_blur_ksize), "gamma_blur_ksize", "must be odd and >= 3");
+  require(canny_aperture == 3 || canny_aperture == 5 || canny_aperture == 7, "canny_aperture", "must be 3, 5 or 7");
+  require(std::isfinite(canny_threshold_scale) && canny_threshold_scale > 0.0, "canny_threshold_scale",
+          "must be finite and > 0");
+  require(odd_at_least_3(complexity_ksize), "complexity_ksize", "must be odd and >= 3");
+  require(odd_at_least_3(unsharp_blur_ksize), "unsharp_blur_ksize", "must be odd and >= 3");
+  require(close_radius_px >= 0 && close_radius_px <= 50, "close_radius_px", "must be in [0, 50]");
+  require(open_radius_px >= 1 && open_radius_px <= 50, "open_radius_px", "must be in [1, 50]");
+  require(min_region_area_px >= 1, "min_region_area_px", "must be >= 1");
+  require(max_region_area_fraction > 0.0 && max_region_area_fraction <= 1.0, "max_region_area_fraction",
+          "must be in (0, 1]");
+  require(split_grow_px >= 0 && split_grow_px <= 50, "split_grow_px", "must be in [0, 50]");
+  require(max_image_pixels >= 1, "max_image_pixels", "must be >= 1");
+}
+
+cv::Mat to_bgr(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  config.validate();
+  check_image(image, config);
+  if (image.type() == CV_8UC3) return image;
+  cv::Mat bgr;
+  cv::cvtColor(image, bgr, image.type() == CV_8UC1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+  return bgr;
+}
+
+cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  const cv::Mat bgr = to_bgr(image, config);
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+
+  // K_n: n recursive box blurs of the grey copy, in [0, 1].
+  cv::Mat blurred;
+  gray.convertTo(blurred, CV_32F, 1.0 / 255.0);
+  for (int i = 1; i <= config.gamma_blur_steps; ++i) {
+    const int k = make_odd(config.gamma_blur_ksize * i);
+    cv::blur(blurred, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+  }
+  cv::Mat neighbourhood;  // K_n quantised to 0..255
+  blurred.convertTo(neighbourhood, CV_8U, 255.0);
+
+  // V_out = 255 * (V_in / 255) ^ (1 - K_n / 255), tabulated over (K_n, V_in).
+  static const std::vector<std::uint8_t> table = [] {
+    std::vector<std::uint8_t> t(256 * 256);
+    for (int k = 0; k < 256; ++k) {
+      for (int v = 0; v < 256; ++v) {
+        t[static_cast<std::size_t>(k * 256 + v)] =
+            cv::saturate_cast<std::uint8_t>(255.0 * std::pow(v / 255.0, 1.0 - k / 255.0));
+      }
+    }
+    return t;
+  }();
+  cv::Mat out(bgr.size(), CV_8UC3);
+  for (int r = 0; r < bgr.rows; ++r) {
+    const std::uint8_t* in = bgr.ptr<std::uint8_t>(r);
+    const std::uint8_t* k = neighbourhood.ptr<std::uint8_t>(r);
+    std::uint8_t* o = out.ptr<std::uint8_t>(r);
+    for (int c = 0; c < bgr.cols; ++c) {
+      const std::uint8_t* row = table.data() + static_cast<std::size_t>(k[c]) * 256;
+      o[3 * c] = row[in[3 * c]];
+      o[3 * c + 1] = row[in[3 * c + 1]];
+      o[3 * c + 2] = row[in[3 * c + 2]];
+    }
+  }
+  return out;
+}
+
+CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  config.validate();
+  const cv::Mat gray = to_gray(image, config);
+  std::array<long long, 256> hist{};
+  for (int r = 0; r < gray.rows; ++r) {
+    const std::uint8_t* row = gray.ptr<std::uint8_t>(r);
+    for (int c = 0; c < gray.cols; ++c) ++hist[row[c]];
+  }
+  long long total = 0;
+  double weighted = 0.0;
+  for (int v = 0; v < 256; ++v) {
+    total += hist[v];
+    weighted += static_cast<double>(v) * static_cast<double>(hist[v]);
+  }
+  const int split = std::clamp(static_cast<int>(std::floor(weighted / static_cast<double>(total))), 0, 255);
+
+  // Least x in [first, last] whose count from first reaches half the part.
+  const auto part_median = [&hist](int first, int last) {
+    long long part = 0;
+    for (int v = first; v <= last; ++v) part += hist[v];
+    long long cumulative = 0;
+    for (int v = first; v <= last; ++v) {
+      cumulative += hist[v];
+      if (2 * cumulative >= part && cumulative > 0) return v;
+    }
+    return -1;  // empty part
+  };
+  CannyThresholds t;
+  const int lower = part_median(0, split);  // never empty: it holds the minimum
+  const int upper = split < 255 ? part_median(split + 1, 255) : -1;
+  t.lower = static_cast<double>(std::max(lower, 0));
+  t.upper = upper < 0 ? t.lower : static_cast<double>(upper);
+  return t;
+}
+
+cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
+                                      const ColorSegmentationConfig& config) {
+  const cv::Mat bgr = to_bgr(gamma, config);
+  check_thresholds(thresholds);
+  cv::Mat gray;
+  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  cv::Mat contours;
+  cv::Canny(gray, contours, thresholds.lower, thresholds.upper, config.canny_aperture, config.canny_l2_gradient);
+
+  // Edge density from a uniform kernel: fraction of edge pixels (contours are
+  // 0/255) in the window times the window side, capped at 1.
+  const int k = config.complexity_ksize;
+  cv::Mat density;
+  cv::boxFilter(contours, density, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  density.convertTo(density, CV_32F, static_cast<double>(k) / 255.0);
+  cv::min(density, 1.0, density);
+
+  // C_comp^c = mean^c + D * (C^c - mean^c): the local contrast of each colour
+  // channel scaled by the complexity (see the top of the file).
+  cv::Mat mean;
+  cv::blur(bgr, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+  cv::Mat rest;
+  cv::subtract(cv::Scalar::all(1.0), density, rest);
+  cv::Mat comp;
+  cv::blendLinear(bgr, mean, density, rest, comp);  // D * C + (1 - D) * mean
+  const CannyThresholds t = scaled(thresholds, config);
+  return canny_per_channel(comp, t, config);
+}
+
+cv::Mat unsharp_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
+                             const ColorSegmentationConfig& config) {
+  const cv::Mat bgr = to_bgr(gamma, config);
+  check_thresholds(thresholds);
+  const double scale = thresholds.upper > 0.0 ? thresholds.lower / thresholds.upper : 0.0;
+  cv::Mat blurred;  // 8-bit box blur (rounding: +-0.5 grey level)
+  const int k = config.unsharp_blur_ksize;
+  cv::blur(bgr, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+  // C_unsharp = max(C - scale * blur(C), 0) * C, values in [0, 1], back to 0..255.
+  cv::Mat unsharp(bgr.size(), CV_8UC3);
+  const float s = static_cast<float>(scale);
+  const int width = bgr.cols * 3;
+  for (int r = 0; r < bgr.rows; ++r) {
+    const std::uint8_t* in = bgr.ptr<std::uint8_t>(r);
+    const std::uint8_t* b = blurred.ptr<std::uint8_t>(r);
+    std::uint8_t* o = unsharp.ptr<std::uint8_t>(r);
+    for (int c = 0; c < width; ++c) {
+      const float v = static_cast<float>(in[c]);
+      const float filter = std::max(v - s * static_cast<float>(b[c]), 0.0f);
+      o[c] = cv::saturate_cast<std::uint8_t>(filter * v / 255.0f);
+    }
+  }
+  return canny_per_channel(unsharp, scaled(thresholds, config), config);
+}
+
+cv::Mat fill_regions(const cv::Mat& edges, const ColorSegmentationConfig& config) {
+  config.validate();
+  if (edges.empty() || edges.dims != 2 || edges.type() != CV_8UC1) {
+    throw std::invalid_argument("color segmentation: edge mask must be a non-empty CV_8UC1, got " +
+                                (edges.empty() ? std::string("empty") : cv::typeToString(edges.type())));
+  }
+  cv::Mat closed = edges != 0;
+  const cv::Mat close_kernel = ellipse_kernel(config.close_radius_px);
+  if (config.close_radius_px > 0) cv::dilate(closed, closed, close_kernel);
+
+  // Everything the frame border reaches without crossing an edge is outside.
+  cv::Mat padded;
+  cv::copyMakeBorder(closed, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(128), nullptr, cv::Scalar(0), cv::Scalar(0), 4);
+  cv::Mat filled = padded(cv::Rect(1, 1, edges.cols, edges.rows)) != 128;
+
+  if (config.close_radius_px > 0) cv::erode(filled, filled, close_kernel);
+  cv::morphologyEx(filled, filled, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
+  return filled;
+}
+
+namespace {
+
+void check_mask(const cv::Mat& mask, const char* what) {
+  if (mask.empty() || mask.dims != 2 || mask.type() != CV_8UC1) {
+    throw std::invalid_argument(std::string("color segmentation: ") + what + " must be a non-empty CV_8UC1, got " +
+                                (mask.empty() ? std::string("empty") : cv::typeToString(mask.type())));
+  }
+}
+
+// Connected components of mask with an area in [min_region_area_px,
+// max_region_area_fraction * frame], renumbered 1..N in scan order (CV_32SC1).
+cv::Mat kept_components(const cv::Mat& mask, const ColorSegmentationConfig& config, int& kept) {
+  cv::Mat raw, stats, centroids;
+  const int count = cv::connectedComponentsWithStats(mask != 0, raw, stats, centroids, 8, CV_32S);
+  const double max_area = config.max_region_area_fraction * static_cast<double>(mask.total());
+  std::vector<int> remap(static_cast<std::size_t>(count), 0);
+  kept = 0;
+  for (int label = 1; label < count; ++label) {
+    const int area = stats.at<int>(label, cv::CC_STAT_AREA);
+    if (area >= config.min_region_area_px && static_cast<double>(area) <= max_area) {
+      remap[static_cast<std::size_t>(label)] = ++kept;
+    }
+  }
+  for (int r = 0; r < raw.rows; ++r) {
+    int* row = raw.ptr<int>(r);
+    for (int c = 0; c < raw.cols; ++c) row[c] = remap[static_cast<std::size_t>(row[c])];
+  }
+  return raw;
+}
+
+// Properties of labels 1..count of a CV_32SC1 label image, in one pass.
+std::vector<ColorRegion> describe(const cv::Mat& labels, int count) {
+  struct Sums {
+    long long area = 0;
+    double sx = 0.0, sy = 0.0;
+    int x0 = 0, y0 = 0, x1 = -1, y1 = -1;
+  };
+  std::vector<Sums> sums(static_cast<std::size_t>(count) + 1);
+  for (int r = 0; r < labels.rows; ++r) {
+    const int* row = labels.ptr<int>(r);
+    for (int c = 0; c < labels.cols; ++c) {
+      if (row[c] == 0) continue;
+      Sums& s = sums[static_cast<std::size_t>(row[c])];
+      if (s.area == 0) {
+        s.x0 = s.x1 = c;
+        s.y0 = s.y1 = r;
+      }
+      ++s.area;
+      s.sx += c;
+      s.sy += r;
+      s.x0 = std::min(s.x0, c);
+      s.x1 = std::max(s.x1, c);
+      s.y1 = r;
+    }
+  }
+  std::vector<ColorRegion> regions;
+  for (int id = 1; id <= count; ++id) {
+    const Sums& s = sums[static_cast<std::size_t>(id)];
+    if (s.area == 0) continue;
+    ColorRegion region;
+    region.id = id;
+    region.area_px = static_cast<int>(s.area);
+    region.centroid_px = {s.sx / static_cast<double>(s.area), s.sy / static_cast<double>(s.area)};
+    region.bbox = {s.x0, s.y0, s.x1 - s.x0 + 1, s.y1 - s.y0 + 1};
+    const cv::Mat own = labels(region.bbox) == id;
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(own, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, region.bbox.tl());
+    if (!contours.empty()) {
+      const auto largest = std::max_element(contours.begin(), contours.end(), [](const auto& a, const auto& b) {
+        return cv::contourArea(a) < cv::contourArea(b);
+      });
+      region.contour = std::move(*largest);
+      region.min_area_rect = cv::minAreaRect(region.contour);
+    }
+    regions.push_back(std::move(region));
+  }
+  return regions;
+}
+
+}  // namespace
+
+std::vector<ColorRegion> extract_regions(const cv::Mat& mask, const ColorSegmentationConfig& config, cv::Mat* labels) {
+  config.validate();
+  check_mask(mask, "region mask");
+  int count = 0;
+  cv::Mat kept = kept_components(mask, config, count);
+  std::vector<ColorRegion> regions = describe(kept, count);
+  if (labels != nullptr) *labels = kept;
+  return regions;
+}
+
+std::vector<ColorRegion> split_regions(const cv::Mat& mask, const cv::Mat& edges, const ColorSegmentationConfig& config,
+                                       cv::Mat* labels) {
+  config.validate();
+  check_mask(mask, "region mask");
+  check_mask(edges, "edge mask");
+  if (edges.size() != mask.size())
+    throw std::invalid_argument("color segmentation: edge and region masks differ in size");
+  // Cores: the foreground minus the (thickened) edges, opened to cut thin bridges.
+  cv::Mat thick_edges;
+  cv::dilate(edges != 0, thick_edges, ellipse_kernel(1));
+  cv::Mat cores = (mask != 0) & ~thick_edges;
+  cv::morphologyEx(cores, cores, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
+  int count = 0;
+  cv::Mat kept = kept_components(cores, config, count);
+  // Grow the cores back over the removed edge pixels, inside the foreground.
+  if (config.split_grow_px > 0 && count > 0 && count <= 65535) {
+    cv::Mat small;
+    kept.convertTo(small, CV_16U);
+    cv::Mat grown;
+    cv::dilate(small, grown, ellipse_kernel(config.split_grow_px));
+    grown.setTo(cv::Scalar(0), mask == 0);
+    small.copyTo(grown, small != 0);
+    grown.convertTo(kept, CV_32S);
+  }
+  std::vector<ColorRegion> regions = describe(kept, count);
+  if (labels != nullptr) *labels = kept;
+  return regions;
+}
+
+ColorSegmentation segment_color(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  ColorSegmentation result;
+  const cv::Mat bgr = to_bgr(image, config);
+  result.gamma = localized_gamma(bgr, config);
+  result.thresholds = histogram_thresholds(result.gamma, config);
+  result.complexity_edges = local_complexity_segmentation(result.gamma, result.thresholds, config);
+  result.unsharp_edges = unsharp_segmentation(result.gamma, result.thresholds, config);
+  result.edges = result.complexity_edges | result.unsharp_edges;
+  result.mask = fill_regions(result.edges, config);
+  result.regions = config.split_at_edges ? split_regions(result.mask, result.edges, config, &result.labels)
+                                         : extract_regions(result.mask, config, &result.labels);
+  return result;
+}
+
+}  // namespace vap::vision
