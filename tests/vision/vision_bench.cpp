@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "vision/color_segmentation.hpp"
 #include "vision/depth.hpp"
 #include "vision/grasp.hpp"
 #include "vision/tabletop_renderer.hpp"
@@ -72,6 +73,8 @@ int main(int argc, char** argv) {
       };
       row("render a tabletop frame (default noise)", ms_per_call([&] { renderer.render(scene, 2); }, min_seconds),
           "");
+      row("colour segmentation (alg. 4.1-4.4, regions)",
+          ms_per_call([&] { segment_color(frame.color); }, min_seconds), "");
       row("HUD distances", ms_per_call([&] { hud_distances(frame.depth); }, min_seconds),
           size.first == 640 ? "budget 0.5" : "");
       row("plane distance", ms_per_call([&] { plane_distance_m(frame.depth); }, min_seconds), "");
@@ -79,6 +82,6 @@ int main(int argc, char** argv) {
       row("grasp angle of one object mask", ms_per_call([&] { grasp_from_mask(object_mask); }, min_seconds), "");
     }
   }
-  std::printf("\nNot yet measured: colour segmentation, fusion, tracking, the whole pipeline (issue 3 in progress).\n");
+  std::printf("\nNot yet measured: fusion, tracking, the whole pipeline (issue 3 in progress).\n");
   return 0;
 }
