@@ -1,4 +1,4 @@
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs objdetect video)
 
 add_library(vap_vision STATIC
   src/background_difference.cpp
@@ -7,6 +7,7 @@ add_library(vap_vision STATIC
   src/grasp.cpp
   src/identification.cpp
   src/tabletop_renderer.cpp
+  src/tracking.cpp
 )
 add_library(vap::vision ALIAS vap_vision)
 target_include_directories(vap_vision PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)
