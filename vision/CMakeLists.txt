@@ -1,10 +1,13 @@
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs objdetect video)
 
 add_library(vap_vision STATIC
+  src/background_difference.cpp
   src/color_segmentation.cpp
   src/depth.cpp
   src/grasp.cpp
+  src/identification.cpp
   src/tabletop_renderer.cpp
+  src/tracking.cpp
 )
 add_library(vap::vision ALIAS vap_vision)
 target_include_directories(vap_vision PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

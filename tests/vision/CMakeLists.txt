@@ -1,8 +1,11 @@
 add_executable(vision_tests
+  background_difference_test.cpp
   color_segmentation_test.cpp
   depth_test.cpp
   grasp_test.cpp
+  identification_test.cpp
   tabletop_renderer_test.cpp
+  tracking_test.cpp
 )
 target_link_libraries(vision_tests PRIVATE vap::vision GTest::gtest_main vap::warnings)
 gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60)
