@@ -50,4 +50,5 @@ endif()
 
 add_executable(planner_bench planner_bench.cpp)
 target_link_libraries(planner_bench PRIVATE vap_planner_test_support vap::warnings)
+target_include_directories(planner_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)
 target_compile_definitions(planner_bench PRIVATE VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks")

@@ -15,28 +15,14 @@
 #include "planner/analysis.hpp"
 #include "planner/evaluator.hpp"
 #include "planner/task_loader.hpp"
+#include "bench_timer.hpp"
 #include "random_task.hpp"
 
 using namespace vap::planner;
-using Clock = std::chrono::steady_clock;
+using vap::bench::Clock;
+using vap::bench::seconds_since;
 
 namespace {
-
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
-
-// Runs `op` until `min_seconds` have passed; returns seconds per call.
-double time_per_call(const std::function<void()>& op, double min_seconds) {
-  op();  // warm up
-  long calls = 0;
-  const auto t0 = Clock::now();
-  double elapsed = 0.0;
-  do {
-    op();
-    ++calls;
-    elapsed = seconds_since(t0);
-  } while (elapsed < min_seconds);
-  return elapsed / static_cast<double>(calls);
-}
 
 std::string human(double seconds) {
   char buffer[64];
@@ -126,9 +112,9 @@ int main(int argc, char** argv) {
     const Plan plan = all_manual_plan(task);
     char line[160];
     std::snprintf(line, sizeof line, "evaluate one plan: %s (%zu nodes)", name.c_str(), task.nodes.size());
-    report(line, time_per_call([&] { evaluator.evaluate(plan); }, min_seconds), "2 us");
+    report(line, vap::bench::seconds_per_call([&] { evaluator.evaluate(plan); }, min_seconds), "2 us");
     std::snprintf(line, sizeof line, "whole analysis (VAP, VAP+, exact): %s", name.c_str());
-    report(line, time_per_call([&] { analyze(task, {}); }, min_seconds), "1 ms");
+    report(line, vap::bench::seconds_per_call([&] { analyze(task, {}); }, min_seconds), "1 ms");
   }
 
   {

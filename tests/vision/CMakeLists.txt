@@ -12,3 +12,4 @@ gtest_discover_tests(vision_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(vision_bench vision_bench.cpp)
 target_link_libraries(vision_bench PRIVATE vap::vision vap::warnings)
+target_include_directories(vision_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/common)

@@ -13,28 +13,18 @@
 #include <string>
 #include <vector>
 
+#include "bench_timer.hpp"
 #include "vision/color_segmentation.hpp"
 #include "vision/depth.hpp"
 #include "vision/grasp.hpp"
 #include "vision/tabletop_renderer.hpp"
 
 using namespace vap::vision;
-using Clock = std::chrono::steady_clock;
 
 namespace {
 
-// Milliseconds per call of `op`, repeated for at least `min_seconds`.
 double ms_per_call(const std::function<void()>& op, double min_seconds) {
-  op();  // warm up (allocations, caches)
-  long calls = 0;
-  const auto t0 = Clock::now();
-  double elapsed = 0.0;
-  do {
-    op();
-    ++calls;
-    elapsed = std::chrono::duration<double>(Clock::now() - t0).count();
-  } while (elapsed < min_seconds);
-  return elapsed * 1e3 / static_cast<double>(calls);
+  return 1e3 * vap::bench::seconds_per_call(op, min_seconds);
 }
 
 CameraIntrinsics intrinsics_for(int width, int height) {
