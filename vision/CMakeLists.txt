@@ -4,8 +4,10 @@ add_library(vap_vision STATIC
   src/background_difference.cpp
   src/color_segmentation.cpp
   src/depth.cpp
+  src/fusion.cpp
   src/grasp.cpp
   src/identification.cpp
+  src/pipeline.cpp
   src/tabletop_renderer.cpp
   src/tracking.cpp
 )

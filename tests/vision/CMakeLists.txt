@@ -2,8 +2,10 @@ add_executable(vision_tests
   background_difference_test.cpp
   color_segmentation_test.cpp
   depth_test.cpp
+  fusion_test.cpp
   grasp_test.cpp
   identification_test.cpp
+  pipeline_test.cpp
   tabletop_renderer_test.cpp
   tracking_test.cpp
 )

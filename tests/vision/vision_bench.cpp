@@ -4,19 +4,20 @@
 //
 // Each stage at 640x480 and 1280x720 on rendered tabletop frames (default
 // noise), with one OpenCV thread and with OpenCV's default thread count.
-#include <opencv2/core.hpp>
-
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
 #include "bench_timer.hpp"
 #include "vision/color_segmentation.hpp"
 #include "vision/depth.hpp"
+#include "vision/fusion.hpp"
 #include "vision/grasp.hpp"
+#include "vision/pipeline.hpp"
 #include "vision/tabletop_renderer.hpp"
 
 using namespace vap::vision;
@@ -54,6 +55,8 @@ int main(int argc, char** argv) {
     const TabletopScene scene = make_uncluttered_scene(1, scene_options);
     const TabletopFrame frame = renderer.render(scene, 1);
     cv::Mat object_mask = frame.labels == 1;
+    const ColorSegmentation color = segment_color(frame.color);
+    const cv::Mat depth_labels = segment_depth(frame.depth).labels;
 
     for (const int threads : {1, default_threads}) {
       cv::setNumThreads(threads);
@@ -61,17 +64,26 @@ int main(int argc, char** argv) {
       auto row = [&](const char* what, double ms, const char* budget) {
         std::printf("  %-44s %9.3f   %s\n", what, ms, budget);
       };
-      row("render a tabletop frame (default noise)", ms_per_call([&] { renderer.render(scene, 2); }, min_seconds),
+      row("render a tabletop frame (default noise)", ms_per_call([&] { renderer.render(scene, 2); }, min_seconds), "");
+      row("colour segmentation (alg. 4.1-4.4, regions)", ms_per_call([&] { segment_color(frame.color); }, min_seconds),
           "");
-      row("colour segmentation (alg. 4.1-4.4, regions)",
-          ms_per_call([&] { segment_color(frame.color); }, min_seconds), "");
       row("HUD distances", ms_per_call([&] { hud_distances(frame.depth); }, min_seconds),
           size.first == 640 ? "budget 0.5" : "");
       row("plane distance", ms_per_call([&] { plane_distance_m(frame.depth); }, min_seconds), "");
       row("depth segmentation (alg. 4.5)", ms_per_call([&] { segment_depth(frame.depth); }, min_seconds), "");
       row("grasp angle of one object mask", ms_per_call([&] { grasp_from_mask(object_mask); }, min_seconds), "");
+      row("fusion (alg. of 4.1.4, grasp poses)", ms_per_call([&] { fuse(color, depth_labels); }, min_seconds), "");
+      VisionPipeline pipeline;
+      row("whole pipeline, colour + depth",
+          ms_per_call([&] { pipeline.process(frame.color, frame.depth); }, min_seconds),
+          size.first == 640 ? "budget 15" : "budget 35");
+      VisionPipeline tracking_pipeline;
+      tracking_pipeline.process(frame.color, frame.depth);
+      tracking_pipeline.select_target(
+          cv::Point(cvRound(frame.objects[0].centroid_px.x), cvRound(frame.objects[0].centroid_px.y)));
+      row("whole pipeline, colour + depth + tracking",
+          ms_per_call([&] { tracking_pipeline.process(frame.color, frame.depth); }, min_seconds), "");
     }
   }
-  std::printf("\nNot yet measured: fusion, tracking, the whole pipeline (issue 3 in progress).\n");
   return 0;
 }

@@ -1,0 +1,227 @@
+#include "vision/pipeline.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+#include "detection_eval.hpp"
+#include "vision/tabletop_renderer.hpp"
+
+using namespace vap::vision;
+
+namespace {
+
+test::DetectionEval evaluate(const VisionResult& result, const TabletopFrame& frame, test::DetectionEval& eval) {
+  std::vector<test::Detection> found;
+  for (const DetectedObject& o : result.objects) found.push_back({o.id, o.centroid_px, o.grasp_angle_deg});
+  eval.add(result.labels, found, frame);
+  return eval;
+}
+
+void print(const char* name, const test::DetectionEval& e) {
+  std::printf(
+      "%s: recall %.3f precision %.3f (%d/%d objects, %d/%d detections) median centroid %.2f px, angle %.2f deg\n",
+      name, e.recall(), e.precision(), e.found_objects, e.objects, e.true_positives, e.detections,
+      e.median_centroid_error(), e.median_angle_error());
+}
+
+}  // namespace
+
+TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
+  const TabletopRenderer renderer;  // default noise on
+  VisionPipeline pipeline;
+  VisionPipelineConfig colour_only_config;
+  colour_only_config.use_depth = false;
+  VisionPipeline colour_only(colour_only_config);
+  test::DetectionEval fused, colour;
+  double worst_plane_error = 0.0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const TabletopFrame frame = renderer.render(make_uncluttered_scene(seed), seed);
+    const VisionResult result = pipeline.process(frame.color, frame.depth);
+    EXPECT_TRUE(result.used_depth);
+    evaluate(result, frame, fused);
+    evaluate(colour_only.process(frame.color, frame.depth), frame, colour);
+    ASSERT_TRUE(result.distances.plane_m.has_value()) << "seed " << seed;
+    worst_plane_error = std::max(worst_plane_error, std::abs(*result.distances.plane_m - frame.table_distance_m));
+    EXPECT_TRUE(result.distances.center_m && result.distances.left_m && result.distances.right_m);
+    EXPECT_GT(result.timings.color_ms, 0.0);
+    EXPECT_GT(result.timings.depth_ms, 0.0);
+    EXPECT_GE(result.timings.total_ms, result.timings.color_ms + result.timings.depth_ms);
+  }
+  print("uncluttered fused      ", fused);
+  print("uncluttered colour-only", colour);
+  std::printf("uncluttered worst plane error %.4f m\n", worst_plane_error);
+  ASSERT_GT(fused.objects, 0);
+  EXPECT_GE(fused.recall(), 0.95);
+  EXPECT_GE(fused.precision(), 0.9);
+  EXPECT_LE(fused.median_centroid_error(), 3.0);
+  EXPECT_LE(fused.median_angle_error(), 5.0);
+  EXPECT_LE(worst_plane_error, 0.02);
+}
+
+TEST(Pipeline, ClutteredFiguresAreMeasured) {
+  const TabletopRenderer renderer;
+  VisionPipeline pipeline;
+  VisionPipelineConfig colour_only_config;
+  colour_only_config.use_depth = false;
+  VisionPipeline colour_only(colour_only_config);
+  test::DetectionEval fused, colour;
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    const TabletopFrame frame = renderer.render(make_cluttered_scene(seed), seed);
+    evaluate(pipeline.process(frame.color, frame.depth), frame, fused);
+    evaluate(colour_only.process(frame.color), frame, colour);
+  }
+  print("cluttered fused      ", fused);
+  print("cluttered colour-only", colour);
+  EXPECT_GE(fused.precision(), colour.precision());  // measured, only "not lower" is asserted
+}
+
+TEST(Pipeline, WithoutDepthTheColourPatchesAreTheObjects) {
+  const TabletopRenderer renderer;
+  const TabletopFrame frame = renderer.render(make_uncluttered_scene(4), 4);
+  VisionPipeline pipeline;
+  const VisionResult result = pipeline.process(frame.color);
+  EXPECT_FALSE(result.used_depth);
+  EXPECT_FALSE(result.distances.plane_m.has_value());
+  EXPECT_FALSE(result.distances.center_m.has_value());
+  EXPECT_EQ(result.timings.depth_ms, 0.0);
+  EXPECT_EQ(result.objects.size(), segment_color(frame.color).regions.size());
+  for (const DetectedObject& o : result.objects) {
+    EXPECT_EQ(o.patch_ids.size(), 1u);
+    EXPECT_GE(o.grasp_angle_deg, 0.0);
+    EXPECT_LT(o.grasp_angle_deg, 180.0);
+    EXPECT_TRUE(o.bbox.contains(cv::Point(cvRound(o.centroid_px.x), cvRound(o.centroid_px.y))));
+  }
+}
+
+TEST(Pipeline, SelectTargetTracksTheClickedObjectThroughMotion) {
+  const TabletopRenderer renderer;
+  const TabletopScene scene = make_uncluttered_scene(6);
+  VisionPipeline pipeline;
+  EXPECT_FALSE(pipeline.select_target({10, 10}).has_value());  // nothing processed yet
+  TabletopFrame frame = renderer.render(scene, 1);
+  const VisionResult first = pipeline.process(frame.color, frame.depth);
+  EXPECT_FALSE(first.target.has_value());
+  const ObjectTruth& truth = frame.objects[0];
+  const std::optional<int> id =
+      pipeline.select_target(cv::Point(cvRound(truth.centroid_px.x) + 3, cvRound(truth.centroid_px.y) - 2));
+  ASSERT_TRUE(id.has_value());
+  const DetectedObject& chosen = first.objects[static_cast<std::size_t>(*id - 1)];
+  EXPECT_LT(cv::norm(chosen.centroid_px - truth.centroid_px), 3.0);
+  EXPECT_TRUE(pipeline.has_target());
+  CameraPose camera = scene.camera;
+  for (int k = 1; k <= 6; ++k) {
+    camera.x_m += 0.004;
+    camera.y_m -= 0.003;
+    frame = renderer.render(scene, camera, static_cast<std::uint64_t>(k + 1));
+    const VisionResult r = pipeline.process(frame.color, frame.depth);
+    ASSERT_TRUE(r.target.has_value());
+    EXPECT_FALSE(r.target->track.lost) << "frame " << k;
+    EXPECT_LT(cv::norm(r.target->track.center - frame.objects[0].centroid_px), 5.0) << "frame " << k;
+    EXPECT_GT(r.target->object_id, 0);
+    EXPECT_GE(r.timings.tracking_ms, 0.0);
+  }
+  pipeline.clear_target();
+  EXPECT_FALSE(pipeline.has_target());
+  EXPECT_FALSE(pipeline.process(frame.color, frame.depth).target.has_value());
+}
+
+TEST(Pipeline, MismatchedSizesNameBoth) {
+  VisionPipeline pipeline;
+  try {
+    pipeline.process(cv::Mat::zeros(480, 640, CV_8UC3), cv::Mat::zeros(240, 320, CV_16UC1));
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("640x480"), std::string::npos) << what;
+    EXPECT_NE(what.find("320x240"), std::string::npos) << what;
+  }
+}
+
+TEST(Pipeline, RobustnessGivesDocumentedErrorsOrEmptyResults) {
+  VisionPipeline pipeline;
+  EXPECT_THROW(pipeline.process(cv::Mat()), std::invalid_argument);
+  EXPECT_THROW(pipeline.process(cv::Mat::zeros(48, 64, CV_16UC1)), std::invalid_argument);
+  EXPECT_THROW(pipeline.process(cv::Mat::zeros(48, 64, CV_8UC3), cv::Mat::zeros(48, 64, CV_8UC3)),
+               std::invalid_argument);
+  const VisionResult tiny = pipeline.process(cv::Mat::zeros(1, 1, CV_8UC3), cv::Mat::zeros(1, 1, CV_16UC1));
+  EXPECT_TRUE(tiny.objects.empty());
+  EXPECT_FALSE(tiny.distances.plane_m.has_value());
+  const TabletopRenderer renderer;
+  const TabletopFrame frame = renderer.render(make_uncluttered_scene(2), 2);
+  const VisionResult holes = pipeline.process(frame.color, cv::Mat::zeros(frame.color.size(), CV_16UC1));
+  EXPECT_FALSE(holes.distances.plane_m.has_value());
+  EXPECT_FALSE(holes.distances.center_m.has_value());
+  EXPECT_FALSE(holes.objects.empty());  // colour patches pass through unjoined
+  for (const DetectedObject& o : holes.objects) EXPECT_EQ(o.patch_ids.size(), 1u);
+  VisionPipelineConfig bad;
+  bad.fusion.margin_px = -1.0;
+  EXPECT_THROW(VisionPipeline{bad}, std::invalid_argument);
+}
+
+TEST(PipelineRobustness, RandomMatsOnlyThrowDocumentedErrors) {
+  std::mt19937 rng(314159);
+  const std::vector<int> depths{CV_8U, CV_16U, CV_16S, CV_32F, CV_64F};
+  VisionPipeline pipeline;
+  int accepted = 0;
+  for (int i = 0; i < 60; ++i) {
+    const int color_type =
+        (i % 2 == 0) ? CV_8UC3 : CV_MAKETYPE(depths[rng() % depths.size()], 1 + static_cast<int>(rng() % 4));
+    const int depth_type =
+        (i % 3 == 0) ? CV_16UC1 : (i % 3 == 1 ? CV_32FC1 : CV_MAKETYPE(depths[rng() % depths.size()], 1));
+    const int rows = static_cast<int>(rng() % 60), cols = static_cast<int>(rng() % 60);
+    cv::Mat color(rows, cols, color_type), depth(rows, cols, depth_type);
+    if (!color.empty()) cv::randu(color, cv::Scalar::all(0), cv::Scalar::all(255));
+    if (!depth.empty()) cv::randu(depth, cv::Scalar::all(0), cv::Scalar::all(3000));
+    try {
+      pipeline.process(color, depth);
+      pipeline.select_target({cols / 2, rows / 2});
+      ++accepted;
+    } catch (const std::invalid_argument&) {
+    }
+  }
+  EXPECT_GT(accepted, 0);
+}
+
+TEST(Mailbox, TakeReturnsTheNewestFrameOnceAndCountsDrops) {
+  FrameMailbox mailbox;
+  EXPECT_FALSE(mailbox.take().has_value());
+  for (int k = 1; k <= 3; ++k) mailbox.post(cv::Mat(2, 2, CV_8UC3, cv::Scalar::all(k)), cv::Mat(), 0.1 * k);
+  std::optional<FrameMailbox::Frame> frame = mailbox.take();
+  ASSERT_TRUE(frame.has_value());
+  EXPECT_EQ(frame->sequence, 3u);
+  EXPECT_DOUBLE_EQ(frame->stamp, 0.3);
+  EXPECT_EQ(frame->color.at<cv::Vec3b>(0, 0)[0], 3);
+  EXPECT_TRUE(frame->depth.empty());
+  EXPECT_EQ(mailbox.dropped(), 2u);
+  EXPECT_EQ(mailbox.posted(), 3u);
+  EXPECT_FALSE(mailbox.take().has_value());  // once only
+  mailbox.post(cv::Mat(1, 1, CV_8UC3), cv::Mat(1, 1, CV_16UC1), 1.0);
+  ASSERT_TRUE(mailbox.take().has_value());
+  EXPECT_EQ(mailbox.dropped(), 2u);  // taken, not dropped
+}
+
+TEST(Mailbox, ConcurrentPostAndTakeLoseNoCount) {
+  FrameMailbox mailbox;
+  constexpr int kPosts = 2000;
+  std::uint64_t taken = 0, last_sequence = 0;
+  bool ordered = true;
+  std::thread poster([&] {
+    for (int k = 0; k < kPosts; ++k) mailbox.post(cv::Mat(1, 1, CV_8UC1), cv::Mat(), k);
+  });
+  while (mailbox.posted() < kPosts || taken + mailbox.dropped() < kPosts) {
+    if (std::optional<FrameMailbox::Frame> f = mailbox.take()) {
+      ++taken;
+      ordered = ordered && f->sequence > last_sequence;
+      last_sequence = f->sequence;
+    }
+  }
+  poster.join();
+  EXPECT_TRUE(ordered);
+  EXPECT_EQ(taken + mailbox.dropped(), static_cast<std::uint64_t>(kPosts));
+}

@@ -1,0 +1,141 @@
+// One pipeline object (issue 3, deliverable 6): a colour frame and, optionally,
+// an aligned depth frame in; everything the HUD and the controllers need out
+// (objects with ids, centroids, boxes, grasp angles, the tracked target, the
+// distances), with per-stage timings. Plus FrameMailbox, the latest-frame
+// mailbox that lets the pipeline work on the newest frame only without ever
+// blocking the camera thread.
+//
+// Stages of process(): colour segmentation (§4.1.2); with depth (and
+// use_depth): depth segmentation (§4.1.3), fusion (§4.1.4), plane and HUD
+// distances (§4.1.1); grasp poses (§4.1.5, inside fusion); tracking of the
+// selected target (§4.1.7). Without depth the colour patches are the objects.
+//
+// Errors (std::invalid_argument): an empty colour frame; colour or depth of an
+// unsupported type (from segment_color / the depth functions, the message names
+// the type); colour and depth of different sizes (the message names both, e.g.
+// "pipeline: colour frame 640x480 but depth frame 320x240"); a config failing
+// validate() (the message names the key). A 1x1 or featureless frame, or an
+// all-hole depth frame, is not an error: no objects, nullopt distances.
+// process() is not thread-safe: call it from one worker thread.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <mutex>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <vector>
+
+#include "vision/color_segmentation.hpp"
+#include "vision/depth.hpp"
+#include "vision/fusion.hpp"
+#include "vision/grasp.hpp"
+#include "vision/tracking.hpp"
+
+namespace vap::vision {
+
+struct VisionPipelineConfig {
+  ColorSegmentationConfig color;
+  DepthConfig depth;
+  FusionConfig fusion;  // fusion.grasp is used for the grasp poses
+  TrackerConfig tracker;
+  bool use_depth = true;  // false: a depth frame is ignored (only its size is checked)
+
+  // Throws std::invalid_argument naming the offending key.
+  void validate() const;
+};
+
+struct DetectedObject {
+  int id = 0;  // 1-based, this frame's numbering (not stable between frames)
+  cv::Point2d centroid_px;
+  int area_px = 0;
+  cv::Rect bbox;
+  cv::RotatedRect min_area_rect;
+  double grasp_angle_deg = 0.0;  // [0, 180), see grasp.hpp
+  GraspPose grasp;
+  std::vector<int> patch_ids;  // colour patches joined into it
+};
+
+struct TrackedTarget {
+  TrackResult track;
+  int object_id = 0;  // this frame's object whose box contains the tracked centre; 0 = none
+};
+
+struct Distances {
+  std::optional<double> plane_m;  // camera to the imaging plane (table)
+  std::optional<double> center_m;
+  std::optional<double> left_m;
+  std::optional<double> right_m;
+};
+
+struct StageTimings {  // milliseconds, std::chrono::steady_clock; 0 for a stage that did not run
+  double color_ms = 0.0;
+  double depth_ms = 0.0;  // depth segmentation
+  double fusion_ms = 0.0;
+  double distances_ms = 0.0;
+  double tracking_ms = 0.0;
+  double total_ms = 0.0;
+};
+
+struct VisionResult {
+  std::vector<DetectedObject> objects;
+  std::optional<TrackedTarget> target;  // set once select_target succeeded
+  Distances distances;
+  StageTimings timings;
+  bool used_depth = false;
+  cv::Mat labels;  // CV_32SC1, 0 = background, k = objects[k - 1]
+};
+
+class VisionPipeline {
+ public:
+  // Throws std::invalid_argument when the config fails validate().
+  explicit VisionPipeline(VisionPipelineConfig config = {});
+
+  VisionResult process(const cv::Mat& color, const cv::Mat& depth = {});
+
+  // Picks the object of the last processed frame nearest the clicked point
+  // (distance to its box, 0 inside; ties by centroid distance) and starts the
+  // tracker on its box; the next process() calls report it in
+  // VisionResult::target. Returns the object's id, or nullopt (and nothing
+  // changes) when the last frame had no objects or nothing was processed yet.
+  std::optional<int> select_target(cv::Point click);
+  void clear_target();
+  bool has_target() const { return tracker_.initialized(); }
+
+  const VisionPipelineConfig& config() const { return config_; }
+
+ private:
+  VisionPipelineConfig config_;
+  ObjectTracker tracker_;
+  cv::Mat last_bgr_;  // copy of the last colour frame (for select_target)
+  std::vector<DetectedObject> last_objects_;
+};
+
+// Latest-frame mailbox between a camera thread (post) and the pipeline worker
+// (take). post() overwrites the waiting frame (counted as dropped if it was
+// never taken); take() returns the newest frame once, then nullopt until the
+// next post. The mutex is held only to swap Mat headers (no pixel copies, no
+// allocation of pixel data), so post() never waits on processing. The Mats are
+// shared, not copied: a poster that reuses its buffers must post clones.
+class FrameMailbox {
+ public:
+  struct Frame {
+    cv::Mat color;
+    cv::Mat depth;
+    double stamp = 0.0;          // the poster's time stamp, passed through
+    std::uint64_t sequence = 0;  // 1-based count of posts
+  };
+
+  void post(cv::Mat color, cv::Mat depth, double stamp);
+  std::optional<Frame> take();
+  std::uint64_t dropped() const;  // frames overwritten before being taken
+  std::uint64_t posted() const;
+
+ private:
+  mutable std::mutex mutex_;
+  std::optional<Frame> pending_;
+  std::uint64_t posted_ = 0;
+  std::uint64_t dropped_ = 0;
+};
+
+}  // namespace vap::vision
