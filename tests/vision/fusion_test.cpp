@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
-#include "detection_eval.hpp"
 #include "vision/depth.hpp"
+#include "vision/evaluation.hpp"
 #include "vision/tabletop_renderer.hpp"
 
 using namespace vap::vision;
@@ -200,7 +200,7 @@ TEST(Fusion, RenderedSceneHalvesOfOneObjectJoin) {
 namespace {
 
 struct ClutterFigures {
-  test::DetectionEval colour_only, fused;
+  DetectionEval colour_only, fused;
 };
 
 ClutterFigures measure_clutter(int seeds) {
@@ -210,20 +210,20 @@ ClutterFigures measure_clutter(int seeds) {
     const TabletopFrame frame =
         renderer.render(make_cluttered_scene(static_cast<std::uint64_t>(seed)), static_cast<std::uint64_t>(seed));
     const ColorSegmentation color = segment_color(frame.color);
-    std::vector<test::Detection> colour_detections;
+    std::vector<Detection> colour_detections;
     for (const ColorRegion& r : color.regions) {
       colour_detections.push_back({r.id, r.centroid_px, grasp_from_contour(r.contour).angle_deg});
     }
     figures.colour_only.add(color.labels, colour_detections, frame);
     const Fusion f = fuse(color, segment_depth(frame.depth).labels);
-    std::vector<test::Detection> fused_detections;
+    std::vector<Detection> fused_detections;
     for (const FusedSurface& s : f.surfaces) fused_detections.push_back({s.id, s.centroid_px, s.grasp.angle_deg});
     figures.fused.add(f.labels, fused_detections, frame);
   }
   return figures;
 }
 
-void print(const char* name, const test::DetectionEval& e) {
+void print(const char* name, const DetectionEval& e) {
   std::printf(
       "%s: recall %.3f precision %.3f (%d/%d objects, %d/%d detections) median centroid %.2f px, angle %.2f deg\n",
       name, e.recall(), e.precision(), e.found_objects, e.objects, e.true_positives, e.detections,

@@ -9,21 +9,21 @@
 #include <string>
 #include <thread>
 
-#include "detection_eval.hpp"
+#include "vision/evaluation.hpp"
 #include "vision/tabletop_renderer.hpp"
 
 using namespace vap::vision;
 
 namespace {
 
-test::DetectionEval evaluate(const VisionResult& result, const TabletopFrame& frame, test::DetectionEval& eval) {
-  std::vector<test::Detection> found;
+DetectionEval evaluate(const VisionResult& result, const TabletopFrame& frame, DetectionEval& eval) {
+  std::vector<Detection> found;
   for (const DetectedObject& o : result.objects) found.push_back({o.id, o.centroid_px, o.grasp_angle_deg});
   eval.add(result.labels, found, frame);
   return eval;
 }
 
-void print(const char* name, const test::DetectionEval& e) {
+void print(const char* name, const DetectionEval& e) {
   std::printf(
       "%s: recall %.3f precision %.3f (%d/%d objects, %d/%d detections) median centroid %.2f px, angle %.2f deg\n",
       name, e.recall(), e.precision(), e.found_objects, e.objects, e.true_positives, e.detections,
@@ -38,7 +38,7 @@ TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
   VisionPipelineConfig colour_only_config;
   colour_only_config.use_depth = false;
   VisionPipeline colour_only(colour_only_config);
-  test::DetectionEval fused, colour;
+  DetectionEval fused, colour;
   double worst_plane_error = 0.0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
     const TabletopFrame frame = renderer.render(make_uncluttered_scene(seed), seed);
@@ -70,7 +70,7 @@ TEST(Pipeline, ClutteredFiguresAreMeasured) {
   VisionPipelineConfig colour_only_config;
   colour_only_config.use_depth = false;
   VisionPipeline colour_only(colour_only_config);
-  test::DetectionEval fused, colour;
+  DetectionEval fused, colour;
   for (std::uint64_t seed = 1; seed <= 30; ++seed) {
     const TabletopFrame frame = renderer.render(make_cluttered_scene(seed), seed);
     evaluate(pipeline.process(frame.color, frame.depth), frame, fused);
