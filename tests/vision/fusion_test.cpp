@@ -1,3 +1,4 @@
+#include "detection_summary.hpp"
 #include "vision/fusion.hpp"
 
 #include <gtest/gtest.h>
@@ -223,18 +224,11 @@ ClutterFigures measure_clutter(int seeds) {
   return figures;
 }
 
-void print(const char* name, const DetectionEval& e) {
-  std::printf(
-      "%s: recall %.3f precision %.3f (%d/%d objects, %d/%d detections) median centroid %.2f px, angle %.2f deg\n",
-      name, e.recall(), e.precision(), e.found_objects, e.objects, e.true_positives, e.detections,
-      e.median_centroid_error(), e.median_angle_error());
-}
-
 }  // namespace
 
 TEST(Fusion, ClutteredPrecisionIsNotLowerThanColourOnly) {
   const ClutterFigures figures = measure_clutter(30);
-  print("cluttered colour-only", figures.colour_only);
-  print("cluttered fused      ", figures.fused);
+  vap::vision::test_support::print_summary("cluttered colour-only", figures.colour_only);
+  vap::vision::test_support::print_summary("cluttered fused      ", figures.fused);
   EXPECT_GE(figures.fused.precision(), figures.colour_only.precision());
 }

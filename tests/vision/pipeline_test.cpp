@@ -1,3 +1,4 @@
+#include "detection_summary.hpp"
 #include "vision/pipeline.hpp"
 
 #include <gtest/gtest.h>
@@ -23,13 +24,6 @@ DetectionEval evaluate(const VisionResult& result, const TabletopFrame& frame, D
   return eval;
 }
 
-void print(const char* name, const DetectionEval& e) {
-  std::printf(
-      "%s: recall %.3f precision %.3f (%d/%d objects, %d/%d detections) median centroid %.2f px, angle %.2f deg\n",
-      name, e.recall(), e.precision(), e.found_objects, e.objects, e.true_positives, e.detections,
-      e.median_centroid_error(), e.median_angle_error());
-}
-
 }  // namespace
 
 TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
@@ -53,8 +47,8 @@ TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
     EXPECT_GT(result.timings.depth_ms, 0.0);
     EXPECT_GE(result.timings.total_ms, result.timings.color_ms + result.timings.depth_ms);
   }
-  print("uncluttered fused      ", fused);
-  print("uncluttered colour-only", colour);
+  vap::vision::test_support::print_summary("uncluttered fused      ", fused);
+  vap::vision::test_support::print_summary("uncluttered colour-only", colour);
   std::printf("uncluttered worst plane error %.4f m\n", worst_plane_error);
   ASSERT_GT(fused.objects, 0);
   EXPECT_GE(fused.recall(), 0.95);
@@ -76,8 +70,8 @@ TEST(Pipeline, ClutteredFiguresAreMeasured) {
     evaluate(pipeline.process(frame.color, frame.depth), frame, fused);
     evaluate(colour_only.process(frame.color), frame, colour);
   }
-  print("cluttered fused      ", fused);
-  print("cluttered colour-only", colour);
+  vap::vision::test_support::print_summary("cluttered fused      ", fused);
+  vap::vision::test_support::print_summary("cluttered colour-only", colour);
   EXPECT_GE(fused.precision(), colour.precision());  // measured, only "not lower" is asserted
 }
 

@@ -403,13 +403,19 @@ void SceneOptions::validate() const {
   require(margin_px >= 0.0, "margin_px", "must be >= 0");
 }
 
-TabletopScene make_uncluttered_scene(std::uint64_t seed, const SceneOptions& opt) {
+// What both scene makers begin with: validated options and the camera.
+static TabletopScene start_scene(std::uint64_t seed, bool cluttered, Rng& rng, const SceneOptions& opt) {
   opt.validate();
-  Rng rng(mix(seed, 0x0C1EA2));
   TabletopScene scene;
   scene.seed = seed;
-  scene.cluttered = false;
+  scene.cluttered = cluttered;
   scene.camera = default_camera(rng, opt);
+  return scene;
+}
+
+TabletopScene make_uncluttered_scene(std::uint64_t seed, const SceneOptions& opt) {
+  Rng rng(mix(seed, 0x0C1EA2));
+  TabletopScene scene = start_scene(seed, false, rng, opt);
   const CameraIntrinsics& k = opt.intrinsics;
   const cv::Point2d half = view_half_extent(scene.camera, k);
   const int n = rng.uniform_int(opt.min_objects, opt.max_objects);
@@ -441,12 +447,8 @@ TabletopScene make_uncluttered_scene(std::uint64_t seed, const SceneOptions& opt
 }
 
 TabletopScene make_cluttered_scene(std::uint64_t seed, const SceneOptions& opt) {
-  opt.validate();
   Rng rng(mix(seed, 0xC1077E2));
-  TabletopScene scene;
-  scene.seed = seed;
-  scene.cluttered = true;
-  scene.camera = default_camera(rng, opt);
+  TabletopScene scene = start_scene(seed, true, rng, opt);
   const CameraIntrinsics& k = opt.intrinsics;
   const cv::Point2d half = view_half_extent(scene.camera, k);
   constexpr double kEdgePx = 4.0;
