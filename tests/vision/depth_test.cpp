@@ -130,6 +130,9 @@ TEST(Depth, ConfigValidationNamesTheKey) {
   with([](DepthConfig& c) { c.plane_bin_m = 0.0; }, "plane_bin_m");
   with([](DepthConfig& c) { c.plane_bin_m = 1e-9; }, "plane_bin_m");
   with([](DepthConfig& c) { c.plane_min_peak_fraction = 0.0; }, "plane_min_peak_fraction");
+  with([](DepthConfig& c) { c.plane_min_border_fraction = -0.1; }, "plane_min_border_fraction");
+  with([](DepthConfig& c) { c.plane_min_border_fraction = 1.5; }, "plane_min_border_fraction");
+  with([](DepthConfig& c) { c.plane_min_border_fraction = std::nan(""); }, "plane_min_border_fraction");
   with([](DepthConfig& c) { c.plane_peak_window_bins = -1; }, "plane_peak_window_bins");
   with([](DepthConfig& c) { c.plane_stride = 0; }, "plane_stride");
   with([](DepthConfig& c) { c.hud_center_fraction = 1.5; }, "hud_center_fraction");
@@ -169,7 +172,89 @@ TEST(Depth, PlaneIsTheNearestPeakNotTheLargest) {
   // The table holds 40 % of the frame, the floor seen past its edge 60 %.
   cv::Mat d(480, 640, CV_32FC1, cv::Scalar(0.9f));
   d(cv::Rect(0, 0, 256, 480)).setTo(0.5f);
-  EXPECT_NEAR(*plane_distance_m(d), 0.5, 0.005);
+  for (const cv::Mat& in : {d, to_mm(d)}) {
+    const auto p = plane_distance_m(in);
+    ASSERT_TRUE(p.has_value());
+    EXPECT_NEAR(*p, 0.5, 0.005);
+  }
+}
+
+// A table at 0.6 m with a box top at 0.5 m covering `fraction` of the frame,
+// centred and touching no border, plus the small objects of tabletop().
+cv::Mat table_with_large_top(double fraction) {
+  cv::Mat d = tabletop(0.6f);
+  const int w = static_cast<int>(std::lround(640 * std::sqrt(fraction)));
+  const int h = static_cast<int>(std::lround(480 * std::sqrt(fraction)));
+  d(cv::Rect((640 - w) / 2, (480 - h) / 2, w, h)).setTo(0.5f);
+  return d;
+}
+
+TEST(Depth, PlaneIgnoresALargeObjectTopInsideTheView) {
+  // The top holds more than plane_min_peak_fraction of the frame and is
+  // nearer than the table: the old rule (nearest peak with enough mass) took
+  // it for the plane. It is an island inside the view; the table reaches the
+  // frame border.
+  for (double fraction : {0.15, 0.2, 0.25}) {
+    const cv::Mat d = table_with_large_top(fraction);
+    for (const cv::Mat& in : {d, to_mm(d)}) {
+      const auto p = plane_distance_m(in);
+      ASSERT_TRUE(p.has_value());
+      EXPECT_NEAR(*p, 0.6, 0.005) << "fraction " << fraction << " type " << mat_type_name(in.type());
+    }
+  }
+}
+
+TEST(Depth, PlaneIgnoresALargeObjectTopWithNoiseHolesAndAnInvalidBorder) {
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    cv::Mat d = table_with_large_top(0.2);
+    add_noise(d, 0.003, seed);
+    punch_holes(d, 0.1, seed + 100);
+    // An invalid band along the border, as left by depth registration: the
+    // outline is sampled at the outermost valid pixels, inside the band.
+    cv::Mat band = d.clone();
+    band.setTo(kNaN);
+    d(cv::Rect(8, 6, 624, 468)).copyTo(band(cv::Rect(8, 6, 624, 468)));
+    for (const cv::Mat& frame : {d, band}) {
+      for (const cv::Mat& in : {frame, to_mm(frame)}) {
+        const auto p = plane_distance_m(in);
+        ASSERT_TRUE(p.has_value());
+        EXPECT_NEAR(*p, 0.6, 0.01) << "seed " << seed << " type " << mat_type_name(in.type());
+      }
+    }
+  }
+}
+
+TEST(Depth, PlaneWithALargeObjectTopAndTheFloorBeyondTheTable) {
+  // Table on the left 45 % (0.6 m), floor on the right 55 % (0.9 m), and a
+  // box top at 0.5 m holding 20 % of the frame inside the table part.
+  cv::Mat d(480, 640, CV_32FC1, cv::Scalar(0.9f));
+  d(cv::Rect(0, 0, 288, 480)).setTo(0.6f);
+  d(cv::Rect(20, 20, 240, 256)).setTo(0.5f);
+  for (const cv::Mat& in : {d, to_mm(d)}) {
+    const auto p = plane_distance_m(in);
+    ASSERT_TRUE(p.has_value());
+    EXPECT_NEAR(*p, 0.6, 0.005) << mat_type_name(in.type());
+  }
+}
+
+TEST(Depth, PlaneOfATableSeenWholeInsideTheFloor) {
+  // The table reaches no border but is the most massive surface: still the plane.
+  cv::Mat d(480, 640, CV_32FC1, cv::Scalar(1.2f));
+  d(cv::Rect(40, 30, 560, 420)).setTo(0.7f);
+  d(cv::Rect(250, 200, 80, 60)).setTo(0.65f);
+  for (const cv::Mat& in : {d, to_mm(d)}) {
+    const auto p = plane_distance_m(in);
+    ASSERT_TRUE(p.has_value());
+    EXPECT_NEAR(*p, 0.7, 0.005) << mat_type_name(in.type());
+  }
+}
+
+TEST(Depth, PlaneBorderFractionZeroIsThePlainNearestPeak) {
+  DepthConfig c;
+  c.plane_min_border_fraction = 0.0;
+  const auto p = plane_distance_m(table_with_large_top(0.2), c);
+  ASSERT_TRUE(p.has_value());
+  EXPECT_NEAR(*p, 0.5, 0.005);
 }
 
 TEST(Depth, NoisePixelsAndSmallObjectsDoNotFormAPeak) {
@@ -179,9 +264,11 @@ TEST(Depth, NoisePixelsAndSmallObjectsDoNotFormAPeak) {
   for (int i = 0; i < 200; ++i) d.at<float>(rng.uniform(0, 480), rng.uniform(0, 640)) = rng.uniform(0.15f, 0.3f);
   cv::rectangle(d, cv::Rect(10, 10, 30, 30), cv::Scalar(0.2f), cv::FILLED);
   EXPECT_NEAR(*plane_distance_m(d), 0.6, 0.005);
-  // With no mass threshold to speak of, the nearest blob wins: the knob works.
+  // With no mass or outline threshold to speak of, the nearest blob wins:
+  // the knobs work.
   DepthConfig c;
   c.plane_min_peak_fraction = 1e-6;
+  c.plane_min_border_fraction = 0.0;
   EXPECT_LT(*plane_distance_m(d, c), 0.35);
 }
 

@@ -1,4 +1,3 @@
-#include "detection_summary.hpp"
 #include "vision/pipeline.hpp"
 
 #include <gtest/gtest.h>
@@ -10,6 +9,7 @@
 #include <string>
 #include <thread>
 
+#include "detection_summary.hpp"
 #include "vision/evaluation.hpp"
 #include "vision/tabletop_renderer.hpp"
 
@@ -102,10 +102,11 @@ TEST(Pipeline, SelectTargetTracksTheClickedObjectThroughMotion) {
   const VisionResult first = pipeline.process(frame.color, frame.depth);
   EXPECT_FALSE(first.target.has_value());
   const ObjectTruth& truth = frame.objects[0];
-  const std::optional<int> id =
+  const std::optional<TargetSelection> selected =
       pipeline.select_target(cv::Point(cvRound(truth.centroid_px.x) + 3, cvRound(truth.centroid_px.y) - 2));
-  ASSERT_TRUE(id.has_value());
-  const DetectedObject& chosen = first.objects[static_cast<std::size_t>(*id - 1)];
+  ASSERT_TRUE(selected.has_value());
+  ASSERT_FALSE(selected->is_point());
+  const DetectedObject& chosen = first.objects[static_cast<std::size_t>(selected->object_id - 1)];
   EXPECT_LT(cv::norm(chosen.centroid_px - truth.centroid_px), 3.0);
   EXPECT_TRUE(pipeline.has_target());
   CameraPose camera = scene.camera;
@@ -123,6 +124,157 @@ TEST(Pipeline, SelectTargetTracksTheClickedObjectThroughMotion) {
   pipeline.clear_target();
   EXPECT_FALSE(pipeline.has_target());
   EXPECT_FALSE(pipeline.process(frame.color, frame.depth).target.has_value());
+}
+
+namespace {
+
+// Intersection over union of two boxes.
+double iou(const cv::Rect& a, const cv::Rect& b) {
+  const double inter = (a & b).area();
+  return inter / (a.area() + b.area() - inter);
+}
+
+cv::Point pixel(const cv::Point2d& p) { return {cvRound(p.x), cvRound(p.y)}; }
+
+}  // namespace
+
+TEST(Pipeline, ClickOnAnUndetectedObjectSelectsTheRegionAroundThePoint) {
+  // Colour segmentation that finds nothing: every object is undetected.
+  VisionPipelineConfig config;
+  config.color.min_region_area_px = 100000000;
+  VisionPipeline pipeline(config);
+  const TabletopRenderer renderer;
+  const TabletopScene scene = make_uncluttered_scene(6);
+  TabletopFrame frame = renderer.render(scene, 1);
+  ASSERT_TRUE(pipeline.process(frame.color).objects.empty());
+  ASSERT_FALSE(frame.objects.empty());
+  const ObjectTruth truth = frame.objects[0];
+  const std::optional<TargetSelection> selection = pipeline.select_target(pixel(truth.centroid_px));
+  ASSERT_TRUE(selection.has_value());
+  EXPECT_TRUE(selection->is_point());
+  EXPECT_EQ(selection->object_id, 0);
+  // The grown region is the clicked object's top face, not a speck or the table.
+  EXPECT_TRUE(cv::Rect2d(truth.bbox).contains(selection->center_px));
+  EXPECT_GT(iou(selection->box, truth.bbox), 0.6) << selection->box << " vs " << truth.bbox;
+  EXPECT_GT(selection->area_px, truth.visible_area_px / 2);
+  EXPECT_LT(selection->area_px, 2 * truth.visible_area_px);
+  ASSERT_TRUE(pipeline.has_target());
+  // The tracker follows the object from the point selection.
+  CameraPose camera = scene.camera;
+  for (int k = 1; k <= 6; ++k) {
+    camera.x_m += 0.004;
+    camera.y_m -= 0.003;
+    frame = renderer.render(scene, camera, static_cast<std::uint64_t>(k + 1));
+    const VisionResult r = pipeline.process(frame.color);
+    ASSERT_TRUE(r.target.has_value());
+    EXPECT_FALSE(r.target->track.lost) << "frame " << k;
+    EXPECT_LT(cv::norm(r.target->track.center - frame.objects[0].centroid_px), 5.0) << "frame " << k;
+  }
+}
+
+TEST(Pipeline, ClickFarFromEveryDetectedBoxIsAPointSelection) {
+  // A large object that is detected and a small one that segmentation drops
+  // (below min_region_area_px): a click on the small one is far from every
+  // detected box. Before point selections it picked the large object.
+  TabletopScene scene;
+  TabletopObject big;
+  big.color_bgr = {40, 40, 200};
+  big.x_m = -0.08;
+  TabletopObject small;
+  small.color_bgr = {200, 90, 30};
+  small.length_m = 0.03;
+  small.width_m = 0.025;
+  small.x_m = 0.1;
+  small.y_m = 0.04;
+  scene.objects = {big, small};
+  const TabletopRenderer renderer;
+  const TabletopFrame frame = renderer.render(scene, 3);
+  const ObjectTruth& big_truth = frame.objects[0];
+  const ObjectTruth& small_truth = frame.objects[1];
+  VisionPipelineConfig config;
+  config.color.min_region_area_px = (big_truth.visible_area_px + small_truth.visible_area_px) / 2;
+  VisionPipeline pipeline(config);
+  const VisionResult r = pipeline.process(frame.color);
+  ASSERT_EQ(r.objects.size(), 1u);
+  ASSERT_TRUE(cv::Rect2d(big_truth.bbox).contains(r.objects[0].centroid_px));
+
+  const std::optional<TargetSelection> on_small = pipeline.select_target(pixel(small_truth.centroid_px));
+  ASSERT_TRUE(on_small.has_value());
+  EXPECT_TRUE(on_small->is_point());
+  EXPECT_TRUE(cv::Rect2d(small_truth.bbox).contains(on_small->center_px));
+  EXPECT_GT(iou(on_small->box, small_truth.bbox), 0.6) << on_small->box << " vs " << small_truth.bbox;
+  const VisionResult next = pipeline.process(frame.color);
+  ASSERT_TRUE(next.target.has_value());
+  EXPECT_FALSE(next.target->track.lost);
+  EXPECT_TRUE(cv::Rect2d(small_truth.bbox).contains(next.target->track.center));
+  EXPECT_EQ(next.target->object_id, 0);  // no detected object there
+
+  // On, or within object_snap_px of, the large object's box: that object.
+  const cv::Rect box = r.objects[0].bbox;
+  for (const cv::Point click : {pixel(big_truth.centroid_px), cv::Point(box.x - 3, box.y + box.height / 2)}) {
+    const std::optional<TargetSelection> on_big = pipeline.select_target(click);
+    ASSERT_TRUE(on_big.has_value()) << click;
+    EXPECT_EQ(on_big->object_id, r.objects[0].id);
+    EXPECT_EQ(on_big->box, box);
+  }
+}
+
+TEST(Pipeline, ClickOnTheBareTableSelectsNothingAndKeepsTheTarget) {
+  const TabletopRenderer renderer;
+  const TabletopScene scene = make_uncluttered_scene(6);
+  const TabletopFrame frame = renderer.render(scene, 1);
+  VisionPipeline pipeline;
+  const VisionResult r = pipeline.process(frame.color, frame.depth);
+  ASSERT_FALSE(r.objects.empty());
+  // The table pixel farthest from every object box.
+  cv::Point table;
+  double best = -1.0;
+  for (int y = 10; y < frame.color.rows - 10; y += 5) {
+    for (int x = 10; x < frame.color.cols - 10; x += 5) {
+      double d = 1e9;
+      for (const ObjectTruth& o : frame.objects) {
+        const cv::Rect b = o.bbox;
+        const double dx = std::max({b.x - x, 0, x - (b.x + b.width)});
+        const double dy = std::max({b.y - y, 0, y - (b.y + b.height)});
+        d = std::min(d, std::hypot(dx, dy));
+      }
+      if (d > best) {
+        best = d;
+        table = {x, y};
+      }
+    }
+  }
+  ASSERT_GT(best, 30.0) << "no bare table in this scene";
+  EXPECT_FALSE(pipeline.select_target(table).has_value());  // not "the nearest object, however far"
+  EXPECT_FALSE(pipeline.has_target());
+  // With a running target, a click on the table leaves it running.
+  const ObjectTruth& truth = frame.objects[0];
+  ASSERT_TRUE(pipeline.select_target(pixel(truth.centroid_px)).has_value());
+  EXPECT_FALSE(pipeline.select_target(table).has_value());
+  ASSERT_TRUE(pipeline.has_target());
+  const VisionResult next = pipeline.process(frame.color, frame.depth);
+  ASSERT_TRUE(next.target.has_value());
+  EXPECT_LT(cv::norm(next.target->track.center - truth.centroid_px), 5.0);
+  // Outside the frame: nothing.
+  EXPECT_FALSE(pipeline.select_target({-5, 10}).has_value());
+  EXPECT_FALSE(pipeline.select_target({frame.color.cols, 10}).has_value());
+}
+
+TEST(Pipeline, SelectionConfigValidationNamesTheKey) {
+  VisionPipelineConfig config;
+  config.selection.fill_tolerance = -1;
+  try {
+    VisionPipeline p(config);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("fill_tolerance"), std::string::npos) << e.what();
+  }
+  config = {};
+  config.selection.object_snap_px = -1.0;
+  EXPECT_THROW(VisionPipeline{config}, std::invalid_argument);
+  config = {};
+  config.selection.max_region_radius_px = 1;
+  EXPECT_THROW(VisionPipeline{config}, std::invalid_argument);
 }
 
 TEST(Pipeline, MismatchedSizesNameBoth) {

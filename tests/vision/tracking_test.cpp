@@ -36,7 +36,7 @@ int central_object(const TabletopFrame& f) {
   const cv::Point2d c(f.intrinsics.cx, f.intrinsics.cy);
   for (const ObjectTruth& o : f.objects) {
     const double d = std::hypot(o.centroid_px.x - c.x, o.centroid_px.y - c.y);
-    if (o.visible_area_px > 0 && d < best_d) {
+    if (o.visible_area_px > 0 && !o.distractor && d < best_d) {
       best_d = d;
       best = o.id;
     }
@@ -53,9 +53,9 @@ struct SequenceStats {
 // A frame keeps the target when the tracker is not lost and its centre lies in
 // the ground-truth box of that object; the error is the distance from the
 // tracked centre to the ground-truth centroid of the visible top face.
-SequenceStats run_sequence(std::uint64_t seed, int frames = 72) {
+SequenceStats run_sequence(std::uint64_t seed, int frames = 72, bool cluttered = false) {
   const TabletopRenderer renderer;
-  const TabletopScene scene = make_uncluttered_scene(seed);
+  const TabletopScene scene = cluttered ? make_cluttered_scene(seed) : make_uncluttered_scene(seed);
   TabletopFrame f = renderer.render(scene, moving_pose(scene.camera, 0, frames), seed * 1000);
   const int id = central_object(f);
   ObjectTracker tracker;
@@ -87,6 +87,25 @@ TEST_P(TrackingSequence, KeepsTheTargetThroughCameraMotion) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Seeds, TrackingSequence, ::testing::Range<std::uint64_t>(1, 21));
+
+// Cluttered scenes (neighbours of similar colour, distractors): figures are
+// printed; only a loose floor is asserted, so that the drift check does not
+// make the tracker give up in clutter.
+TEST(TrackingCluttered, FiguresAreMeasured) {
+  double kept = 0.0;
+  std::vector<double> medians;
+  constexpr int kSeeds = 8;
+  for (std::uint64_t seed = 1; seed <= kSeeds; ++seed) {
+    const SequenceStats s = run_sequence(seed, 60, true);
+    std::printf("cluttered seed %llu: kept %.3f, median centre error %.2f px\n", static_cast<unsigned long long>(seed),
+                s.kept_fraction, s.median_error_px);
+    kept += s.kept_fraction / kSeeds;
+    medians.push_back(s.median_error_px);
+  }
+  std::sort(medians.begin(), medians.end());
+  std::printf("cluttered: mean kept %.3f, median of the median errors %.2f px\n", kept, medians[kSeeds / 2]);
+  EXPECT_GE(kept, 0.8);
+}
 
 TEST(Tracking, ReportsLossWhenTheObjectLeavesTheFrame) {
   const TabletopRenderer renderer;
@@ -134,6 +153,82 @@ TEST(Tracking, ReacquiresWhenTheObjectComesBack) {
   r = tracker.update(f.color);
   EXPECT_FALSE(r.lost);
   EXPECT_LT(std::hypot(r.center.x - f.objects[0].centroid_px.x, r.center.y - f.objects[0].centroid_px.y), 5.0);
+}
+
+// A synthetic frame: grey-brown table with noise, and a target at `at` that is
+// red on its left half and blue on its right half (two_colour), or all blue.
+cv::Mat scripted_frame(cv::Point at, bool two_colour, int noise_seed) {
+  cv::Mat f(240, 320, CV_8UC3, cv::Scalar(110, 140, 160));
+  const cv::Rect box(at.x - 20, at.y - 15, 40, 30);
+  if (two_colour) {
+    f(cv::Rect(box.x, box.y, box.width / 2, box.height)).setTo(cv::Scalar(40, 40, 200));
+    f(cv::Rect(box.x + box.width / 2, box.y, box.width / 2, box.height)).setTo(cv::Scalar(200, 60, 30));
+  } else {
+    f(box).setTo(cv::Scalar(200, 60, 30));
+  }
+  cv::Mat noise(f.size(), CV_16SC3);
+  cv::RNG rng(static_cast<std::uint64_t>(noise_seed));
+  rng.fill(noise, cv::RNG::NORMAL, 0, 3);
+  cv::Mat out;
+  f.convertTo(out, CV_16SC3);
+  out += noise;
+  out.convertTo(f, CV_8UC3);
+  return f;
+}
+
+TEST(Tracking, ReportsLossWhenTheWindowEndsOnADifferentColour) {
+  // The red-and-blue target is swapped for an all-blue object of the same
+  // size: the window keeps plenty of back-projection mass (blue is half the
+  // target), so the mass rule alone never reports loss; the colour
+  // distribution in the window is clearly not the target's.
+  ObjectTracker tracker;
+  const cv::Point start(120, 110);
+  tracker.init(scripted_frame(start, true, 0), cv::Rect(start.x - 20, start.y - 15, 40, 30));
+  TrackResult r;
+  for (int k = 1; k <= 5; ++k) {  // the real target moves: tracked, not lost
+    const cv::Point at(start.x + 3 * k, start.y + 2 * k);
+    r = tracker.update(scripted_frame(at, true, k));
+    ASSERT_FALSE(r.lost) << "frame " << k;
+    EXPECT_LT(std::hypot(r.center.x - at.x, r.center.y - at.y), 4.0) << "frame " << k;
+    EXPECT_LE(r.appearance_distance, tracker.config().max_appearance_distance);
+  }
+  const cv::Point last(start.x + 15, start.y + 10);
+  int lost_at = 0;
+  for (int k = 1; k <= 10 && lost_at == 0; ++k) {
+    r = tracker.update(scripted_frame(last, false, 100 + k));
+    EXPECT_GT(r.confidence, tracker.config().lost_mass_ratio) << "the mass rule alone would keep it";
+    EXPECT_GT(r.appearance_distance, tracker.config().max_appearance_distance);
+    if (r.lost) lost_at = k;
+  }
+  ASSERT_GT(lost_at, 0) << "never reported lost";
+  EXPECT_LE(lost_at, tracker.config().lost_frames);
+  // And it is not re-acquired on the impostor.
+  for (int k = 0; k < 3; ++k) EXPECT_TRUE(tracker.update(scripted_frame(last, false, 200 + k)).lost);
+  // The real target back: re-acquired.
+  r = tracker.update(scripted_frame(last, true, 300));
+  EXPECT_FALSE(r.lost);
+  EXPECT_LT(std::hypot(r.center.x - last.x, r.center.y - last.y), 4.0);
+}
+
+TEST(Tracking, DriftCheckCanBeDisabled) {
+  TrackerConfig c;
+  c.max_appearance_distance = 1.0;  // off: the mass rule only (the behaviour before the check)
+  ObjectTracker tracker(c);
+  const cv::Point at(120, 110);
+  tracker.init(scripted_frame(at, true, 0), cv::Rect(at.x - 20, at.y - 15, 40, 30));
+  TrackResult r;
+  for (int k = 1; k <= 6; ++k) r = tracker.update(scripted_frame(at, false, k));
+  EXPECT_FALSE(r.lost);
+  EXPECT_EQ(r.appearance_distance, 0.0);
+  c.max_appearance_distance = 1.5;
+  try {
+    ObjectTracker bad(c);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("max_appearance_distance"), std::string::npos) << e.what();
+  }
+  c.max_appearance_distance = -0.1;
+  EXPECT_THROW(ObjectTracker{c}, std::invalid_argument);
 }
 
 TEST(Tracking, UpdateBeforeInitIsAnError) {

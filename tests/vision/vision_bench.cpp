@@ -67,6 +67,18 @@ int main(int argc, char** argv) {
       row("render a tabletop frame (default noise)", ms_per_call([&] { renderer.render(scene, 2); }, min_seconds), "");
       row("colour segmentation (alg. 4.1-4.4, regions)", ms_per_call([&] { segment_color(frame.color); }, min_seconds),
           "");
+      row("  localized gamma (alg. 4.1)", ms_per_call([&] { localized_gamma(frame.color); }, min_seconds), "");
+      row("  histogram thresholds (alg. 4.2)", ms_per_call([&] { histogram_thresholds(color.gamma); }, min_seconds),
+          "");
+      row("  local complexity (alg. 4.3)",
+          ms_per_call([&] { local_complexity_segmentation(color.gamma, color.thresholds); }, min_seconds), "");
+      row("  pseudo-unsharp mask (alg. 4.4)",
+          ms_per_call([&] { unsharp_segmentation(color.gamma, color.thresholds); }, min_seconds), "");
+      row("  fill outlines", ms_per_call([&] { fill_regions(color.edges); }, min_seconds), "");
+      row("  split into regions", ms_per_call([&] { split_regions(color.mask, color.edges); }, min_seconds), "");
+      ColorSegmentation reused;
+      row("colour segmentation, buffers reused",
+          ms_per_call([&] { segment_color(frame.color, ColorSegmentationConfig{}, reused); }, min_seconds), "");
       row("HUD distances", ms_per_call([&] { hud_distances(frame.depth); }, min_seconds),
           size.first == 640 ? "budget 0.5" : "");
       row("plane distance", ms_per_call([&] { plane_distance_m(frame.depth); }, min_seconds), "");

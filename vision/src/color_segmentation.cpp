@@ -87,6 +87,10 @@
 #include <stdexcept>
 #include <string>
 
+// Speed: every large temporary below is a thread_local buffer reused from call
+// to call, and segment_color can reuse its caller's outputs. On these machines
+// a page fault costs ~15 us, and one fresh 1280x720 float image is ~900 of
+// them: allocating the temporaries anew made the 720p segmentation 5x slower.
 namespace vap::vision {
 namespace {
 
@@ -118,25 +122,11 @@ void check_image(const cv::Mat& image, const ColorSegmentationConfig& config) {
   }
 }
 
-cv::Mat to_gray(const cv::Mat& image, const ColorSegmentationConfig& config) {
-  check_image(image, config);
-  if (image.type() == CV_8UC1) return image;
-  cv::Mat gray;
-  cv::cvtColor(image, gray, image.type() == CV_8UC4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-  return gray;
-}
-
-// Canny on each channel of an 8-bit 3-channel image, OR-ed.
-cv::Mat canny_per_channel(const cv::Mat& image8u3, const CannyThresholds& t, const ColorSegmentationConfig& config) {
-  std::array<cv::Mat, 3> channels;
-  cv::split(image8u3, channels.data());
-  cv::Mat out = cv::Mat::zeros(image8u3.size(), CV_8UC1);
-  cv::Mat edges;
-  for (const cv::Mat& channel : channels) {
-    cv::Canny(channel, edges, t.lower, t.upper, config.canny_aperture, config.canny_l2_gradient);
-    out |= edges;
+void check_mask(const cv::Mat& mask, const char* what) {
+  if (mask.empty() || mask.dims != 2 || mask.type() != CV_8UC1) {
+    throw std::invalid_argument(std::string("color segmentation: ") + what + " must be a non-empty CV_8UC1, got " +
+                                (mask.empty() ? std::string("empty") : cv::typeToString(mask.type())));
   }
-  return out;
 }
 
 void check_thresholds(const CannyThresholds& t) {
@@ -153,48 +143,37 @@ cv::Mat ellipse_kernel(int radius) {
   return cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * radius + 1, 2 * radius + 1));
 }
 
-}  // namespace
+// The stages below take checked inputs and a validated config; they write
+// their result into `out`, reusing its buffer when the size and type match.
 
-void ColorSegmentationConfig::validate() const {
-  require(gamma_blur_steps >= 1, "gamma_blur_steps", "must be >= 1");
-  require(odd_at_least_3(gamma_blur_ksize), "gamma_blur_ksize", "must be odd and >= 3");
-  require(canny_aperture == 3 || canny_aperture == 5 || canny_aperture == 7, "canny_aperture", "must be 3, 5 or 7");
-  require(std::isfinite(canny_threshold_scale) && canny_threshold_scale > 0.0, "canny_threshold_scale",
-          "must be finite and > 0");
-  require(odd_at_least_3(complexity_ksize), "complexity_ksize", "must be odd and >= 3");
-  require(odd_at_least_3(unsharp_blur_ksize), "unsharp_blur_ksize", "must be odd and >= 3");
-  require(close_radius_px >= 0 && close_radius_px <= 50, "close_radius_px", "must be in [0, 50]");
-  require(open_radius_px >= 1 && open_radius_px <= 50, "open_radius_px", "must be in [1, 50]");
-  require(min_region_area_px >= 1, "min_region_area_px", "must be >= 1");
-  require(max_region_area_fraction > 0.0 && max_region_area_fraction <= 1.0, "max_region_area_fraction",
-          "must be in (0, 1]");
-  require(split_grow_px >= 0 && split_grow_px <= 50, "split_grow_px", "must be in [0, 50]");
-  require(max_image_pixels >= 1, "max_image_pixels", "must be >= 1");
+// Canny on each channel of an 8-bit 3-channel image, OR-ed.
+void canny_per_channel(const cv::Mat& image8u3, const CannyThresholds& t, const ColorSegmentationConfig& config,
+                       cv::Mat& out) {
+  thread_local std::array<cv::Mat, 3> channels;
+  thread_local cv::Mat edges;
+  cv::split(image8u3, channels.data());
+  cv::Canny(channels[0], out, t.lower, t.upper, config.canny_aperture, config.canny_l2_gradient);
+  for (int c = 1; c < 3; ++c) {
+    cv::Canny(channels[static_cast<std::size_t>(c)], edges, t.lower, t.upper, config.canny_aperture,
+              config.canny_l2_gradient);
+    cv::bitwise_or(out, edges, out);
+  }
 }
 
-cv::Mat to_bgr(const cv::Mat& image, const ColorSegmentationConfig& config) {
-  config.validate();
-  check_image(image, config);
-  if (image.type() == CV_8UC3) return image;
-  cv::Mat bgr;
-  cv::cvtColor(image, bgr, image.type() == CV_8UC1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
-  return bgr;
-}
-
-cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& config) {
-  const cv::Mat bgr = to_bgr(image, config);
-  cv::Mat gray;
+void gamma_into(const cv::Mat& bgr, const ColorSegmentationConfig& config, cv::Mat& out) {
+  thread_local cv::Mat gray;
+  thread_local std::array<cv::Mat, 2> blurred;
+  thread_local cv::Mat neighbourhood;  // K_n quantised to 0..255
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
 
   // K_n: n recursive box blurs of the grey copy, in [0, 1].
-  cv::Mat blurred;
-  gray.convertTo(blurred, CV_32F, 1.0 / 255.0);
+  gray.convertTo(blurred[0], CV_32F, 1.0 / 255.0);
   for (int i = 1; i <= config.gamma_blur_steps; ++i) {
     const int k = make_odd(config.gamma_blur_ksize * i);
-    cv::blur(blurred, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+    cv::blur(blurred[static_cast<std::size_t>((i - 1) % 2)], blurred[static_cast<std::size_t>(i % 2)],
+             cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
   }
-  cv::Mat neighbourhood;  // K_n quantised to 0..255
-  blurred.convertTo(neighbourhood, CV_8U, 255.0);
+  blurred[static_cast<std::size_t>(config.gamma_blur_steps % 2)].convertTo(neighbourhood, CV_8U, 255.0);
 
   // V_out = 255 * (V_in / 255) ^ (1 - K_n / 255), tabulated over (K_n, V_in).
   static const std::vector<std::uint8_t> table = [] {
@@ -207,7 +186,7 @@ cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& con
     }
     return t;
   }();
-  cv::Mat out(bgr.size(), CV_8UC3);
+  out.create(bgr.size(), CV_8UC3);
   for (int r = 0; r < bgr.rows; ++r) {
     const std::uint8_t* in = bgr.ptr<std::uint8_t>(r);
     const std::uint8_t* k = neighbourhood.ptr<std::uint8_t>(r);
@@ -219,147 +198,109 @@ cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& con
       o[3 * c + 2] = row[in[3 * c + 2]];
     }
   }
-  return out;
 }
 
-CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentationConfig& config) {
-  config.validate();
-  const cv::Mat gray = to_gray(image, config);
-  std::array<long long, 256> hist{};
-  for (int r = 0; r < gray.rows; ++r) {
-    const std::uint8_t* row = gray.ptr<std::uint8_t>(r);
-    for (int c = 0; c < gray.cols; ++c) ++hist[row[c]];
-  }
-  long long total = 0;
-  double weighted = 0.0;
-  for (int v = 0; v < 256; ++v) {
-    total += hist[v];
-    weighted += static_cast<double>(v) * static_cast<double>(hist[v]);
-  }
-  const int split = std::clamp(static_cast<int>(std::floor(weighted / static_cast<double>(total))), 0, 255);
-
-  // Least x in [first, last] whose count from first reaches half the part.
-  const auto part_median = [&hist](int first, int last) {
-    long long part = 0;
-    for (int v = first; v <= last; ++v) part += hist[v];
-    long long cumulative = 0;
-    for (int v = first; v <= last; ++v) {
-      cumulative += hist[v];
-      if (2 * cumulative >= part && cumulative > 0) return v;
-    }
-    return -1;  // empty part
-  };
-  CannyThresholds t;
-  const int lower = part_median(0, split);  // never empty: it holds the minimum
-  const int upper = split < 255 ? part_median(split + 1, 255) : -1;
-  t.lower = static_cast<double>(std::max(lower, 0));
-  t.upper = upper < 0 ? t.lower : static_cast<double>(upper);
-  return t;
-}
-
-cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
-                                      const ColorSegmentationConfig& config) {
-  const cv::Mat bgr = to_bgr(gamma, config);
-  check_thresholds(thresholds);
-  cv::Mat gray;
+void complexity_into(const cv::Mat& bgr, const CannyThresholds& thresholds, const ColorSegmentationConfig& config,
+                     cv::Mat& out) {
+  thread_local cv::Mat gray;
+  thread_local cv::Mat contours;
+  thread_local cv::Mat density;
+  thread_local cv::Mat mean;
+  thread_local cv::Mat rest;
+  thread_local cv::Mat comp;
   cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
-  cv::Mat contours;
   cv::Canny(gray, contours, thresholds.lower, thresholds.upper, config.canny_aperture, config.canny_l2_gradient);
 
   // Edge density from a uniform kernel: fraction of edge pixels (contours are
   // 0/255) in the window times the window side, capped at 1.
   const int k = config.complexity_ksize;
-  cv::Mat density;
   cv::boxFilter(contours, density, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  cv::blur(bgr, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
+
   density.convertTo(density, CV_32F, static_cast<double>(k) / 255.0);
   cv::min(density, 1.0, density);
 
   // C_comp^c = mean^c + D * (C^c - mean^c): the local contrast of each colour
   // channel scaled by the complexity (see the top of the file).
-  cv::Mat mean;
-  cv::blur(bgr, mean, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
-  cv::Mat rest;
   cv::subtract(cv::Scalar::all(1.0), density, rest);
-  cv::Mat comp;
   cv::blendLinear(bgr, mean, density, rest, comp);  // D * C + (1 - D) * mean
-  const CannyThresholds t = scaled(thresholds, config);
-  return canny_per_channel(comp, t, config);
+  canny_per_channel(comp, scaled(thresholds, config), config, out);
 }
 
-cv::Mat unsharp_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
-                             const ColorSegmentationConfig& config) {
-  const cv::Mat bgr = to_bgr(gamma, config);
-  check_thresholds(thresholds);
-  const double scale = thresholds.upper > 0.0 ? thresholds.lower / thresholds.upper : 0.0;
-  cv::Mat blurred;  // 8-bit box blur (rounding: +-0.5 grey level)
+void unsharp_into(const cv::Mat& bgr, const CannyThresholds& thresholds, const ColorSegmentationConfig& config,
+                  cv::Mat& out) {
+  thread_local cv::Mat blurred;  // 8-bit box blur (rounding: +-0.5 grey level)
+  thread_local cv::Mat unsharp;
+  // C_unsharp = max(C - s * blur(C), 0) * C with s = L/U, values in [0, 1]
+  // (back to 0..255), tabulated over (C, blur(C)) for the last s.
+  thread_local std::vector<std::uint8_t> table(256 * 256);
+  thread_local float table_s = -1.0f;
+  const float s = static_cast<float>(thresholds.upper > 0.0 ? thresholds.lower / thresholds.upper : 0.0);
+  if (s != table_s) {
+    for (int v = 0; v < 256; ++v) {
+      for (int b = 0; b < 256; ++b) {
+        const float fv = static_cast<float>(v);
+        const float filter = std::max(fv - s * static_cast<float>(b), 0.0f);
+        table[static_cast<std::size_t>(v * 256 + b)] = cv::saturate_cast<std::uint8_t>(filter * fv / 255.0f);
+      }
+    }
+    table_s = s;
+  }
   const int k = config.unsharp_blur_ksize;
   cv::blur(bgr, blurred, cv::Size(k, k), cv::Point(-1, -1), cv::BORDER_REFLECT);
-  // C_unsharp = max(C - scale * blur(C), 0) * C, values in [0, 1], back to 0..255.
-  cv::Mat unsharp(bgr.size(), CV_8UC3);
-  const float s = static_cast<float>(scale);
+  unsharp.create(bgr.size(), CV_8UC3);
   const int width = bgr.cols * 3;
   for (int r = 0; r < bgr.rows; ++r) {
     const std::uint8_t* in = bgr.ptr<std::uint8_t>(r);
     const std::uint8_t* b = blurred.ptr<std::uint8_t>(r);
     std::uint8_t* o = unsharp.ptr<std::uint8_t>(r);
-    for (int c = 0; c < width; ++c) {
-      const float v = static_cast<float>(in[c]);
-      const float filter = std::max(v - s * static_cast<float>(b[c]), 0.0f);
-      o[c] = cv::saturate_cast<std::uint8_t>(filter * v / 255.0f);
-    }
+    for (int c = 0; c < width; ++c) o[c] = table[static_cast<std::size_t>(in[c]) * 256 + b[c]];
   }
-  return canny_per_channel(unsharp, scaled(thresholds, config), config);
+  canny_per_channel(unsharp, scaled(thresholds, config), config, out);
 }
 
-cv::Mat fill_regions(const cv::Mat& edges, const ColorSegmentationConfig& config) {
-  config.validate();
-  if (edges.empty() || edges.dims != 2 || edges.type() != CV_8UC1) {
-    throw std::invalid_argument("color segmentation: edge mask must be a non-empty CV_8UC1, got " +
-                                (edges.empty() ? std::string("empty") : cv::typeToString(edges.type())));
-  }
-  cv::Mat closed = edges != 0;
+void fill_into(const cv::Mat& edges, const ColorSegmentationConfig& config, cv::Mat& out) {
+  thread_local cv::Mat closed;
+  thread_local cv::Mat padded;
+  thread_local cv::Mat scratch;
+  cv::compare(edges, 0, closed, cv::CMP_NE);
   const cv::Mat close_kernel = ellipse_kernel(config.close_radius_px);
-  if (config.close_radius_px > 0) cv::dilate(closed, closed, close_kernel);
+  if (config.close_radius_px > 0) cv::dilate(closed, scratch, close_kernel);
+  const cv::Mat& outlines = config.close_radius_px > 0 ? scratch : closed;
 
   // Everything the frame border reaches without crossing an edge is outside.
-  cv::Mat padded;
-  cv::copyMakeBorder(closed, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::copyMakeBorder(outlines, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(128), nullptr, cv::Scalar(0), cv::Scalar(0), 4);
-  cv::Mat filled = padded(cv::Rect(1, 1, edges.cols, edges.rows)) != 128;
+  cv::compare(padded(cv::Rect(1, 1, edges.cols, edges.rows)), 128, closed, cv::CMP_NE);
 
-  if (config.close_radius_px > 0) cv::erode(filled, filled, close_kernel);
-  cv::morphologyEx(filled, filled, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
-  return filled;
-}
-
-namespace {
-
-void check_mask(const cv::Mat& mask, const char* what) {
-  if (mask.empty() || mask.dims != 2 || mask.type() != CV_8UC1) {
-    throw std::invalid_argument(std::string("color segmentation: ") + what + " must be a non-empty CV_8UC1, got " +
-                                (mask.empty() ? std::string("empty") : cv::typeToString(mask.type())));
+  if (config.close_radius_px > 0) {
+    cv::erode(closed, scratch, close_kernel);
+    cv::swap(closed, scratch);
   }
+  cv::morphologyEx(closed, out, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
 }
 
 // Connected components of mask with an area in [min_region_area_px,
-// max_region_area_fraction * frame], renumbered 1..N in scan order (CV_32SC1).
-cv::Mat kept_components(const cv::Mat& mask, const ColorSegmentationConfig& config, int& kept) {
-  cv::Mat raw, stats, centroids;
-  const int count = cv::connectedComponentsWithStats(mask != 0, raw, stats, centroids, 8, CV_32S);
+// max_region_area_fraction * frame], renumbered 1..N in scan order into
+// labels (CV_32SC1); returns N.
+int kept_components(const cv::Mat& mask, const ColorSegmentationConfig& config, cv::Mat& labels) {
+  thread_local cv::Mat stats;
+  thread_local cv::Mat centroids;
+  const int count = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
   const double max_area = config.max_region_area_fraction * static_cast<double>(mask.total());
   std::vector<int> remap(static_cast<std::size_t>(count), 0);
-  kept = 0;
+  int kept = 0;
   for (int label = 1; label < count; ++label) {
     const int area = stats.at<int>(label, cv::CC_STAT_AREA);
     if (area >= config.min_region_area_px && static_cast<double>(area) <= max_area) {
       remap[static_cast<std::size_t>(label)] = ++kept;
     }
   }
-  for (int r = 0; r < raw.rows; ++r) {
-    int* row = raw.ptr<int>(r);
-    for (int c = 0; c < raw.cols; ++c) row[c] = remap[static_cast<std::size_t>(row[c])];
+  for (int r = 0; r < labels.rows; ++r) {
+    int* row = labels.ptr<int>(r);
+    for (int c = 0; c < labels.cols; ++c) row[c] = remap[static_cast<std::size_t>(row[c])];
   }
-  return raw;
+  return kept;
 }
 
 // Properties of labels 1..count of a CV_32SC1 label image, in one pass.
@@ -411,13 +352,148 @@ std::vector<ColorRegion> describe(const cv::Mat& labels, int count) {
   return regions;
 }
 
+std::vector<ColorRegion> split_into(const cv::Mat& mask, const cv::Mat& edges, const ColorSegmentationConfig& config,
+                                    cv::Mat& labels) {
+  thread_local cv::Mat thick;
+  thread_local cv::Mat foreground;
+  thread_local cv::Mat cores;
+  thread_local cv::Mat small;
+  thread_local cv::Mat grown;
+  // Cores: the foreground minus the (thickened) edges, opened to cut thin bridges.
+  cv::compare(edges, 0, foreground, cv::CMP_NE);
+  cv::dilate(foreground, thick, ellipse_kernel(1));
+  cv::compare(mask, 0, foreground, cv::CMP_NE);
+  cv::bitwise_not(thick, thick);
+  cv::bitwise_and(foreground, thick, foreground);
+  cv::morphologyEx(foreground, cores, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
+  const int count = kept_components(cores, config, labels);
+  // Grow the cores back over the removed edge pixels, inside the foreground
+  // (a core pixel keeps its own label).
+  if (config.split_grow_px > 0 && count > 0 && count <= 65535) {
+    labels.convertTo(small, CV_16U);
+    cv::dilate(small, grown, ellipse_kernel(config.split_grow_px));
+    for (int r = 0; r < labels.rows; ++r) {
+      const std::uint8_t* m = mask.ptr<std::uint8_t>(r);
+      const std::uint16_t* g = grown.ptr<std::uint16_t>(r);
+      int* l = labels.ptr<int>(r);
+      for (int c = 0; c < labels.cols; ++c) {
+        if (m[c] == 0) {
+          l[c] = 0;
+        } else if (l[c] == 0) {
+          l[c] = g[c];
+        }
+      }
+    }
+  }
+  return describe(labels, count);
+}
+
 }  // namespace
+
+void ColorSegmentationConfig::validate() const {
+  require(gamma_blur_steps >= 1, "gamma_blur_steps", "must be >= 1");
+  require(odd_at_least_3(gamma_blur_ksize), "gamma_blur_ksize", "must be odd and >= 3");
+  require(canny_aperture == 3 || canny_aperture == 5 || canny_aperture == 7, "canny_aperture", "must be 3, 5 or 7");
+  require(std::isfinite(canny_threshold_scale) && canny_threshold_scale > 0.0, "canny_threshold_scale",
+          "must be finite and > 0");
+  require(odd_at_least_3(complexity_ksize), "complexity_ksize", "must be odd and >= 3");
+  require(odd_at_least_3(unsharp_blur_ksize), "unsharp_blur_ksize", "must be odd and >= 3");
+  require(close_radius_px >= 0 && close_radius_px <= 50, "close_radius_px", "must be in [0, 50]");
+  require(open_radius_px >= 1 && open_radius_px <= 50, "open_radius_px", "must be in [1, 50]");
+  require(min_region_area_px >= 1, "min_region_area_px", "must be >= 1");
+  require(max_region_area_fraction > 0.0 && max_region_area_fraction <= 1.0, "max_region_area_fraction",
+          "must be in (0, 1]");
+  require(split_grow_px >= 0 && split_grow_px <= 50, "split_grow_px", "must be in [0, 50]");
+  require(max_image_pixels >= 1, "max_image_pixels", "must be >= 1");
+}
+
+cv::Mat to_bgr(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  config.validate();
+  check_image(image, config);
+  if (image.type() == CV_8UC3) return image;
+  cv::Mat bgr;
+  cv::cvtColor(image, bgr, image.type() == CV_8UC1 ? cv::COLOR_GRAY2BGR : cv::COLOR_BGRA2BGR);
+  return bgr;
+}
+
+cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  cv::Mat out;
+  gamma_into(to_bgr(image, config), config, out);
+  return out;
+}
+
+CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  config.validate();
+  check_image(image, config);
+  thread_local cv::Mat converted;
+  const cv::Mat* gray = &image;
+  if (image.type() != CV_8UC1) {
+    cv::cvtColor(image, converted, image.type() == CV_8UC4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    gray = &converted;
+  }
+  std::array<long long, 256> hist{};
+  for (int r = 0; r < gray->rows; ++r) {
+    const std::uint8_t* row = gray->ptr<std::uint8_t>(r);
+    for (int c = 0; c < gray->cols; ++c) ++hist[row[c]];
+  }
+  long long total = 0;
+  double weighted = 0.0;
+  for (int v = 0; v < 256; ++v) {
+    total += hist[v];
+    weighted += static_cast<double>(v) * static_cast<double>(hist[v]);
+  }
+  const int split = std::clamp(static_cast<int>(std::floor(weighted / static_cast<double>(total))), 0, 255);
+
+  // Least x in [first, last] whose count from first reaches half the part.
+  const auto part_median = [&hist](int first, int last) {
+    long long part = 0;
+    for (int v = first; v <= last; ++v) part += hist[v];
+    long long cumulative = 0;
+    for (int v = first; v <= last; ++v) {
+      cumulative += hist[v];
+      if (2 * cumulative >= part && cumulative > 0) return v;
+    }
+    return -1;  // empty part
+  };
+  CannyThresholds t;
+  const int lower = part_median(0, split);  // never empty: it holds the minimum
+  const int upper = split < 255 ? part_median(split + 1, 255) : -1;
+  t.lower = static_cast<double>(std::max(lower, 0));
+  t.upper = upper < 0 ? t.lower : static_cast<double>(upper);
+  return t;
+}
+
+cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
+                                      const ColorSegmentationConfig& config) {
+  const cv::Mat bgr = to_bgr(gamma, config);
+  check_thresholds(thresholds);
+  cv::Mat out;
+  complexity_into(bgr, thresholds, config, out);
+  return out;
+}
+
+cv::Mat unsharp_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
+                             const ColorSegmentationConfig& config) {
+  const cv::Mat bgr = to_bgr(gamma, config);
+  check_thresholds(thresholds);
+  cv::Mat out;
+  unsharp_into(bgr, thresholds, config, out);
+  return out;
+}
+
+cv::Mat fill_regions(const cv::Mat& edges, const ColorSegmentationConfig& config) {
+  config.validate();
+  check_mask(edges, "edge mask");
+  cv::Mat out;
+  fill_into(edges, config, out);
+  return out;
+}
 
 std::vector<ColorRegion> extract_regions(const cv::Mat& mask, const ColorSegmentationConfig& config, cv::Mat* labels) {
   config.validate();
   check_mask(mask, "region mask");
-  int count = 0;
-  cv::Mat kept = kept_components(mask, config, count);
+  cv::Mat kept;
+  const int count = kept_components(mask, config, kept);
   std::vector<ColorRegion> regions = describe(kept, count);
   if (labels != nullptr) *labels = kept;
   return regions;
@@ -430,39 +506,31 @@ std::vector<ColorRegion> split_regions(const cv::Mat& mask, const cv::Mat& edges
   check_mask(edges, "edge mask");
   if (edges.size() != mask.size())
     throw std::invalid_argument("color segmentation: edge and region masks differ in size");
-  // Cores: the foreground minus the (thickened) edges, opened to cut thin bridges.
-  cv::Mat thick_edges;
-  cv::dilate(edges != 0, thick_edges, ellipse_kernel(1));
-  cv::Mat cores = (mask != 0) & ~thick_edges;
-  cv::morphologyEx(cores, cores, cv::MORPH_OPEN, ellipse_kernel(config.open_radius_px));
-  int count = 0;
-  cv::Mat kept = kept_components(cores, config, count);
-  // Grow the cores back over the removed edge pixels, inside the foreground.
-  if (config.split_grow_px > 0 && count > 0 && count <= 65535) {
-    cv::Mat small;
-    kept.convertTo(small, CV_16U);
-    cv::Mat grown;
-    cv::dilate(small, grown, ellipse_kernel(config.split_grow_px));
-    grown.setTo(cv::Scalar(0), mask == 0);
-    small.copyTo(grown, small != 0);
-    grown.convertTo(kept, CV_32S);
-  }
-  std::vector<ColorRegion> regions = describe(kept, count);
+  cv::Mat kept;
+  std::vector<ColorRegion> regions = split_into(mask, edges, config, kept);
   if (labels != nullptr) *labels = kept;
   return regions;
 }
 
+void segment_color(const cv::Mat& image, const ColorSegmentationConfig& config, ColorSegmentation& out) {
+  const cv::Mat bgr = to_bgr(image, config);  // validates config and image
+  gamma_into(bgr, config, out.gamma);
+  out.thresholds = histogram_thresholds(out.gamma, config);
+  complexity_into(out.gamma, out.thresholds, config, out.complexity_edges);
+  unsharp_into(out.gamma, out.thresholds, config, out.unsharp_edges);
+  cv::bitwise_or(out.complexity_edges, out.unsharp_edges, out.edges);
+  fill_into(out.edges, config, out.mask);
+  if (config.split_at_edges) {
+    out.regions = split_into(out.mask, out.edges, config, out.labels);
+  } else {
+    const int count = kept_components(out.mask, config, out.labels);
+    out.regions = describe(out.labels, count);
+  }
+}
+
 ColorSegmentation segment_color(const cv::Mat& image, const ColorSegmentationConfig& config) {
   ColorSegmentation result;
-  const cv::Mat bgr = to_bgr(image, config);
-  result.gamma = localized_gamma(bgr, config);
-  result.thresholds = histogram_thresholds(result.gamma, config);
-  result.complexity_edges = local_complexity_segmentation(result.gamma, result.thresholds, config);
-  result.unsharp_edges = unsharp_segmentation(result.gamma, result.thresholds, config);
-  result.edges = result.complexity_edges | result.unsharp_edges;
-  result.mask = fill_regions(result.edges, config);
-  result.regions = config.split_at_edges ? split_regions(result.mask, result.edges, config, &result.labels)
-                                         : extract_regions(result.mask, config, &result.labels);
+  segment_color(image, config, result);
   return result;
 }
 

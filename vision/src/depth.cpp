@@ -100,6 +100,9 @@ void DepthConfig::validate() const {
           "too small for the range (more than 1e6 bins)");
   require(std::isfinite(plane_min_peak_fraction) && plane_min_peak_fraction > 0.0 && plane_min_peak_fraction <= 1.0,
           "plane_min_peak_fraction", "must be in (0, 1]");
+  require(
+      std::isfinite(plane_min_border_fraction) && plane_min_border_fraction >= 0.0 && plane_min_border_fraction <= 1.0,
+      "plane_min_border_fraction", "must be in [0, 1]");
   require(plane_peak_window_bins >= 0 && plane_peak_window_bins <= 1000, "plane_peak_window_bins",
           "must be in [0, 1000]");
   require(plane_stride >= 1, "plane_stride", "must be >= 1");
@@ -151,12 +154,35 @@ cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config) {
 // distance" is, of the histogram's peaks, the nearest one to the camera, which
 // separates the table from anything seen beyond it (floor past the table edge,
 // which can hold more pixels than the table). "Peak" is not defined; we make
-// it robust: the histogram is box-smoothed over +-plane_peak_window_bins (this
-// window mass is the peak's mass), a peak is a local maximum of the smoothed
-// histogram whose mass is at least plane_min_peak_fraction of the valid
-// pixels, so a few noise or flying pixels, and small object tops, never form
-// a peak. Known limit: an object top holding more than that fraction of the
-// frame (a close-up) is nearer than the table and is taken as the plane.
+// it robust in two ways:
+// - Mass: the histogram is box-smoothed over +-plane_peak_window_bins (this
+//   window mass is the peak's mass); a peak is a local maximum of the smoothed
+//   histogram whose mass is at least plane_min_peak_fraction of the valid
+//   pixels, so a few noise or flying pixels, and small object tops, never form
+//   a peak.
+// - Support: the support surface surrounds the objects it carries and runs
+//   out of the view, while an object top is an island inside the view. The
+//   frame outline is sampled: on every sampled row and column, the outermost
+//   valid pixel from each end (so an invalid band along the border, common
+//   after depth registration, and holes are looked through). A peak is a
+//   candidate only if its window holds at least plane_min_border_fraction of
+//   these outline samples, or if it is the most massive peak (a table seen
+//   whole, surrounded by floor, still counts when it dominates the view).
+//   On the synthetic scenes (seeds 1..1600, both modes, with and without
+//   noise) the table holds nearly all the outline and object tops almost
+//   none: any threshold in [0.02, 1] finds the table. The default 0.2 leaves
+//   room for a real table seen only in a corner quarter of the view (about a
+//   quarter of the outline) while rejecting objects cut by the frame.
+// The plane is the nearest candidate. Without the support test (fraction 0)
+// an object top holding more than plane_min_peak_fraction of the frame, e.g.
+// a large box in a heap, is nearer than the table and would be taken as the
+// plane (issue 3, cluttered scenes).
+// Known limits: an object that is itself cut by the frame on a large part of
+// the outline (a close-up) or that holds more pixels than any other surface
+// is still taken as the plane; a table that does not reach the border and is
+// smaller than the floor around it is passed over for the floor; a support
+// surface that is strongly tilted spreads over many bins and may form no peak
+// (nullopt, or a nearer flat surface).
 std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& config) {
   config.validate();
   check_depth(depth);
@@ -167,8 +193,14 @@ std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& 
   const int nbins = static_cast<int>(std::floor((config.max_range_m - lo) / bin)) + 1;
   std::vector<long> count(static_cast<std::size_t>(nbins), 0);
   std::vector<double> sum(static_cast<std::size_t>(nbins), 0.0);
+  std::vector<long> outline(static_cast<std::size_t>(nbins), 0);
   long valid = 0;
+  long outline_total = 0;
   const int s = config.plane_stride;
+  auto bin_of = [&](float m) {
+    return static_cast<std::size_t>(
+        std::min(nbins - 1, std::max(0, static_cast<int>((static_cast<double>(m) - lo) * inv_bin))));
+  };
   dispatch(depth, [&](auto tag) {
     using T = decltype(tag);
     for (int y = 0; y < depth.rows; y += s) {
@@ -176,40 +208,105 @@ std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& 
       for (int x = 0; x < depth.cols; x += s) {
         const float m = to_m(row[x], r);
         if (!(m == m)) continue;
-        const int b = std::min(nbins - 1, std::max(0, static_cast<int>((static_cast<double>(m) - lo) * inv_bin)));
-        ++count[static_cast<std::size_t>(b)];
-        sum[static_cast<std::size_t>(b)] += static_cast<double>(m);
+        const std::size_t b = bin_of(m);
+        ++count[b];
+        sum[b] += static_cast<double>(m);
         ++valid;
+      }
+    }
+    if (valid == 0) return;
+    // Outline: the outermost valid sample from each end of every sampled row
+    // and column (each scan stops at the first valid sample; a row or column
+    // with none adds nothing).
+    const int last_x = (depth.cols - 1) / s * s;
+    const int last_y = (depth.rows - 1) / s * s;
+    auto add = [&](float m) {
+      ++outline[bin_of(m)];
+      ++outline_total;
+    };
+    for (int y = 0; y < depth.rows; y += s) {
+      const T* row = depth.ptr<T>(y);
+      int a = 0;
+      for (; a <= last_x; a += s) {
+        const float m = to_m(row[a], r);
+        if (m == m) {
+          add(m);
+          break;
+        }
+      }
+      for (int b = last_x; b > a; b -= s) {
+        const float m = to_m(row[b], r);
+        if (m == m) {
+          add(m);
+          break;
+        }
+      }
+    }
+    for (int x = 0; x < depth.cols; x += s) {
+      int a = 0;
+      for (; a <= last_y; a += s) {
+        const float m = to_m(depth.ptr<T>(a)[x], r);
+        if (m == m) {
+          add(m);
+          break;
+        }
+      }
+      for (int b = last_y; b > a; b -= s) {
+        const float m = to_m(depth.ptr<T>(b)[x], r);
+        if (m == m) {
+          add(m);
+          break;
+        }
       }
     }
   });
   if (valid == 0) return std::nullopt;
 
-  // Prefix sums give the window mass of every bin in O(1).
+  // Prefix sums give the window mass (and outline mass) of every bin in O(1).
   std::vector<long> prefix(static_cast<std::size_t>(nbins) + 1, 0);
   std::vector<double> prefix_sum(static_cast<std::size_t>(nbins) + 1, 0.0);
+  std::vector<long> prefix_outline(static_cast<std::size_t>(nbins) + 1, 0);
   for (int i = 0; i < nbins; ++i) {
-    prefix[static_cast<std::size_t>(i) + 1] = prefix[static_cast<std::size_t>(i)] + count[static_cast<std::size_t>(i)];
-    prefix_sum[static_cast<std::size_t>(i) + 1] =
-        prefix_sum[static_cast<std::size_t>(i)] + sum[static_cast<std::size_t>(i)];
+    const auto k = static_cast<std::size_t>(i);
+    prefix[k + 1] = prefix[k] + count[k];
+    prefix_sum[k + 1] = prefix_sum[k] + sum[k];
+    prefix_outline[k + 1] = prefix_outline[k] + outline[k];
   }
   const int w = config.plane_peak_window_bins;
   auto lo_i = [&](int i) { return static_cast<std::size_t>(std::max(0, i - w)); };
   auto hi_i = [&](int i) { return static_cast<std::size_t>(std::min(nbins, i + w + 1)); };
   auto mass = [&](int i) -> long { return (i < 0 || i >= nbins) ? 0 : prefix[hi_i(i)] - prefix[lo_i(i)]; };
   const double needed = config.plane_min_peak_fraction * static_cast<double>(valid);
+  const double outline_needed = config.plane_min_border_fraction * static_cast<double>(outline_total);
 
+  // Peaks with enough mass, nearest first; remember the most massive one.
+  struct Peak {
+    int bin;
+    long mass;
+    long outline;
+  };
+  std::vector<Peak> peaks;
   for (int i = 0; i < nbins; ++i) {
     const long m = mass(i);
     if (m == 0 || static_cast<double>(m) < needed || m <= mass(i - 1)) continue;
     int j = i + 1;  // rose into i; walk the plateau, a peak if it then descends
     while (j < nbins && mass(j) == m) ++j;
-    if (j < nbins && mass(j) > m) continue;
+    if (j < nbins && mass(j) > m) {
+      i = j - 1;
+      continue;
+    }
     const int peak = (i + j - 1) / 2;
-    const double peak_mass = static_cast<double>(prefix[hi_i(peak)] - prefix[lo_i(peak)]);
-    return (prefix_sum[hi_i(peak)] - prefix_sum[lo_i(peak)]) / peak_mass;
+    peaks.push_back({peak, m, prefix_outline[hi_i(peak)] - prefix_outline[lo_i(peak)]});
+    i = j - 1;
   }
-  return std::nullopt;
+  if (peaks.empty()) return std::nullopt;
+  long max_mass = 0;
+  for (const Peak& p : peaks) max_mass = std::max(max_mass, p.mass);
+  for (const Peak& p : peaks) {
+    if (static_cast<double>(p.outline) < outline_needed && p.mass != max_mass) continue;
+    return (prefix_sum[hi_i(p.bin)] - prefix_sum[lo_i(p.bin)]) / static_cast<double>(p.mass);
+  }
+  return std::nullopt;  // unreachable: the most massive peak is a candidate
 }
 
 HudDistances hud_distances(const cv::Mat& depth, const DepthConfig& config) {

@@ -97,7 +97,7 @@ void track_sequence(std::uint64_t seed, int frames, const TabletopRenderer& rend
   ++figures.sequences;
   figures.frames += frames;
   const TabletopFrame first = renderer.render(scene, moving_pose(scene.camera, 0), seed);
-  const VisionResult first_result = pipeline.process(first.color, first.depth);
+  pipeline.process(first.color, first.depth);
   const int target = central_object(first);
   if (target == 0) {
     ++figures.failed_selections;
@@ -105,10 +105,10 @@ void track_sequence(std::uint64_t seed, int frames, const TabletopRenderer& rend
   }
   const ObjectTruth& first_truth = first.objects[static_cast<std::size_t>(target - 1)];
   const cv::Point2d click = first_truth.centroid_px;
-  const std::optional<int> selected = pipeline.select_target(cv::Point(cvRound(click.x), cvRound(click.y)));
-  // A selection of another object (the target was not detected) fails too.
-  if (!selected || !cv::Rect2d(first_truth.bbox)
-                        .contains(first_result.objects[static_cast<std::size_t>(*selected - 1)].centroid_px)) {
+  const std::optional<TargetSelection> selected =
+      pipeline.select_target(cv::Point(cvRound(click.x), cvRound(click.y)));
+  // A selection of another object or region fails too.
+  if (!selected || !cv::Rect2d(first_truth.bbox).contains(selected->center_px)) {
     ++figures.failed_selections;
     return;
   }

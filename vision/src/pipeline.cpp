@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
 #include <utility>
@@ -28,11 +29,22 @@ double box_distance(const cv::Rect& box, cv::Point p) {
 
 }  // namespace
 
+void TargetSelectionConfig::validate() const {
+  auto require = [](bool ok, const char* key, const char* what) {
+    if (!ok) throw std::invalid_argument(std::string("TargetSelectionConfig.") + key + ": " + what);
+  };
+  require(object_snap_px >= 0.0 && std::isfinite(object_snap_px), "object_snap_px", "must be finite and >= 0");
+  require(fill_tolerance >= 0 && fill_tolerance <= 255, "fill_tolerance", "must be in [0, 255]");
+  require(max_region_radius_px >= 2, "max_region_radius_px", "must be >= 2");
+  require(min_region_px >= 4, "min_region_px", "must be >= 4");
+}
+
 void VisionPipelineConfig::validate() const {
   color.validate();
   depth.validate();
   fusion.validate();
   tracker.validate();
+  selection.validate();
 }
 
 VisionPipeline::VisionPipeline(VisionPipelineConfig config)
@@ -107,8 +119,10 @@ VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth)
   return result;
 }
 
-std::optional<int> VisionPipeline::select_target(cv::Point click) {
-  if (last_objects_.empty() || last_bgr_.empty()) return std::nullopt;
+std::optional<TargetSelection> VisionPipeline::choose_target(cv::Point click) const {
+  if (last_bgr_.empty()) return std::nullopt;
+  const cv::Rect frame_rect(0, 0, last_bgr_.cols, last_bgr_.rows);
+  if (!frame_rect.contains(click)) return std::nullopt;
   const DetectedObject* best = nullptr;
   double best_box = 0.0, best_centroid = 0.0;
   for (const DetectedObject& o : last_objects_) {
@@ -120,10 +134,74 @@ std::optional<int> VisionPipeline::select_target(cv::Point click) {
       best_centroid = d_centroid;
     }
   }
-  const cv::Rect box = best->bbox & cv::Rect(0, 0, last_bgr_.cols, last_bgr_.rows);
-  if (box.width < 2 || box.height < 2) return std::nullopt;
-  tracker_.init(last_bgr_, box);
-  return best->id;
+  if (best != nullptr && best_box <= config_.selection.object_snap_px) {
+    TargetSelection s;
+    s.object_id = best->id;
+    s.box = best->bbox & frame_rect;
+    s.center_px = best->centroid_px;
+    s.area_px = best->area_px;
+    if (s.box.width < 2 || s.box.height < 2) return std::nullopt;
+    return s;
+  }
+  return grow_point_region(click);
+}
+
+// Point selection: a colour region grown from the clicked pixel inside a
+// bounded square; rejected when it leaks to the square's side or is a speck.
+std::optional<TargetSelection> VisionPipeline::grow_point_region(cv::Point click) const {
+  const TargetSelectionConfig& c = config_.selection;
+  const cv::Rect frame_rect(0, 0, last_bgr_.cols, last_bgr_.rows);
+  const int r = c.max_region_radius_px;
+  const cv::Rect search = cv::Rect(click.x - r, click.y - r, 2 * r + 1, 2 * r + 1) & frame_rect;
+  // Smooth with a margin so that the pixels at the search side are smoothed
+  // like the others (sensor noise would otherwise stop or leak the fill).
+  constexpr int kMargin = 2;
+  const cv::Rect padded =
+      cv::Rect(search.x - kMargin, search.y - kMargin, search.width + 2 * kMargin, search.height + 2 * kMargin) &
+      frame_rect;
+  cv::Mat smooth;
+  cv::GaussianBlur(last_bgr_(padded), smooth, cv::Size(5, 5), 0.0, 0.0, cv::BORDER_REPLICATE);
+  smooth = smooth(cv::Rect(search.tl() - padded.tl(), search.size())).clone();
+  cv::Mat mask = cv::Mat::zeros(search.height + 2, search.width + 2, CV_8UC1);
+  cv::Rect filled;
+  const cv::Scalar tol = cv::Scalar::all(c.fill_tolerance);
+  const int area = cv::floodFill(smooth, mask, click - search.tl(), cv::Scalar(), &filled, tol, tol,
+                                 4 | cv::FLOODFILL_FIXED_RANGE | cv::FLOODFILL_MASK_ONLY | (255 << 8));
+  if (area < c.min_region_px) return std::nullopt;
+  // Leaked: the region reaches a side of the search square that is not the
+  // frame's edge (an object cut by the frame edge is fine).
+  const bool leaked = (filled.x == 0 && search.x > 0) || (filled.y == 0 && search.y > 0) ||
+                      (filled.x + filled.width == search.width && search.x + search.width < frame_rect.width) ||
+                      (filled.y + filled.height == search.height && search.y + search.height < frame_rect.height);
+  if (leaked) return std::nullopt;
+  const cv::Mat region = mask(cv::Rect(1, 1, search.width, search.height));
+  const cv::Moments m = cv::moments(region, true);
+  TargetSelection s;
+  s.object_id = 0;
+  s.box = filled + search.tl();
+  s.area_px = area;
+  s.center_px = m.m00 > 0.0 ? cv::Point2d(m.m10 / m.m00 + search.x, m.m01 / m.m00 + search.y) : cv::Point2d(click);
+  if (s.box.width < 2 || s.box.height < 2) return std::nullopt;
+  return s;
+}
+
+// Starts the tracker on `box`; on failure (no trackable colour) the running
+// target, if any, is kept.
+bool VisionPipeline::start_tracker(const cv::Rect& box) {
+  ObjectTracker candidate = tracker_;
+  try {
+    candidate.init(last_bgr_, box);
+  } catch (const std::invalid_argument&) {
+    return false;
+  }
+  tracker_ = std::move(candidate);
+  return true;
+}
+
+std::optional<TargetSelection> VisionPipeline::select_target(cv::Point click) {
+  std::optional<TargetSelection> s = choose_target(click);
+  if (!s || !start_tracker(s->box)) return std::nullopt;
+  return s;
 }
 
 void VisionPipeline::clear_target() { tracker_.reset(); }

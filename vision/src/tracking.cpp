@@ -72,6 +72,8 @@ void TrackerConfig::validate() const {
   require(lost_mass_ratio >= 0.0 && lost_mass_ratio <= 1.0, "lost_mass_ratio", "must be in [0, 1]");
   require(lost_frames >= 1, "lost_frames", "must be >= 1");
   require(reacquire_mass_ratio > 0.0, "reacquire_mass_ratio", "must be > 0");
+  require(max_appearance_distance >= 0.0 && max_appearance_distance <= 1.0, "max_appearance_distance",
+          "must be in [0, 1]");
   require(reacquire_threshold >= 0 && reacquire_threshold <= 254, "reacquire_threshold", "must be in [0, 254]");
   require(cascade_scale_factor > 1.0, "cascade_scale_factor", "must be > 1");
   require(cascade_min_neighbors >= 0, "cascade_min_neighbors", "must be >= 0");
@@ -102,13 +104,16 @@ void ObjectTracker::reset() {
   lost_ = false;
   misses_ = 0;
   hist_.release();
+  model_hist_.release();
   init_mass_ = 0.0;
   init_area_ = 0.0;
+  init_size_ = {};
+  last_distance_ = 0.0;
   window_ = {};
   center_ = {};
 }
 
-cv::Mat ObjectTracker::back_project(const cv::Mat& frame) const {
+cv::Mat ObjectTracker::back_project(const cv::Mat& frame, cv::Mat* hsv_out, cv::Mat* mask_out) const {
   cv::Mat hsv;
   cv::cvtColor(frame, hsv, cv::COLOR_BGR2HSV);
   cv::Mat bp;
@@ -117,7 +122,24 @@ cv::Mat ObjectTracker::back_project(const cv::Mat& frame) const {
   cv::Mat mask;
   cv::inRange(hsv, cv::Scalar(0, smin, config_.min_value), cv::Scalar(180, 256, 256), mask);
   bp.setTo(0, ~mask);
+  if (hsv_out != nullptr) *hsv_out = hsv;
+  if (mask_out != nullptr) *mask_out = mask;
   return bp;
+}
+
+double ObjectTracker::appearance_distance(const cv::Mat& hsv, const cv::Mat& mask, const cv::Point2d& center) const {
+  // The init box's size, centred on the tracked centre: the object's own
+  // pixels when on target, table or a neighbour's when the window slid off.
+  const cv::Rect core = clip(
+      cv::Rect(static_cast<int>(std::lround(center.x - 0.5 * init_size_.width)),
+               static_cast<int>(std::lround(center.y - 0.5 * init_size_.height)), init_size_.width, init_size_.height),
+      hsv.size());
+  if (core.area() <= 0) return 1.0;
+  const cv::Mat roi = hsv(core);
+  const cv::Mat roi_mask = mask(core);
+  if (cv::countNonZero(roi_mask) == 0) return 1.0;
+  const cv::Mat h = color_hist(roi, roi_mask, use_saturation_mask_, model_hist_.rows, model_hist_.cols);
+  return cv::compareHist(model_hist_, h, cv::HISTCMP_BHATTACHARYYA);
 }
 
 void ObjectTracker::init(const cv::Mat& frame, const cv::Rect& box) {
@@ -156,6 +178,7 @@ void ObjectTracker::init(const cv::Mat& frame, const cv::Rect& box) {
     // the surroundings share the colour.
     cv::Mat weight;
     cv::divide(h_box, h_box + h_ring + 1e-6f, weight);
+    model_hist_ = h_box.clone();
     hist_ = h_box.mul(weight);
     cv::normalize(hist_, hist_, 0, 255, cv::NORM_MINMAX);
 
@@ -167,6 +190,7 @@ void ObjectTracker::init(const cv::Mat& frame, const cv::Rect& box) {
     }
   }
   init_area_ = b.area();
+  init_size_ = b.size();
   window_ = b;
   center_ = rect_center(b);
   initialized_ = true;
@@ -179,6 +203,7 @@ TrackResult ObjectTracker::make_result(double confidence) const {
   r.confidence = std::clamp(confidence, 0.0, 1.0);
   r.lost = lost_;
   r.frames_since_seen = misses_;
+  r.appearance_distance = last_distance_;
   return r;
 }
 
@@ -189,10 +214,12 @@ TrackResult ObjectTracker::update(const cv::Mat& frame) {
 }
 
 TrackResult ObjectTracker::update_color(const cv::Mat& frame) {
-  const cv::Mat bp = back_project(frame);
+  cv::Mat hsv, mask;
+  const cv::Mat bp = back_project(frame, &hsv, &mask);
   const cv::TermCriteria criteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, config_.camshift_max_iterations,
                                   config_.camshift_epsilon_px);
   const double max_area = config_.max_area_growth * init_area_;
+  const bool check_appearance = config_.max_appearance_distance < 1.0;
 
   // One CamShift run from `start`; returns the window mass (0 when it collapsed).
   auto shift_from = [&](cv::Rect start, cv::Rect& out_window, cv::Point2d& out_center) {
@@ -207,25 +234,20 @@ TrackResult ObjectTracker::update_color(const cv::Mat& frame) {
     out_center = cv::Point2d(rr.center.x, rr.center.y);
     return cv::sum(bp(w))[0];
   };
-
-  double mass = 0.0;
-  if (!lost_) {
-    cv::Rect w;
-    cv::Point2d c;
-    mass = shift_from(window_, w, c);
-    if (mass > 0.0) {
-      window_ = w;
-      center_ = c;
-    }
-    if (mass < config_.lost_mass_ratio * init_mass_) {
-      if (++misses_ >= config_.lost_frames) lost_ = true;
-    } else {
-      misses_ = 0;
-    }
-  }
-  if (lost_) {
-    // Re-acquisition: the back-projection blob with the most mass anywhere.
-    cv::Mat binary = bp > config_.reacquire_threshold;
+  auto looks_right = [&](const cv::Point2d& c) {
+    if (!check_appearance) return true;
+    last_distance_ = appearance_distance(hsv, mask, c);
+    return last_distance_ <= config_.max_appearance_distance;
+  };
+  // The back-projection blob with the most mass among those meeting `near`
+  // (anywhere when empty) as window and centre; 0 when none reaches `min_mass` or it
+  // does not look like the target.
+  auto best_blob = [&](double min_mass, const cv::Rect& near, cv::Rect& out_window, cv::Point2d& out_center) {
+    // Smoothed first: noise scatters a target's pixels over bins of
+    // different weight, which would break its blob into fragments.
+    cv::Mat smooth;
+    cv::blur(bp, smooth, cv::Size(5, 5));
+    cv::Mat binary = smooth > config_.reacquire_threshold;
     cv::Mat labels, stats, centroids;
     const int n = cv::connectedComponentsWithStats(binary, labels, stats, centroids, 8, CV_32S);
     double best_mass = 0.0;
@@ -233,23 +255,93 @@ TrackResult ObjectTracker::update_color(const cv::Mat& frame) {
     for (int i = 1; i < n; ++i) {
       const cv::Rect r(stats.at<int>(i, cv::CC_STAT_LEFT), stats.at<int>(i, cv::CC_STAT_TOP),
                        stats.at<int>(i, cv::CC_STAT_WIDTH), stats.at<int>(i, cv::CC_STAT_HEIGHT));
+      if (!near.empty() && (r & near).empty()) continue;
       const double m = cv::sum(bp(r))[0];
       if (m > best_mass) {
         best_mass = m;
         best = r;
       }
     }
-    if (best_mass >= config_.reacquire_mass_ratio * init_mass_) {
-      cv::Rect w;
-      cv::Point2d c;
-      const double m = shift_from(best, w, c);
-      if (m > 0.0) {
-        window_ = w;
-        center_ = c;
-        mass = m;
-        lost_ = false;
-        misses_ = 0;
+    if (best_mass <= 0.0 || best_mass < min_mass) return 0.0;
+    // The blob itself (its back-projection centroid), not a CamShift from it:
+    // CamShift would slide back onto whatever attracted the window.
+    const cv::Moments mo = cv::moments(bp(best), false);
+    if (!(mo.m00 > 0.0)) return 0.0;
+    const cv::Point2d c(best.x + mo.m10 / mo.m00, best.y + mo.m01 / mo.m00);
+    if (!looks_right(c)) return 0.0;
+    out_window = best;
+    out_center = c;
+    return best_mass;
+  };
+
+  double mass = 0.0;
+  last_distance_ = 0.0;
+  if (!lost_) {
+    cv::Rect w;
+    cv::Point2d c;
+    mass = shift_from(window_, w, c);
+    bool ok = mass >= config_.lost_mass_ratio * init_mass_;
+    if (ok && !looks_right(c)) {
+      // The window slid off the target (onto a shadow, the table, a
+      // neighbour), typically by growing onto it. First a mean shift with an
+      // init-sized window from the last centre, which cannot grow; then the
+      // strongest nearby blob (touching the window scaled by surround_scale).
+      // Either must look like the target.
+      cv::Rect ms = clip(cv::Rect(static_cast<int>(std::lround(center_.x - 0.5 * init_size_.width)),
+                                  static_cast<int>(std::lround(center_.y - 0.5 * init_size_.height)), init_size_.width,
+                                  init_size_.height),
+                         frame.size());
+      ok = false;
+      if (ms.area() > 0) {
+        cv::meanShift(bp, ms, criteria);
+        ms = clip(ms, frame.size());
+        const cv::Moments mo = cv::moments(bp(ms), false);
+        if (mo.m00 > 0.0) {
+          const cv::Point2d mc(ms.x + mo.m10 / mo.m00, ms.y + mo.m01 / mo.m00);
+          const double m = mo.m00;
+          if (m >= config_.lost_mass_ratio * init_mass_ && looks_right(mc)) {
+            w = ms;
+            c = mc;
+            mass = m;
+            ok = true;
+          }
+        }
       }
+      if (!ok) {
+        cv::Rect bw;
+        cv::Point2d bc;
+        const double m = best_blob(config_.lost_mass_ratio * init_mass_,
+                                   clip(scaled_about_center(window_, config_.surround_scale), frame.size()), bw, bc);
+        if (m > 0.0) {
+          w = bw;
+          c = bc;
+          mass = m;
+          ok = true;
+        }
+      }
+      // Otherwise a miss: the window follows the CamShift result meanwhile.
+    }
+    if (mass > 0.0) {
+      window_ = w;
+      center_ = c;
+    }
+    if (!ok) {
+      if (++misses_ >= config_.lost_frames) lost_ = true;
+    } else {
+      misses_ = 0;
+    }
+  }
+  if (lost_) {
+    // Re-acquisition: the back-projection blob with the most mass anywhere.
+    cv::Rect w;
+    cv::Point2d c;
+    const double m = best_blob(config_.reacquire_mass_ratio * init_mass_, cv::Rect(), w, c);
+    if (m > 0.0) {
+      window_ = w;
+      center_ = c;
+      mass = m;
+      lost_ = false;
+      misses_ = 0;
     }
   }
   return make_result(mass / init_mass_);

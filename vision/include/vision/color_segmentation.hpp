@@ -162,4 +162,9 @@ std::vector<ColorRegion> split_regions(const cv::Mat& mask, const cv::Mat& edges
 // extract_regions.
 ColorSegmentation segment_color(const cv::Mat& image, const ColorSegmentationConfig& config = {});
 
+// The same into `out`, reusing its image buffers when the frame size does not
+// change (the pipeline's per-frame path: no large allocation per frame). Mats
+// taken from `out` before the call share those buffers and are overwritten.
+void segment_color(const cv::Mat& image, const ColorSegmentationConfig& config, ColorSegmentation& out);
+
 }  // namespace vap::vision

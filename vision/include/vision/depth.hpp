@@ -31,6 +31,13 @@ struct DepthConfig {
   // of it hold at least this fraction of the valid pixels (rejects noise
   // pixels, flying pixels and the tops of small objects).
   double plane_min_peak_fraction = 0.1;
+  // A peak is a candidate for the support surface only if its window also
+  // holds at least this fraction of the frame-outline samples (the outermost
+  // valid pixel at each end of every sampled row and column), or if it is the
+  // most massive peak: the table surrounds the objects and runs out of the
+  // view, an object top is an island inside it. In [0, 1]; 0 turns the test
+  // off (the nearest peak with enough mass, whatever it is).
+  double plane_min_border_fraction = 0.2;
   int plane_peak_window_bins = 2;
   int plane_stride = 2;  // sample every n-th pixel in x and y
 
@@ -64,10 +71,22 @@ cv::Mat depth_to_meters(const cv::Mat& depth, const DepthConfig& config = {});
 cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config = {});
 
 // Distance from the camera to the imaging plane (the table / bin floor the
-// objects rest on): histogram of valid depths with plane_bin_m bins; of the
-// peaks holding at least plane_min_peak_fraction of the valid pixels, the one
-// nearest the camera (smallest depth). The value is the mean depth of the
-// pixels within the peak window. nullopt when no peak qualifies.
+// objects rest on), thesis §4.1.1: histogram of valid depths with plane_bin_m
+// bins; a peak is a local maximum of the histogram smoothed over
+// +-plane_peak_window_bins holding at least plane_min_peak_fraction of the
+// valid pixels; a candidate is a peak that also holds at least
+// plane_min_border_fraction of the frame-outline samples, or the most massive
+// peak; the result is the candidate nearest the camera (smallest depth), so
+// the floor seen beyond the table's edge is never chosen over the table, and
+// an object top inside the view, however large, is not taken for the table.
+// The value is the mean depth of the pixels within the candidate's window.
+// nullopt when no peak qualifies (no valid pixel, or no depth holding enough
+// of them). Holes never count.
+// Known limits: an object top that is the most massive surface in view or
+// that runs out of the view along a large part of the outline is taken as the
+// plane; a table that reaches no border and holds fewer pixels than the floor
+// around it is passed over for the floor; a strongly tilted support surface
+// spreads over many bins and may form no peak.
 std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& config = {});
 
 struct HudDistances {

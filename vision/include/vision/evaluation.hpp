@@ -77,8 +77,9 @@ struct TrackingFigures {
   int frames = 0;       // tracked frames (frame 0, the selection, not counted)
   int kept_frames = 0;  // not lost and the tracked centre inside the target's visible box
   int lost_frames = 0;  // reported lost (or no target) by the pipeline
-  // Sequences where select_target found nothing or picked another object (its
-  // centroid outside the target's visible box); their frames count as not kept.
+  // Sequences where select_target found nothing or picked another object or
+  // region (its centre outside the target's visible box); their frames count
+  // as not kept.
   int failed_selections = 0;
   std::vector<double> center_errors_px;  // frames not reported lost
   double kept_fraction() const { return frames == 0 ? 0.0 : kept_frames / static_cast<double>(frames); }

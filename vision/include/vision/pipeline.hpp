@@ -34,11 +34,31 @@
 
 namespace vap::vision {
 
+// How select_target() turns a click into a target (see there).
+struct TargetSelectionConfig {
+  // A click at most this far (pixels) from a detected object's box selects
+  // that object; farther from every box it is a point selection.
+  double object_snap_px = 4.0;
+  // Point selection: the region grown from the clicked pixel takes the
+  // 4-connected pixels whose colour (BGR, 5x5 Gaussian-smoothed) is within
+  // this many grey levels of the smoothed clicked pixel in every channel.
+  int fill_tolerance = 18;
+  // The region is grown inside the square of this half-side centred on the
+  // click; a region reaching the side of that square (where the side is inside
+  // the frame) leaked into the table or a large surface and is rejected.
+  int max_region_radius_px = 120;
+  int min_region_px = 30;  // smaller regions (an edge, a speck) are rejected
+
+  // Throws std::invalid_argument naming the offending key.
+  void validate() const;
+};
+
 struct VisionPipelineConfig {
   ColorSegmentationConfig color;
   DepthConfig depth;
   FusionConfig fusion;  // fusion.grasp is used for the grasp poses
   TrackerConfig tracker;
+  TargetSelectionConfig selection;
   bool use_depth = true;  // false: a depth frame is ignored (only its size is checked)
 
   // Throws std::invalid_argument naming the offending key.
@@ -54,6 +74,17 @@ struct DetectedObject {
   double grasp_angle_deg = 0.0;  // [0, 180), see grasp.hpp
   GraspPose grasp;
   std::vector<int> patch_ids;  // colour patches joined into it
+};
+
+// What select_target() chose.
+struct TargetSelection {
+  // The selected object's id in the last processed frame (VisionResult::objects
+  // numbering); 0 for a point selection (the click was on no detected object).
+  int object_id = 0;
+  cv::Rect box;           // the box the tracker was started on
+  cv::Point2d center_px;  // the object's centroid, or the centroid of the grown region
+  int area_px = 0;        // the object's area, or the grown region's pixel count
+  bool is_point() const { return object_id == 0; }
 };
 
 struct TrackedTarget {
@@ -93,12 +124,22 @@ class VisionPipeline {
 
   VisionResult process(const cv::Mat& color, const cv::Mat& depth = {});
 
-  // Picks the object of the last processed frame nearest the clicked point
-  // (distance to its box, 0 inside; ties by centroid distance) and starts the
-  // tracker on its box; the next process() calls report it in
-  // VisionResult::target. Returns the object's id, or nullopt (and nothing
-  // changes) when the last frame had no objects or nothing was processed yet.
-  std::optional<int> select_target(cv::Point click);
+  // Starts the tracker on what the operator clicked in the last processed
+  // frame; the next process() calls report it in VisionResult::target.
+  //  - Object selection: when the click is within selection.object_snap_px of
+  //    a detected object's box, the object nearest the click (distance to its
+  //    box, 0 inside; ties by centroid distance) is selected and the tracker
+  //    starts on its box; object_id is its id.
+  //  - Point selection: otherwise (no object detected there, e.g. one that
+  //    segmentation missed), a region is grown from the clicked pixel by
+  //    colour (see TargetSelectionConfig) and the tracker starts on its
+  //    bounding box; object_id is 0.
+  // Returns nullopt, and nothing changes (a running target is kept), when
+  // nothing was processed yet, the click is outside the frame, or a point
+  // selection finds no usable region: the bare table or another large surface
+  // (the region reaches the search square's side), or fewer than
+  // min_region_px pixels, or no trackable colour.
+  std::optional<TargetSelection> select_target(cv::Point click);
   void clear_target();
   bool has_target() const { return tracker_.initialized(); }
 
@@ -109,6 +150,10 @@ class VisionPipeline {
   ObjectTracker tracker_;
   cv::Mat last_bgr_;  // copy of the last colour frame (for select_target)
   std::vector<DetectedObject> last_objects_;
+
+  std::optional<TargetSelection> choose_target(cv::Point click) const;
+  std::optional<TargetSelection> grow_point_region(cv::Point click) const;
+  bool start_tracker(const cv::Rect& box);
 };
 
 // Latest-frame mailbox between a camera thread (post) and the pipeline worker

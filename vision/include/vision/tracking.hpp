@@ -5,11 +5,19 @@
 //  - Colour (default, nothing learned): a hue-saturation histogram of the
 //    target (saturation-value for grey and white targets), weighted against its surroundings (bins common in a ring
 //    around the box are damped), is back-projected onto each frame and followed with cv::CamShift. The tracked centre
-//    is the centroid of the back-projection mass in the final window. Loss rule: the back-projection mass in the window
-//    falls below lost_mass_ratio of the mass at init for lost_frames frames in a
-//    row. While lost, every update searches the whole frame for the blob of
-//    back-projection with the most mass, and re-acquires it when that mass
-//    reaches reacquire_mass_ratio of the mass at init.
+//    is the centroid of the back-projection mass in the final window. Drift
+//    check (max_appearance_distance): the colours of an init-sized box at the
+//    tracked centre must match the target's (Bhattacharyya distance of the
+//    histograms); when they do not, the window slid off (onto a shadow or a
+//    neighbour) and the tracker tries to correct itself: a fixed-size mean
+//    shift from the last centre, then the strongest nearby back-projection
+//    blob, each only if it passes the check. Loss rule: for lost_frames frames
+//    in a row, the back-projection mass in the window falls below
+//    lost_mass_ratio of the mass at init, or the drift check fails and cannot
+//    be corrected. While lost, every update searches the whole frame for the
+//    blob of (5x5-smoothed) back-projection with the most mass, and
+//    re-acquires it when that mass reaches reacquire_mass_ratio of the mass at
+//    init and it passes the drift check.
 //  - Haar cascade (thesis §4.1.7), when cascade_path is set: each frame is run
 //    through cv::CascadeClassifier and the detection nearest the last position
 //    (within cascade_max_jump_px, 0 = any distance) is associated. No
@@ -58,6 +66,17 @@ struct TrackerConfig {
   int lost_frames = 3;
   double reacquire_mass_ratio = 0.5;
   int reacquire_threshold = 64;  // back-projection level (0-255) of re-acquisition blobs
+  // Drift check: the Bhattacharyya distance (0 = same, 1 = disjoint) between
+  // the target's colour histogram at init and that of an init-sized box
+  // centred on the tracked centre. Above this, the window slid off the target:
+  // the tracker jumps to the strongest back-projection blob that passes the
+  // check and touches the window scaled by surround_scale, or else counts the
+  // frame as a miss (see lost_frames). Re-acquired blobs must pass it too.
+  // On-target distances on the rendered sequences stay below about 0.12
+  // (uncluttered) and 0.23 (cluttered); a window half off its target reaches
+  // 0.35-0.6. Lower values catch drift earlier but give up more often in
+  // clutter. 1 disables the check.
+  double max_appearance_distance = 0.35;
 
   // --- Cascade mode (empty path = colour mode) ---
   std::string cascade_path;
@@ -81,6 +100,9 @@ struct TrackResult {
   double confidence = 0.0;  // colour: window mass / init mass, clamped to [0, 1]; cascade: 1 on a detection
   bool lost = false;
   int frames_since_seen = 0;  // consecutive frames that failed the loss rule
+  // Colour mode: the drift check's distance (see max_appearance_distance) of
+  // the last box checked this update; 0 when nothing was checked.
+  double appearance_distance = 0.0;
 };
 
 class ObjectTracker {
@@ -101,7 +123,8 @@ class ObjectTracker {
  private:
   TrackResult update_color(const cv::Mat& frame);
   TrackResult update_cascade(const cv::Mat& frame);
-  cv::Mat back_project(const cv::Mat& frame) const;
+  cv::Mat back_project(const cv::Mat& frame, cv::Mat* hsv = nullptr, cv::Mat* mask = nullptr) const;
+  double appearance_distance(const cv::Mat& hsv, const cv::Mat& mask, const cv::Point2d& center) const;
   TrackResult make_result(double confidence) const;
 
   TrackerConfig config_;
@@ -112,8 +135,11 @@ class ObjectTracker {
   bool use_saturation_mask_ = true;
   int misses_ = 0;
   cv::Mat hist_;            // CV_32F hue x saturation (or saturation x value), scaled to [0, 255]
+  cv::Mat model_hist_;      // the init box's own histogram (unweighted), for the drift check
   double init_mass_ = 0.0;  // back-projection sum in the init box
   double init_area_ = 0.0;
+  cv::Size init_size_;
+  double last_distance_ = 0.0;
   cv::Rect window_;
   cv::Point2d center_;
 };
