@@ -45,7 +45,8 @@ TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
     EXPECT_TRUE(result.distances.center_m && result.distances.left_m && result.distances.right_m);
     EXPECT_GT(result.timings.color_ms, 0.0);
     EXPECT_GT(result.timings.depth_ms, 0.0);
-    EXPECT_GE(result.timings.total_ms, result.timings.color_ms + result.timings.depth_ms);
+    EXPECT_GE(result.timings.total_ms, std::max(result.timings.color_ms, result.timings.depth_ms));  // may overlap
+    EXPECT_EQ(result.processing_scale, 1.0);
   }
   vap::vision::test_support::print_summary("uncluttered fused      ", fused);
   vap::vision::test_support::print_summary("uncluttered colour-only", colour);
@@ -56,6 +57,97 @@ TEST(Pipeline, RenderedUnclutteredScenesMeetTheIssueThresholds) {
   EXPECT_LE(fused.median_centroid_error(), 3.0);
   EXPECT_LE(fused.median_angle_error(), 5.0);
   EXPECT_LE(worst_plane_error, 0.02);
+}
+
+// A 1280x720 frame is segmented at about 640x480 (max_processing_pixels) and
+// every result comes back in frame pixels: the same accuracy thresholds hold
+// against the full-size ground truth, and the label image has the frame size.
+TEST(Pipeline, LargeFramesAreProcessedDownscaledWithResultsInFramePixels) {
+  RenderOptions options;
+  options.intrinsics.width = 1280;
+  options.intrinsics.height = 720;
+  options.intrinsics.fx = options.intrinsics.fy = 1230.0;
+  options.intrinsics.cx = 640.0;
+  options.intrinsics.cy = 360.0;
+  SceneOptions scene_options;
+  scene_options.intrinsics = options.intrinsics;
+  const TabletopRenderer renderer(options);
+  VisionPipeline pipeline;
+  DetectionEval eval;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const TabletopFrame frame = renderer.render(make_uncluttered_scene(seed, scene_options), seed);
+    const VisionResult result = pipeline.process(frame.color, frame.depth);
+    EXPECT_NEAR(result.processing_scale, std::sqrt(640.0 * 480.0 / (1280.0 * 720.0)), 1e-9);
+    ASSERT_EQ(result.labels.size(), frame.color.size());
+    for (const DetectedObject& o : result.objects) {
+      EXPECT_TRUE(o.bbox.contains(cv::Point(cvRound(o.centroid_px.x), cvRound(o.centroid_px.y))));
+      EXPECT_NEAR(o.grasp.center.x, o.min_area_rect.center.x, 0.01 * frame.color.cols);
+      // The area is the label image's pixel count, to within the rescaling.
+      EXPECT_NEAR(cv::countNonZero(result.labels == o.id), o.area_px, 0.05 * o.area_px + 20);
+    }
+    evaluate(result, frame, eval);
+  }
+  vap::vision::test_support::print_summary("uncluttered 1280x720   ", eval);
+  ASSERT_GT(eval.objects, 0);
+  EXPECT_GE(eval.recall(), 0.95);
+  EXPECT_GE(eval.precision(), 0.9);
+  EXPECT_LE(eval.median_centroid_error(), 3.0);
+  EXPECT_LE(eval.median_angle_error(), 5.0);
+}
+
+// The two segmentation tasks give the same result whether they run
+// concurrently or one after the other, and errors raised inside a task reach
+// the caller.
+TEST(Pipeline, ParallelStagesChangeNothingButTheTimings) {
+  const TabletopRenderer renderer;
+  VisionPipelineConfig sequential_config;
+  sequential_config.parallel_stages = false;
+  VisionPipeline parallel, sequential(sequential_config);
+  for (std::uint64_t seed = 1; seed <= 4; ++seed) {
+    const TabletopFrame frame = renderer.render(make_cluttered_scene(seed), seed);
+    const VisionResult a = parallel.process(frame.color, frame.depth);
+    const VisionResult b = sequential.process(frame.color, frame.depth);
+    ASSERT_EQ(a.objects.size(), b.objects.size());
+    for (std::size_t i = 0; i < a.objects.size(); ++i) {
+      EXPECT_EQ(a.objects[i].bbox, b.objects[i].bbox);
+      EXPECT_EQ(a.objects[i].patch_ids, b.objects[i].patch_ids);
+    }
+    EXPECT_EQ(cv::countNonZero(a.labels != b.labels), 0);
+    EXPECT_EQ(a.distances.plane_m, b.distances.plane_m);
+  }
+  const cv::Mat color(48, 64, CV_8UC3, cv::Scalar(90, 120, 150));
+  const cv::Mat wrong_depth(48, 64, CV_8UC3, cv::Scalar::all(1));
+  try {
+    parallel.process(color, wrong_depth);
+    ADD_FAILURE() << "a CV_8UC3 depth frame was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("CV_8UC3"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Pipeline, ProcessingConfigValidationNamesTheKey) {
+  VisionPipelineConfig c;
+  c.max_processing_pixels = -1;
+  EXPECT_THROW(
+      {
+        try {
+          c.validate();
+        } catch (const std::invalid_argument& e) {
+          EXPECT_NE(std::string(e.what()).find("max_processing_pixels"), std::string::npos);
+          throw;
+        }
+      },
+      std::invalid_argument);
+  for (const double bad : {0.0, -0.5, 1.5, std::nan("")}) {
+    VisionPipelineConfig d;
+    d.depth_segmentation_scale = bad;
+    try {
+      d.validate();
+      ADD_FAILURE() << "accepted depth_segmentation_scale " << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find("depth_segmentation_scale"), std::string::npos);
+    }
+  }
 }
 
 TEST(Pipeline, ClutteredFiguresAreMeasured) {

@@ -2,6 +2,7 @@
 #include "vision/pipeline.hpp"
 
 #include <algorithm>
+#include <exception>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -27,6 +28,33 @@ double box_distance(const cv::Rect& box, cv::Point p) {
   return std::hypot(dx, dy);
 }
 
+// Maps an object found on a frame resized to `from` back to the pixels of the
+// frame of size `to` (pixel centres: x_to = (x_from + 0.5) * k - 0.5).
+void to_frame_pixels(DetectedObject& o, const cv::Size& from, const cv::Size& to) {
+  const double kx = static_cast<double>(to.width) / from.width;
+  const double ky = static_cast<double>(to.height) / from.height;
+  const auto point = [&](double x, double y) { return cv::Point2d((x + 0.5) * kx - 0.5, (y + 0.5) * ky - 0.5); };
+  const auto point_f = [&](const cv::Point2f& p) { return cv::Point2f(point(p.x, p.y)); };
+  o.centroid_px = point(o.centroid_px.x, o.centroid_px.y);
+  o.area_px = static_cast<int>(std::lround(o.area_px * kx * ky));
+  const int x0 = static_cast<int>(std::floor(o.bbox.x * kx));
+  const int y0 = static_cast<int>(std::floor(o.bbox.y * ky));
+  const int x1 = std::min(to.width, static_cast<int>(std::ceil((o.bbox.x + o.bbox.width) * kx)));
+  const int y1 = std::min(to.height, static_cast<int>(std::ceil((o.bbox.y + o.bbox.height) * ky)));
+  o.bbox = cv::Rect(x0, y0, x1 - x0, y1 - y0);
+  // The processing scale keeps the aspect ratio (to within rounding), so
+  // angles are unchanged and lengths scale by one factor.
+  const double k = std::sqrt(kx * ky);
+  o.min_area_rect = cv::RotatedRect(point_f(o.min_area_rect.center),
+                                    cv::Size2f(static_cast<float>(o.min_area_rect.size.width * k),
+                                               static_cast<float>(o.min_area_rect.size.height * k)),
+                                    o.min_area_rect.angle);
+  o.grasp.center = point_f(o.grasp.center);
+  for (cv::Point2f& c : o.grasp.corners) c = point_f(c);
+  o.grasp.long_side_px *= k;
+  o.grasp.short_side_px *= k;
+}
+
 }  // namespace
 
 void TargetSelectionConfig::validate() const {
@@ -45,6 +73,12 @@ void VisionPipelineConfig::validate() const {
   fusion.validate();
   tracker.validate();
   selection.validate();
+  if (max_processing_pixels < 0) {
+    throw std::invalid_argument("VisionPipelineConfig.max_processing_pixels: must be >= 0");
+  }
+  if (!(depth_segmentation_scale > 0.0 && depth_segmentation_scale <= 1.0)) {
+    throw std::invalid_argument("VisionPipelineConfig.depth_segmentation_scale: must be in (0, 1]");
+  }
 }
 
 VisionPipeline::VisionPipeline(VisionPipelineConfig config)
@@ -56,32 +90,81 @@ VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth)
   if (!depth.empty() && depth.size() != color.size()) {
     throw std::invalid_argument("pipeline: colour frame " + size_text(color) + " but depth frame " + size_text(depth));
   }
+  const cv::Mat bgr = to_bgr(color, config_.color);  // validates the type and size
   VisionResult result;
   const bool use_depth = config_.use_depth && !depth.empty();
   result.used_depth = use_depth;
 
-  Clock::time_point t = Clock::now();
-  const ColorSegmentation segmentation = segment_color(color, config_.color);  // validates the type
-  result.timings.color_ms = ms_since(t);
-
-  cv::Mat depth_labels;
-  if (use_depth) {
-    t = Clock::now();
-    depth_labels = segment_depth(depth, config_.depth).labels;  // validates the type
-    result.timings.depth_ms = ms_since(t);
-    t = Clock::now();
-    result.distances.plane_m = plane_distance_m(depth, config_.depth);
-    const HudDistances hud = hud_distances(depth, config_.depth);
-    result.distances.center_m = hud.center_m;
-    result.distances.left_m = hud.left_m;
-    result.distances.right_m = hud.right_m;
-    result.timings.distances_ms = ms_since(t);
+  // Processing resolution: large frames are segmented downscaled, results are
+  // mapped back to frame pixels below.
+  const double pixels = static_cast<double>(color.total());
+  const double scale = config_.max_processing_pixels > 0 && pixels > static_cast<double>(config_.max_processing_pixels)
+                           ? std::sqrt(static_cast<double>(config_.max_processing_pixels) / pixels)
+                           : 1.0;
+  result.processing_scale = scale;
+  const cv::Size processing(std::max(1, static_cast<int>(std::lround(color.cols * scale))),
+                            std::max(1, static_cast<int>(std::lround(color.rows * scale))));
+  const cv::Mat* color_in = &bgr;
+  if (processing != bgr.size()) {
+    cv::resize(bgr, small_color_, processing, 0.0, 0.0, cv::INTER_AREA);
+    color_in = &small_color_;
   }
 
-  t = Clock::now();
-  Fusion fusion = fuse(segmentation, depth_labels, config_.fusion);
+  // Colour and depth segmentation are independent: two tasks (concurrent
+  // unless cv::setNumThreads(1)). Exceptions are carried out of the workers.
+  std::exception_ptr failure[2];
+  cv::Mat depth_labels;
+  const auto run = [&](int task) {
+    try {
+      const Clock::time_point t = Clock::now();
+      if (task == 0) {
+        segment_color(*color_in, config_.color, segmentation_);
+        result.timings.color_ms = ms_since(t);
+        return;
+      }
+      const cv::Size depth_size(std::max(1, static_cast<int>(std::lround(processing.width * config_.depth_segmentation_scale))),
+                                std::max(1, static_cast<int>(std::lround(processing.height * config_.depth_segmentation_scale))));
+      const cv::Mat* depth_in = &depth;
+      if (depth_size != depth.size()) {
+        cv::resize(depth, small_depth_, depth_size, 0.0, 0.0, cv::INTER_NEAREST);  // holes stay holes
+        depth_in = &small_depth_;
+      }
+      depth_labels = segment_depth(*depth_in, config_.depth).labels;  // validates the type
+      if (depth_labels.size() != processing) {
+        cv::resize(depth_labels, depth_labels, processing, 0.0, 0.0, cv::INTER_NEAREST);
+      }
+      result.timings.depth_ms = ms_since(t);
+      const Clock::time_point td = Clock::now();
+      result.distances.plane_m = plane_distance_m(depth, config_.depth);
+      const HudDistances hud = hud_distances(depth, config_.depth);
+      result.distances.center_m = hud.center_m;
+      result.distances.left_m = hud.left_m;
+      result.distances.right_m = hud.right_m;
+      result.timings.distances_ms = ms_since(td);
+    } catch (...) {
+      failure[task] = std::current_exception();
+    }
+  };
+  const int tasks = use_depth ? 2 : 1;
+  if (config_.parallel_stages && tasks == 2) {
+    cv::parallel_for_(cv::Range(0, tasks), [&](const cv::Range& range) {
+      for (int task = range.start; task < range.end; ++task) run(task);
+    }, tasks);
+  } else {
+    for (int task = 0; task < tasks; ++task) run(task);
+  }
+  for (const std::exception_ptr& e : failure) {
+    if (e) std::rethrow_exception(e);
+  }
+
+  Clock::time_point t = Clock::now();
+  Fusion fusion = fuse(segmentation_, depth_labels, config_.fusion);
   result.timings.fusion_ms = ms_since(t);
-  result.labels = std::move(fusion.labels);
+  if (processing != bgr.size()) {
+    cv::resize(fusion.labels, result.labels, bgr.size(), 0.0, 0.0, cv::INTER_NEAREST);
+  } else {
+    result.labels = std::move(fusion.labels);
+  }
   result.objects.reserve(fusion.surfaces.size());
   for (FusedSurface& s : fusion.surfaces) {
     DetectedObject o;
@@ -93,10 +176,10 @@ VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth)
     o.grasp_angle_deg = s.grasp.angle_deg;
     o.grasp = s.grasp;
     o.patch_ids = std::move(s.patch_ids);
+    if (scale != 1.0) to_frame_pixels(o, processing, bgr.size());
     result.objects.push_back(std::move(o));
   }
 
-  const cv::Mat bgr = to_bgr(color, config_.color);
   if (tracker_.initialized()) {
     t = Clock::now();
     TrackedTarget target;

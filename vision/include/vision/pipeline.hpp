@@ -61,6 +61,24 @@ struct VisionPipelineConfig {
   TargetSelectionConfig selection;
   bool use_depth = true;  // false: a depth frame is ignored (only its size is checked)
 
+  // Frames with more pixels than this are segmented downscaled to about this
+  // many pixels (colour INTER_AREA, depth nearest neighbour) and every result
+  // is mapped back to frame pixels: the segmentation's pixel parameters
+  // (apertures, minimum areas) are tuned at 640x480, and a 1280x720 frame then
+  // costs little more than a 640x480 one. Distances and tracking always use
+  // the full frame. 0: always full resolution. >= 0.
+  long long max_processing_pixels = 640LL * 480;
+  // Depth segmentation runs at this fraction of the processing resolution
+  // (depth nearest-neighbour downscaled, labels scaled back the same way):
+  // fusion only reads its labels per colour patch. vision-eval, 100 scenes per
+  // mode: uncluttered figures identical at 0.5, 0.75 and 1; cluttered recall /
+  // precision 0.714 / 0.809 at 0.5, 0.755 / 0.809 at 0.75, 0.726 / 0.805 at 1.
+  // 0.75 costs about half of full resolution. (0, 1].
+  double depth_segmentation_scale = 0.75;
+  // Colour and depth segmentation run as two concurrent tasks
+  // (cv::parallel_for_, so cv::setNumThreads(1) runs them one after the other).
+  bool parallel_stages = true;
+
   // Throws std::invalid_argument naming the offending key.
   void validate() const;
 };
@@ -111,6 +129,7 @@ struct StageTimings {  // milliseconds, std::chrono::steady_clock; 0 for a stage
 struct VisionResult {
   std::vector<DetectedObject> objects;
   std::optional<TrackedTarget> target;  // set once select_target succeeded
+  double processing_scale = 1.0;  // segmentation ran at this fraction of the frame size
   Distances distances;
   StageTimings timings;
   bool used_depth = false;
@@ -148,6 +167,9 @@ class VisionPipeline {
  private:
   VisionPipelineConfig config_;
   ObjectTracker tracker_;
+  ColorSegmentation segmentation_;  // reused from frame to frame (no large allocation per frame)
+  cv::Mat small_color_;
+  cv::Mat small_depth_;
   cv::Mat last_bgr_;  // copy of the last colour frame (for select_target)
   std::vector<DetectedObject> last_objects_;
 
