@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <random>
 #include <stdexcept>
 #include <string>
@@ -126,27 +127,19 @@ TEST(Pipeline, ParallelStagesChangeNothingButTheTimings) {
 }
 
 TEST(Pipeline, ProcessingConfigValidationNamesTheKey) {
-  VisionPipelineConfig c;
-  c.max_processing_pixels = -1;
-  EXPECT_THROW(
-      {
-        try {
-          c.validate();
-        } catch (const std::invalid_argument& e) {
-          EXPECT_NE(std::string(e.what()).find("max_processing_pixels"), std::string::npos);
-          throw;
-        }
-      },
-      std::invalid_argument);
-  for (const double bad : {0.0, -0.5, 1.5, std::nan("")}) {
-    VisionPipelineConfig d;
-    d.depth_segmentation_scale = bad;
+  const auto rejected = [](const std::function<void(VisionPipelineConfig&)>& edit, const std::string& key) {
+    VisionPipelineConfig c;
+    edit(c);
     try {
-      d.validate();
-      ADD_FAILURE() << "accepted depth_segmentation_scale " << bad;
+      c.validate();
+      ADD_FAILURE() << "accepted a bad " << key;
     } catch (const std::invalid_argument& e) {
-      EXPECT_NE(std::string(e.what()).find("depth_segmentation_scale"), std::string::npos);
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
     }
+  };
+  rejected([](VisionPipelineConfig& c) { c.max_processing_pixels = -1; }, "max_processing_pixels");
+  for (const double bad : {0.0, -0.5, 1.5, std::nan("")}) {
+    rejected([bad](VisionPipelineConfig& c) { c.depth_segmentation_scale = bad; }, "depth_segmentation_scale");
   }
 }
 

@@ -468,22 +468,29 @@ CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentati
   return t;
 }
 
-cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
-                                      const ColorSegmentationConfig& config) {
+namespace {
+
+using EdgeStage = void (*)(const cv::Mat&, const CannyThresholds&, const ColorSegmentationConfig&, cv::Mat&);
+
+cv::Mat checked_edge_stage(EdgeStage stage, const cv::Mat& gamma, const CannyThresholds& thresholds,
+                           const ColorSegmentationConfig& config) {
   const cv::Mat bgr = to_bgr(gamma, config);
   check_thresholds(thresholds);
   cv::Mat out;
-  complexity_into(bgr, thresholds, config, out);
+  stage(bgr, thresholds, config, out);
   return out;
+}
+
+}  // namespace
+
+cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
+                                      const ColorSegmentationConfig& config) {
+  return checked_edge_stage(complexity_into, gamma, thresholds, config);
 }
 
 cv::Mat unsharp_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
                              const ColorSegmentationConfig& config) {
-  const cv::Mat bgr = to_bgr(gamma, config);
-  check_thresholds(thresholds);
-  cv::Mat out;
-  unsharp_into(bgr, thresholds, config, out);
-  return out;
+  return checked_edge_stage(unsharp_into, gamma, thresholds, config);
 }
 
 cv::Mat fill_regions(const cv::Mat& edges, const ColorSegmentationConfig& config) {
