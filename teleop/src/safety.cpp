@@ -1,0 +1,95 @@
+#include "teleop/safety.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace vap::teleop {
+namespace {
+
+bool finite(const Twist& t) {
+  return std::isfinite(t.vx) && std::isfinite(t.vy) && std::isfinite(t.vz) && std::isfinite(t.wx) &&
+         std::isfinite(t.wy) && std::isfinite(t.wz);
+}
+
+void require(bool ok, const char* key, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string("SafetyConfig.") + key + ": " + what);
+}
+
+}  // namespace
+
+void SafetyConfig::validate() const {
+  require(std::isfinite(v_lim_mps) && v_lim_mps >= 0.0, "v_lim_mps", "must be finite and >= 0");
+  require(std::isfinite(w_lim_radps) && w_lim_radps >= 0.0, "w_lim_radps", "must be finite and >= 0");
+  require(std::isfinite(joystick_max_age_s) && joystick_max_age_s > 0.0, "joystick_max_age_s",
+          "must be finite and > 0");
+  require(std::isfinite(centre_tolerance) && centre_tolerance >= 0.0 && centre_tolerance < 1.0, "centre_tolerance",
+          "must be in [0, 1)");
+}
+
+Twist clamp_twist(const Twist& t, double v_max, double w_max) {
+  Twist out = t;
+  const double v = std::sqrt(t.vx * t.vx + t.vy * t.vy + t.vz * t.vz);
+  if (v > v_max) {
+    const double k = v_max / v;
+    out.vx *= k;
+    out.vy *= k;
+    out.vz *= k;
+  }
+  const double w = std::sqrt(t.wx * t.wx + t.wy * t.wy + t.wz * t.wz);
+  if (w > w_max) {
+    const double k = w_max / w;
+    out.wx *= k;
+    out.wy *= k;
+    out.wz *= k;
+  }
+  return out;
+}
+
+SafetyMonitor::SafetyMonitor(SafetyConfig config) : config_((config.validate(), config)) {}
+
+bool SafetyMonitor::reset_estop(const JoystickState& joystick) {
+  if (joystick.connected && joystick.estop) return false;
+  estop_ = false;
+  return true;
+}
+
+MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in) {
+  const JoystickState& js = in.joystick;
+  if (js.connected && js.estop) estop_ = true;  // a held e-stop button latches even if its event was missed
+
+  // Centre rule: a connection counts as centred once its stick is seen at rest.
+  if (js.connected && js.connection != centred_connection_ && std::abs(js.x) <= config_.centre_tolerance &&
+      std::abs(js.y) <= config_.centre_tolerance && std::abs(js.twist) <= config_.centre_tolerance) {
+    centred_connection_ = js.connection;
+  }
+  const bool joystick_fresh = js.connected && seconds_between(js.stamp, in.now) <= config_.joystick_max_age_s;
+  const bool manual = command.source == CommandSource::kManual;
+  const bool autonomous = command.source == CommandSource::kAutonomous;
+  const bool needs_joystick = manual || (autonomous && config_.joystick_required_for_autonomy);
+
+  std::uint32_t reasons = kZeroNone;
+  if (estop_) reasons |= kZeroEstop;
+  if (config_.require_deadman && !(js.connected && js.deadman)) reasons |= kZeroDeadman;
+  if (needs_joystick && !js.connected) reasons |= kZeroJoystickLost;
+  if (needs_joystick && js.connected && !joystick_fresh) reasons |= kZeroJoystickStale;
+  if (manual && js.connected && js.connection != centred_connection_) reasons |= kZeroAwaitingCentre;
+  if (autonomous && (!in.vision_stamp || seconds_between(*in.vision_stamp, in.now) > in.vision_max_age_s ||
+                     !std::isfinite(in.vision_max_age_s))) {
+    reasons |= kZeroVisionStale;
+  }
+  if (!in.link_up) reasons |= kZeroLinkDown;
+  if (!finite(command.arm) || !finite(command.base)) reasons |= kZeroInvalid;
+
+  if (reasons != kZeroNone) {
+    command.arm = Twist{};
+    command.base = Twist{};
+  } else {
+    command.arm = clamp_twist(command.arm, config_.v_lim_mps, config_.w_lim_radps);
+    command.base = clamp_twist(command.base, config_.v_lim_mps, config_.w_lim_radps);
+  }
+  command.zero_reasons = reasons;
+  return command;
+}
+
+}  // namespace vap::teleop
