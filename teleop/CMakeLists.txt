@@ -3,8 +3,11 @@ find_package(yaml-cpp REQUIRED)
 find_package(Threads REQUIRED)
 
 add_library(vap_teleop STATIC
+  src/axis.cpp
   src/control_loop.cpp
   src/controllers.cpp
+  src/joystick.cpp
+  src/mapping.cpp
   src/modes.cpp
   src/safety.cpp
 )

@@ -12,6 +12,7 @@ namespace vap::teleop {
 
 enum class Button { kTrigger, kModeCycle, kGripperToggle, kEstop, kDeadman };
 
+// One press or release of a mapped button; stamp = when the service saw it.
 struct ButtonEvent {
   Button button = Button::kTrigger;
   bool pressed = false;
@@ -20,14 +21,17 @@ struct ButtonEvent {
 
 struct JoystickState {
   bool connected = false;
-  std::string device_name;
+  std::string device_name;       // SDL's name of the open device; empty while disconnected
   std::uint64_t connection = 0;  // increments at every (re)connection; 0 = never connected
-  // Shaped axes in [-1, 1]: +x stick right, +y stick pushed forward (away from
-  // the operator), +twist clockwise seen from above.
+  // Shaped by shape_axis into [-1, 1]: +x stick right, +y stick pushed forward
+  // (away from the operator: SDL's negative raw y, so the default mapping
+  // inverts y), +twist clockwise seen from above. All 0 while disconnected.
   double x = 0.0, y = 0.0, twist = 0.0;
-  bool trigger = false, mode_cycle = false, gripper_toggle = false, estop = false, deadman = false;  // held now
-  // Refreshed by the service thread at every iteration while it runs (even
-  // without events): a stale stamp means the service stopped, not an idle stick.
+  // Held now (all false while disconnected; deadman false when not mapped).
+  bool trigger = false, mode_cycle = false, gripper_toggle = false, estop = false, deadman = false;
+  // Refreshed by the service thread at every loop iteration while it runs
+  // (about every 10 ms, even with no events), so a stale stamp means the
+  // service stopped, not an idle stick.
   Clock::time_point stamp{};
 };
 
