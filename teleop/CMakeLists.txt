@@ -10,6 +10,8 @@ add_library(vap_teleop STATIC
   src/mapping.cpp
   src/modes.cpp
   src/safety.cpp
+  src/teleop_config.cpp
+  src/yaml_reader.cpp
 )
 add_library(vap::teleop ALIAS vap_teleop)
 target_include_directories(vap_teleop PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>)

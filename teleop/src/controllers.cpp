@@ -6,6 +6,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "teleop/safety.hpp"
+
 namespace vap::teleop {
 namespace {
 
@@ -58,18 +60,6 @@ class Checker {
 // The common proportional form v = limit · gain · e, with |gain · e| capped at
 // 1 so one axis alone never asks for more than its limit.
 double scaled(double limit, double gain, double error) { return limit * std::clamp(gain * error, -1.0, 1.0); }
-
-// Scales (vx, vy, vz) as a vector so that its norm is at most v_lim: the
-// direction, hence every component's sign, is kept.
-void limit_translation(Twist& t, double v_lim) {
-  const double n = std::sqrt(t.vx * t.vx + t.vy * t.vy + t.vz * t.vz);
-  if (n > v_lim) {
-    const double s = v_lim / n;
-    t.vx *= s;
-    t.vy *= s;
-    t.vz *= s;
-  }
-}
 
 }  // namespace
 
@@ -142,7 +132,8 @@ Twist ArmController::command(const ArmError& e) const {
     t.vx = scaled(c.v_lim, c.x.gain(e.ex), e.ex);
     t.vy = scaled(c.v_lim, c.y.gain(e.ey), e.ey);
     t.vz = scaled(c.v_lim, c.z.gain(e.ez), e.ez);
-    limit_translation(t, c.v_lim);
+    // As a vector (safety.hpp): the direction, hence every sign, is kept.
+    t = clamp_twist(t, c.v_lim, c.w_lim);
   }
   if (std::fabs(eroll) > c.hold_rad) t.wz = scaled(c.w_lim, c.roll.gain(eroll), eroll);
   return t;
@@ -252,7 +243,8 @@ Twist BaseController::command(const BaseError& e) const {
                           : distance > c.lateral_close_distance_m ? c.lateral_near_factor
                                                                   : c.lateral_close_factor;
     t.vy = scaled(c.v_lim, factor * c.lateral.gain(e.ey), e.ey);
-    limit_translation(t, c.v_lim);
+    // As a vector (safety.hpp): the direction, hence every sign, is kept.
+    t = clamp_twist(t, c.v_lim, c.w_lim);
   }
   if (distance < c.rotate_within_m && std::fabs(etheta) > c.hold_rad) t.wz = scaled(c.w_lim, c.rotation_gain, etheta);
   return t;

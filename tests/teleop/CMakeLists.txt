@@ -7,6 +7,7 @@ add_executable(teleop_tests
   mapping_test.cpp
   modes_test.cpp
   safety_test.cpp
+  teleop_config_test.cpp
 )
 target_link_libraries(teleop_tests PRIVATE vap::teleop GTest::gtest_main vap::warnings)
 target_compile_definitions(teleop_tests PRIVATE VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")

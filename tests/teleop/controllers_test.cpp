@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -508,47 +510,40 @@ const LoopOptions kNoisy{0.002, 0.5 * kDeg, false};
 const LoopOptions kDelayed{0.0, 0.0, true};
 const LoopOptions kNoisyDelayed{0.002, 0.5 * kDeg, true};
 
-TEST(ArmControllerClosedLoop, ConvergesFrom100SeededErrors) {
-  const LoopResult r = run_arm(kClean, kArmBound, 1);
-  print_summary("arm clean", r, kArmBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(ArmControllerClosedLoop, ConvergesWithMeasurementNoise) {
-  const LoopResult r = run_arm(kNoisy, kArmBound, 2);
-  print_summary("arm noise 2 mm, 0.5 deg", r, kArmBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(ArmControllerClosedLoop, ConvergesWithOneFrameDelay) {
-  const LoopResult r = run_arm(kDelayed, kArmBound, 3);
-  print_summary("arm one-frame delay", r, kArmBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(ArmControllerClosedLoop, ConvergesWithNoiseAndDelay) {
-  const LoopResult r = run_arm(kNoisyDelayed, kArmBound, 4);
-  print_summary("arm noise + delay", r, kArmBound);
+struct ClosedLoopCase {
+  const char* name;
+  bool arm;  // else the base
+  LoopOptions options;
+  unsigned seed;
+};
+
+class ControllerClosedLoop : public ::testing::TestWithParam<ClosedLoopCase> {};
+
+TEST_P(ControllerClosedLoop, ConvergesFrom100SeededErrors) {
+  const ClosedLoopCase& c = GetParam();
+  const int bound = c.arm ? kArmBound : kBaseBound;
+  const LoopResult r = c.arm ? run_arm(c.options, bound, c.seed) : run_base(c.options, bound, c.seed);
+  print_summary(c.name, r, bound);
   EXPECT_EQ(r.failures, 0);
 }
 
-TEST(BaseControllerClosedLoop, ConvergesFrom100SeededErrors) {
-  const LoopResult r = run_base(kClean, kBaseBound, 5);
-  print_summary("base clean", r, kBaseBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(BaseControllerClosedLoop, ConvergesWithMeasurementNoise) {
-  const LoopResult r = run_base(kNoisy, kBaseBound, 6);
-  print_summary("base noise 2 mm, 0.5 deg", r, kBaseBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(BaseControllerClosedLoop, ConvergesWithOneFrameDelay) {
-  const LoopResult r = run_base(kDelayed, kBaseBound, 7);
-  print_summary("base one-frame delay", r, kBaseBound);
-  EXPECT_EQ(r.failures, 0);
-}
-TEST(BaseControllerClosedLoop, ConvergesWithNoiseAndDelay) {
-  const LoopResult r = run_base(kNoisyDelayed, kBaseBound, 8);
-  print_summary("base noise + delay", r, kBaseBound);
-  EXPECT_EQ(r.failures, 0);
-}
+INSTANTIATE_TEST_SUITE_P(
+    Cases, ControllerClosedLoop,
+    ::testing::Values(ClosedLoopCase{"arm clean", true, kClean, 1},
+                      ClosedLoopCase{"arm noise 2 mm, 0.5 deg", true, kNoisy, 2},
+                      ClosedLoopCase{"arm one-frame delay", true, kDelayed, 3},
+                      ClosedLoopCase{"arm noise + delay", true, kNoisyDelayed, 4},
+                      ClosedLoopCase{"base clean", false, kClean, 5},
+                      ClosedLoopCase{"base noise 2 mm, 0.5 deg", false, kNoisy, 6},
+                      ClosedLoopCase{"base one-frame delay", false, kDelayed, 7},
+                      ClosedLoopCase{"base noise + delay", false, kNoisyDelayed, 8}),
+    [](const ::testing::TestParamInfo<ClosedLoopCase>& param) {
+      std::string name;
+      for (const char ch : std::string(param.param.name)) {
+        if (std::isalnum(static_cast<unsigned char>(ch))) name += ch;
+      }
+      return name;
+    });
 
 }  // namespace
 }  // namespace vap::teleop
