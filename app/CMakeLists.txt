@@ -6,3 +6,22 @@ target_link_libraries(vap-vision PRIVATE vap::vision vap::warnings)
 
 add_executable(vision-eval vision_eval_main.cpp)
 target_link_libraries(vision-eval PRIVATE vap::vision vap::warnings)
+
+# --- ROS link and simulated robot (issue 5) ---
+include(cmake/ros1.cmake)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
+
+# The simulated world without ROS: robot state, physics, rendering.
+add_library(vap_sim STATIC sim/sim_world.cpp)
+target_include_directories(vap_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_sim PUBLIC vap::vision vap::teleop PRIVATE vap::warnings)
+
+add_executable(vap-sim-robot vap_sim_robot_main.cpp sim/sim_node.cpp)
+target_link_libraries(vap-sim-robot PRIVATE vap_sim vap::ros1 vap::warnings)
+# roslaunch finds a node only inside a ROS package: the build tree holds one,
+# <build>/ros/vap_station (the manifest plus a link to each node), for
+# ROS_PACKAGE_PATH (resources/launch/sim_robot.launch).
+set(VAP_ROS_PACKAGE_DIR ${CMAKE_BINARY_DIR}/ros/vap_station)
+configure_file(${PROJECT_SOURCE_DIR}/resources/launch/package.xml ${VAP_ROS_PACKAGE_DIR}/package.xml COPYONLY)
+add_custom_command(TARGET vap-sim-robot POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-sim-robot> ${VAP_ROS_PACKAGE_DIR}/vap-sim-robot)

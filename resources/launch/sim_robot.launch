@@ -1,0 +1,32 @@
+<!-- The simulated robot vap-sim-robot (issue 5, deliverable 3).
+     Needs ROS_PACKAGE_PATH to include <build>/ros (package vap_station, made by
+     the build; see package.xml beside this file). Example:
+       ROS_PACKAGE_PATH=build/ros roslaunch resources/launch/sim_robot.launch seed:=7 cluttered:=true
+     Simulated time, twice real time (the node publishes /clock):
+       ... sim_robot.launch use_sim_time:=true real_time_factor:=2.0
+     Topic names are relative: set ns to move them all. -->
+<launch>
+  <arg name="ns" default="/"/>
+  <arg name="seed" default="1"/>
+  <arg name="cluttered" default="false"/>
+  <arg name="camera_noise" default="true"/>
+  <arg name="rate_hz" default="30.0"/>
+  <arg name="physics_hz" default="100.0"/>
+  <arg name="command_timeout_s" default="0.5"/>
+  <arg name="use_sim_time" default="false"/>
+  <arg name="real_time_factor" default="1.0"/>
+
+  <param name="/use_sim_time" value="$(arg use_sim_time)"/>
+
+  <group ns="$(arg ns)">
+    <node name="vap_sim_robot" pkg="vap_station" type="vap-sim-robot" output="screen" required="true">
+      <param name="seed" value="$(arg seed)"/>
+      <param name="cluttered" value="$(arg cluttered)"/>
+      <param name="camera_noise" value="$(arg camera_noise)"/>
+      <param name="rate_hz" value="$(arg rate_hz)"/>
+      <param name="physics_hz" value="$(arg physics_hz)"/>
+      <param name="command_timeout_s" value="$(arg command_timeout_s)"/>
+      <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    </node>
+  </group>
+</launch>

@@ -1,0 +1,471 @@
+// The simulated world without ROS (app/sim/sim_world.hpp): kinematics in the
+// camera frame, limits, grasp rules with each tolerance, the held object,
+// collisions and deterministic resets.
+#include "sim/sim_world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace vap::sim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+SimConfig quiet_config(std::uint64_t seed = 1, bool cluttered = false) {
+  SimConfig c;
+  c.seed = seed;
+  c.cluttered = cluttered;
+  c.noise = false;
+  return c;
+}
+
+void run(SimWorld& w, double seconds, double dt = 0.01) {
+  const int n = static_cast<int>(std::lround(seconds / dt));
+  for (int i = 0; i < n; ++i) w.step(dt);
+}
+
+teleop::Twist arm_twist(double vx, double vy, double vz, double wz = 0.0) {
+  teleop::Twist t;
+  t.vx = vx;
+  t.vy = vy;
+  t.vz = vz;
+  t.wz = wz;
+  return t;
+}
+
+// The first pickable object (1-based id) of the scene.
+int first_pickable(const SimWorld& w) {
+  for (std::size_t i = 0; i < w.scene().objects.size(); ++i)
+    if (!w.scene().objects[i].distractor) return static_cast<int>(i) + 1;
+  return -1;
+}
+
+// The roll that puts the closing axis (image x) across the object's short side.
+double aligned_roll(const vision::TabletopObject& o) { return vision::grasp_angle_deg(o, 0.0) * kPi / 180.0; }
+
+// A TCP pose centred over object id, aligned, at its grasp height (base = world at reset).
+ArmPose grasp_pose(const SimWorld& w, int id) {
+  const vision::TabletopObject& o = w.scene().objects[static_cast<std::size_t>(id - 1)];
+  const auto outline = vision::object_outline_world(o);
+  cv::Point2d c(0, 0);
+  double a = 0;
+  for (std::size_t i = 0; i < outline.size(); ++i) {  // area centroid
+    const cv::Point2d& p = outline[i];
+    const cv::Point2d& q = outline[(i + 1) % outline.size()];
+    const double k = p.x * q.y - q.x * p.y;
+    a += k;
+    c += (p + q) * k;
+  }
+  c *= 1.0 / (3.0 * a);
+  return {c.x, c.y, w.grasp_height_m(id), aligned_roll(o)};
+}
+
+// One 12 x 4 x 4 cm box at the origin, long side along world x; camera above it.
+vision::TabletopScene one_box() {
+  vision::TabletopScene scene;
+  scene.seed = 99;
+  vision::TabletopObject box;
+  box.length_m = 0.12;
+  box.width_m = 0.04;
+  box.height_m = 0.04;
+  scene.objects.push_back(box);
+  scene.camera = {0.0, 0.0, 0.5, 0.0};
+  return scene;
+}
+
+bool has_fault(const std::vector<Fault>& faults, FaultKind kind) {
+  for (const Fault& f : faults)
+    if (f.kind == kind) return true;
+  return false;
+}
+
+TEST(SimWorld, StartsUnderTheScenesImagingPose) {
+  SimWorld w(quiet_config(3));
+  const ArmPose p = w.arm_pose();
+  EXPECT_NEAR(p.z_m + w.config().camera_offset_m, w.scene().camera.z_m, 1e-12);
+  EXPECT_GE(w.scene().objects.size(), 4u);
+  EXPECT_FALSE(w.gripper_closed());
+  EXPECT_EQ(w.held_object(), -1);
+  const vision::CameraPose cam = w.camera_pose();
+  EXPECT_NEAR(cam.z_m, w.scene().camera.z_m, 1e-12);
+}
+
+TEST(SimWorld, TwistIsInTheCameraFrame) {
+  SimWorld w(quiet_config());
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.1, 0.0, 0.0));
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.1, 1e-9);  // roll 0: image right = world +x
+  EXPECT_NEAR(w.arm_pose().y_m, 0.0, 1e-9);
+
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.0, 0.1, 0.0));
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().y_m, -0.1, 1e-9);  // image down = world -y at roll 0
+
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.0, 0.0, -0.1));  // -z: away from the table
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().z_m, 0.4, 1e-9);
+}
+
+TEST(SimWorld, PlusXAtRoll90MovesAlongWorldY) {
+  SimWorld w(quiet_config());
+  w.set_arm_pose({0.0, 0.0, 0.3, kPi / 2.0});
+  w.set_arm_command(arm_twist(0.1, 0.0, 0.0));
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.0, 1e-9);
+  EXPECT_NEAR(w.arm_pose().y_m, 0.1, 1e-9);
+  // image down at roll 90° = world +x
+  w.set_arm_pose({0.0, 0.0, 0.3, kPi / 2.0});
+  w.set_arm_command(arm_twist(0.0, 0.1, 0.0));
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.1, 1e-9);
+  EXPECT_NEAR(w.arm_pose().y_m, 0.0, 1e-9);
+}
+
+TEST(SimWorld, PositiveWzTurnsImageXTowardsImageY) {
+  SimWorld w(quiet_config());
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.0, 0.5));
+  run(w, 1.0);
+  // image +x turns towards image +y (world -y at roll 0): the world roll decreases.
+  EXPECT_NEAR(w.arm_pose().roll_rad, -0.5, 1e-9);
+}
+
+TEST(SimWorld, SpeedIsClampedAndCounted) {
+  SimWorld w(quiet_config());
+  w.take_faults();
+  const teleop::Twist used = w.set_arm_command(arm_twist(0.6, 0.8, 0.0, 3.0));  // |v| = 1 m/s
+  EXPECT_NEAR(std::hypot(used.vx, used.vy), 0.4, 1e-12);
+  EXPECT_NEAR(used.vx / used.vy, 0.75, 1e-12);  // direction kept
+  EXPECT_DOUBLE_EQ(used.wz, 1.0);
+  EXPECT_EQ(w.fault_counts().speed_clamps, 1u);
+  w.set_arm_command(arm_twist(0.0, 0.0, -2.0));
+  EXPECT_EQ(w.fault_counts().speed_clamps, 2u);
+  const auto faults = w.take_faults();
+  EXPECT_EQ(faults.size(), 1u);  // one fault at the onset, every clamp counted
+  EXPECT_TRUE(has_fault(faults, FaultKind::kSpeedLimit));
+  const teleop::Twist ok = w.set_arm_command(arm_twist(0.1, 0.0, 0.0));
+  EXPECT_DOUBLE_EQ(ok.vx, 0.1);
+  EXPECT_EQ(w.fault_counts().speed_clamps, 2u);
+  // Integrated at the clamped speed.
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.0, 0.0, -1.0));
+  run(w, 0.5);
+  EXPECT_NEAR(w.arm_pose().z_m, 0.3 + 0.4 * 0.5, 1e-9);
+  // Non-finite commands are dropped.
+  const teleop::Twist nan = w.set_arm_command(arm_twist(std::nan(""), 0.0, 0.0));
+  EXPECT_TRUE(nan.is_zero());
+}
+
+TEST(SimWorld, WorkspaceClampsTheEndEffector) {
+  SimWorld w(quiet_config());
+  w.take_faults();
+  w.set_arm_pose({0.3, 0.0, 0.3, 0.0});
+  w.set_arm_command(arm_twist(0.4, 0.0, 0.0));
+  run(w, 2.0);
+  EXPECT_DOUBLE_EQ(w.arm_pose().x_m, w.config().workspace.x_max_m);
+  w.set_arm_command(arm_twist(0.0, 0.0, -0.4));
+  run(w, 2.0);
+  EXPECT_DOUBLE_EQ(w.arm_pose().z_m, w.config().workspace.z_max_m);
+  EXPECT_GE(w.fault_counts().workspace_clamps, 1u);
+  EXPECT_TRUE(has_fault(w.take_faults(), FaultKind::kWorkspaceLimit));
+}
+
+TEST(SimWorld, BaseTwistShiftsTheView) {
+  SimWorld w(quiet_config());
+  w.set_arm_pose({0.1, 0.0, 0.3, 0.0});
+  teleop::Twist b;
+  b.vx = 0.2;  // forward
+  w.set_base_command(b);
+  run(w, 1.0);
+  EXPECT_NEAR(w.base_pose().x_m, 0.2, 1e-9);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.3, 1e-9);
+  b = teleop::Twist{};
+  b.wz = 0.5;  // counter-clockwise: the arm swings about the base, the camera turns
+  w.set_base_command(b);
+  run(w, 1.0);
+  EXPECT_NEAR(w.base_pose().yaw_rad, 0.5, 1e-9);
+  EXPECT_NEAR(w.arm_pose().roll_rad, 0.5, 1e-9);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.2 + 0.1 * std::cos(0.5), 1e-9);
+  EXPECT_NEAR(w.arm_pose().y_m, 0.1 * std::sin(0.5), 1e-9);
+  // The arm's x (image right) now points along the turned base.
+  w.zero_commands();
+  w.set_arm_command(arm_twist(0.1, 0.0, 0.0));
+  run(w, 1.0);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.2 + 0.2 * std::cos(0.5), 1e-9);
+  EXPECT_NEAR(w.arm_pose().y_m, 0.2 * std::sin(0.5), 1e-9);
+}
+
+TEST(SimWorld, GraspSucceedsWhenCentredAlignedAndAtHeight) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  ASSERT_GT(id, 0);
+  w.set_arm_pose(grasp_pose(w, id));
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_TRUE(r.success) << r.reason;
+  EXPECT_EQ(r.object_id, id);
+  EXPECT_EQ(w.held_object(), id);
+  EXPECT_TRUE(w.gripper_closed());
+}
+
+TEST(SimWorld, GraspSucceedsJustInsideEachTolerance) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  ArmPose p = grasp_pose(w, id);
+  p.x_m += 0.012;
+  p.roll_rad += 8.0 * kPi / 180.0;
+  p.z_m += 0.008;
+  w.set_arm_pose(p);
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_TRUE(r.success) << r.reason;
+}
+
+TEST(SimWorld, GraspFailsForEachToleranceViolated) {
+  struct Case {
+    const char* name;
+    double dx, droll_deg, dz;
+    const char* reason;
+  };
+  for (const Case& c :
+       {Case{"off centre", 0.02, 0.0, 0.0, "not centred"}, Case{"misaligned", 0.0, 15.0, 0.0, "not aligned"},
+        Case{"misaligned the other way", 0.0, -15.0, 0.0, "not aligned"},
+        Case{"along the long side", 0.0, 90.0, 0.0, "not aligned"},
+        Case{"too high", 0.0, 0.0, 0.015, "wrong height"}}) {
+    SimWorld w(quiet_config());
+    const int id = first_pickable(w);
+    ArmPose p = grasp_pose(w, id);
+    p.x_m += c.dx;
+    p.roll_rad += c.droll_deg * kPi / 180.0;
+    p.z_m += c.dz;
+    w.set_arm_pose(p);
+    w.take_faults();
+    const GraspResult r = w.set_gripper(true);
+    EXPECT_FALSE(r.success) << c.name;
+    EXPECT_NE(r.reason.find(c.reason), std::string::npos) << c.name << ": " << r.reason;
+    EXPECT_EQ(w.held_object(), -1) << c.name;
+    EXPECT_TRUE(w.gripper_closed()) << c.name;  // closed on nothing
+    EXPECT_EQ(w.fault_counts().grasp_failures, 1u) << c.name;
+    EXPECT_TRUE(has_fault(w.take_faults(), FaultKind::kGraspFailed)) << c.name;
+  }
+}
+
+TEST(SimWorld, GraspTooLowIsRefusedOrBlockedByTheTable) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  ArmPose p = grasp_pose(w, id);
+  p.z_m -= 0.015;
+  if (p.z_m < 0.0) GTEST_SKIP() << "object too thin for this case";
+  w.set_arm_pose(p);
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.reason.find("wrong height"), std::string::npos) << r.reason;
+}
+
+TEST(SimWorld, DescendingAlignedOpenGripperReachesGraspHeightWithoutCollision) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  ArmPose p = grasp_pose(w, id);
+  const double target = p.z_m;
+  p.z_m = 0.25;
+  w.set_arm_pose(p);
+  w.take_faults();
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.05));  // down
+  const int steps = static_cast<int>(std::floor((0.25 - target) / 0.0005));
+  for (int i = 0; i < steps; ++i) w.step(0.01);
+  EXPECT_FALSE(w.in_collision());
+  EXPECT_EQ(w.fault_counts().collisions, 0u);
+  EXPECT_NEAR(w.arm_pose().z_m, target, 0.001);
+  w.zero_commands();
+  EXPECT_TRUE(w.set_gripper(true).success);
+}
+
+TEST(SimWorld, HeldObjectMovesWithTheGripperAndIsRendered) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  w.set_arm_pose(grasp_pose(w, id));
+  ASSERT_TRUE(w.set_gripper(true).success);
+  const vision::TabletopObject before = w.scene().objects[static_cast<std::size_t>(id - 1)];
+  const double thickness = before.height_m - w.object_bottom_m(id);
+  w.set_arm_command(arm_twist(0.0, 0.0, -0.1));  // up 10 cm
+  run(w, 1.0);
+  w.set_arm_command(arm_twist(0.1, 0.0, 0.0));  // and 5 cm along image x
+  run(w, 0.5);
+  w.zero_commands();
+  const vision::TabletopObject& after = w.scene().objects[static_cast<std::size_t>(id - 1)];
+  const double roll = w.arm_pose().roll_rad;
+  EXPECT_NEAR(after.height_m - before.height_m, 0.1, 1e-9);
+  EXPECT_NEAR(after.x_m - before.x_m, 0.05 * std::cos(roll), 1e-9);
+  EXPECT_NEAR(after.y_m - before.y_m, 0.05 * std::sin(roll), 1e-9);
+  // Turning the wrist turns the object.
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.0, -0.5));
+  run(w, 1.0);
+  w.zero_commands();
+  EXPECT_NEAR(std::remainder(w.scene().objects[static_cast<std::size_t>(id - 1)].yaw_rad - before.yaw_rad, 2 * kPi),
+              0.5, 1e-9);
+
+  // Rendered: the object fills the image centre, at its lifted depth.
+  const vision::TabletopRenderer renderer(vision::RenderOptions{{}, vision::NoiseOptions::none()});
+  const CameraView view = w.camera_view();
+  const vision::TabletopFrame f = renderer.render(view.scene, view.camera, 1);
+  EXPECT_EQ(f.labels.at<std::uint16_t>(240, 320), id);
+  const double expected_mm = (w.config().camera_offset_m - thickness / 2.0) * 1000.0;
+  EXPECT_NEAR(f.depth.at<std::uint16_t>(240, 320), expected_mm, 2.0);
+
+  // Opening drops it onto the table where it is.
+  const GraspResult released = w.set_gripper(false);
+  EXPECT_EQ(released.object_id, id);
+  EXPECT_EQ(w.held_object(), -1);
+  EXPECT_NEAR(w.object_bottom_m(id), 0.0, 1e-12);
+  EXPECT_NEAR(w.scene().objects[static_cast<std::size_t>(id - 1)].height_m, thickness, 1e-9);
+}
+
+TEST(SimWorld, PushingIntoTheTableStopsAtTheSurfaceAndIsAFault) {
+  SimWorld w(quiet_config());
+  w.load_scene(one_box());
+  w.set_arm_pose({0.2, 0.2, 0.1, 0.0});  // away from the box
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.1));
+  run(w, 2.0);  // would go 20 cm down
+  EXPECT_DOUBLE_EQ(w.arm_pose().z_m, 0.0);
+  EXPECT_TRUE(w.in_collision());
+  EXPECT_EQ(w.fault_counts().collisions, 1u);  // one onset
+  EXPECT_GT(w.fault_counts().collision_ticks, 50u);
+  const auto faults = w.take_faults();
+  ASSERT_EQ(faults.size(), 1u);
+  EXPECT_EQ(faults[0].kind, FaultKind::kCollision);
+  EXPECT_EQ(faults[0].object_id, -1);
+  EXPECT_NE(faults[0].message.find("table"), std::string::npos);
+  // Backing off ends the collision.
+  w.set_arm_command(arm_twist(0.0, 0.0, -0.1));
+  w.step(0.01);
+  EXPECT_FALSE(w.in_collision());
+  EXPECT_GT(w.arm_pose().z_m, 0.0);
+}
+
+TEST(SimWorld, LoweringOpenFingersOntoTheLongSideIsACollision) {
+  SimWorld w(quiet_config());
+  w.load_scene(one_box());
+  // Roll 90°: the fingers (5 cm either side along image x = world y) would
+  // straddle the 4 cm side; roll 0: they land on the box (12 cm along x).
+  w.set_arm_pose({0.0, 0.0, 0.2, 0.0});
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.2));
+  run(w, 1.5);
+  EXPECT_NEAR(w.arm_pose().z_m, 0.04, 1e-9);
+  EXPECT_EQ(w.fault_counts().collisions, 1u);
+  w.set_arm_pose({0.0, 0.0, 0.2, kPi / 2.0});
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.1));
+  run(w, 1.8);  // to z = 0.02: the grasp height of the box
+  EXPECT_NEAR(w.arm_pose().z_m, 0.02, 1e-9);
+  EXPECT_EQ(w.fault_counts().collisions, 1u);
+  w.zero_commands();
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_TRUE(r.success) << r.reason;
+  EXPECT_EQ(w.held_object(), 1);
+}
+
+TEST(SimWorld, PushingIntoAnObjectStopsOnItsTop) {
+  SimWorld w(quiet_config());
+  const int id = first_pickable(w);
+  ArmPose p = grasp_pose(w, id);
+  p.z_m = 0.2;
+  w.set_arm_pose(p);
+  w.set_gripper(true);  // closed on nothing: the fingertips land on the object's top
+  w.take_faults();
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.2));
+  run(w, 2.0);
+  const double top = w.scene().objects[static_cast<std::size_t>(id - 1)].height_m;
+  EXPECT_NEAR(w.arm_pose().z_m, top, 1e-9);
+  const auto faults = w.take_faults();
+  ASSERT_EQ(faults.size(), 1u);
+  EXPECT_EQ(faults[0].kind, FaultKind::kCollision);
+  EXPECT_EQ(faults[0].object_id, id);
+}
+
+TEST(SimWorld, SidewaysIntoAnObjectIsNotMade) {
+  SimWorld w(quiet_config());
+  w.load_scene(one_box());
+  w.set_gripper(true);
+  w.set_arm_pose({-0.15, 0.0, 0.005, 0.0});  // beside the box, fingertips near the table
+  w.take_faults();
+  w.set_arm_command(arm_twist(0.05, 0.0, 0.0));  // towards the box
+  run(w, 3.0);
+  // The palm is above the box; the finger (8 mm radius) touches its end at x = -6 cm.
+  EXPECT_LT(w.arm_pose().x_m, -0.06 - 0.008 + 1e-9);
+  EXPECT_GT(w.arm_pose().x_m, -0.06 - 0.008 - 0.001);
+  EXPECT_EQ(w.fault_counts().collisions, 1u);
+  const auto faults = w.take_faults();
+  ASSERT_EQ(faults.size(), 1u);
+  EXPECT_EQ(faults[0].object_id, 1);
+  EXPECT_NEAR(w.arm_pose().z_m, 0.005, 1e-12);
+}
+
+TEST(SimWorld, ResetWithASeedIsDeterministic) {
+  SimWorld a(quiet_config(11));
+  SimWorld b(quiet_config(5));
+  a.set_arm_command(arm_twist(0.1, 0.1, 0.0));
+  run(a, 0.5);
+  a.reset(42);
+  b.reset(42);
+  ASSERT_EQ(a.scene().objects.size(), b.scene().objects.size());
+  for (std::size_t i = 0; i < a.scene().objects.size(); ++i) {
+    EXPECT_EQ(a.scene().objects[i].x_m, b.scene().objects[i].x_m);
+    EXPECT_EQ(a.scene().objects[i].y_m, b.scene().objects[i].y_m);
+    EXPECT_EQ(a.scene().objects[i].yaw_rad, b.scene().objects[i].yaw_rad);
+    EXPECT_EQ(a.scene().objects[i].height_m, b.scene().objects[i].height_m);
+  }
+  EXPECT_EQ(a.arm_pose().x_m, b.arm_pose().x_m);
+  EXPECT_EQ(a.arm_pose().z_m, b.arm_pose().z_m);
+  a.step(0.01);  // the old command is gone
+  EXPECT_EQ(a.arm_pose().x_m, b.arm_pose().x_m);
+  // A different seed gives a different scene.
+  b.reset(43);
+  EXPECT_NE(a.scene().objects[0].x_m, b.scene().objects[0].x_m);
+  // Rendering the same state twice gives the same image.
+  const vision::TabletopRenderer renderer;
+  const CameraView va = a.camera_view();
+  a.reset(42);
+  const CameraView vb = a.camera_view();
+  const cv::Mat ca = renderer.render(va.scene, va.camera, 3).color;
+  const cv::Mat cb = renderer.render(vb.scene, vb.camera, 3).color;
+  EXPECT_EQ(cv::norm(ca, cb, cv::NORM_INF), 0.0);
+}
+
+TEST(SimWorld, ClutteredScenesStackAndRefuseCoveredObjects) {
+  // Find a cluttered scene with an object resting on another.
+  for (std::uint64_t seed = 1; seed < 40; ++seed) {
+    SimWorld w(quiet_config(seed, true));
+    for (std::size_t i = 0; i < w.scene().objects.size(); ++i) {
+      const int top = static_cast<int>(i) + 1;
+      if (w.scene().objects[i].distractor || w.object_bottom_m(top) <= 0.0) continue;
+      // Object `top` rests on something: a distractor counts too; find what is below.
+      for (std::size_t j = 0; j < w.scene().objects.size(); ++j) {
+        const int below = static_cast<int>(j) + 1;
+        if (j == i || w.scene().objects[j].distractor ||
+            std::abs(w.scene().objects[j].height_m - w.object_bottom_m(top)) > 1e-12)
+          continue;
+        w.set_arm_pose(grasp_pose(w, below));
+        const GraspResult r = w.set_gripper(true);
+        if (r.object_id != below) continue;  // another object's centre is nearer
+        EXPECT_FALSE(r.success);
+        if (r.reason.find("covered") != std::string::npos) return;  // seen
+      }
+    }
+  }
+  GTEST_SKIP() << "no covered object centred in the first cluttered seeds";
+}
+
+TEST(SimWorld, ConfigValidationNamesTheKey) {
+  SimConfig c;
+  c.v_lim_mps = 0.0;
+  try {
+    SimWorld w(c);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("SimConfig.v_lim_mps"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace vap::sim
