@@ -25,3 +25,11 @@ set(VAP_ROS_PACKAGE_DIR ${CMAKE_BINARY_DIR}/ros/vap_station)
 configure_file(${PROJECT_SOURCE_DIR}/resources/launch/package.xml ${VAP_ROS_PACKAGE_DIR}/package.xml COPYONLY)
 add_custom_command(TARGET vap-sim-robot POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-sim-robot> ${VAP_ROS_PACKAGE_DIR}/vap-sim-robot)
+
+# The station side of the link (the only station code that includes ros/).
+add_library(vap_link STATIC link/link_config.cpp link/ros_link.cpp link/station_core.cpp)
+target_include_directories(vap_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_link PUBLIC vap::vision vap::teleop vap::ros1 PRIVATE vap::warnings)
+
+add_executable(vap-station-cli vap_station_cli_main.cpp)
+target_link_libraries(vap-station-cli PRIVATE vap_link vap::warnings)

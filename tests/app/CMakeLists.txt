@@ -1,14 +1,22 @@
 # App tests: the simulated world without ROS, and the ROS integration tests,
 # each of which starts its own roscore on a free port (ros_harness.hpp).
 add_executable(app_tests
+  ros_link_test.cpp
   sim_robot_test.cpp
   sim_world_test.cpp
+  station_cli_test.cpp
 )
-target_link_libraries(app_tests PRIVATE vap_sim GTest::gtest_main vap::warnings)
+target_link_libraries(app_tests PRIVATE vap_sim vap_link GTest::gtest_main vap::warnings)
 target_compile_definitions(app_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
+  VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>"
   VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-add_dependencies(app_tests vap-sim-robot)
+add_dependencies(app_tests vap-sim-robot vap-station-cli)
 # ROS tests start processes; give them room and keep SDL headless.
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
+
+add_test(NAME SimStack.RunsTheSimulatorAndStationAndCleansUp
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+set_tests_properties(SimStack.RunsTheSimulatorAndStationAndCleansUp PROPERTIES TIMEOUT 180
+  ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")

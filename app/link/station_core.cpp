@@ -1,0 +1,127 @@
+#include "link/station_core.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <exception>
+#include <utility>
+
+namespace vap::app {
+
+StationCore::StationCore(StationCoreConfig config, int argc, char** argv) : config_(std::move(config)) {
+  config_.link.validate();
+  config_.loop.validate();
+  config_.vision.validate();
+  link_ = std::make_unique<RosLink>(config_.link, mailbox_, argc, argv);
+  joystick_ = std::make_unique<teleop::JoystickService>(config_.mapping);
+  loop_ = std::make_unique<teleop::ControlLoop>(config_.loop, *joystick_, *link_);
+  loop_->set_allowed_modes(config_.allowed_modes);
+  loop_->set_link_up(false);
+  teleop::ControlLoop* loop = loop_.get();
+  link_->set_link_listener([loop](bool up) { loop->set_link_up(up); });
+  link_->set_state_provider([loop] {
+    const teleop::ControlStatus s = loop->status();
+    StationStateReport r;
+    r.estop = s.estop;
+    r.mode = teleop::mode_name(s.mode);
+    r.autonomous = s.autonomous;
+    r.joystick_connected = s.joystick.connected;
+    r.joystick_name = s.joystick.device_name;
+    return r;
+  });
+  link_->set_frame_listener([this] {
+    {
+      std::lock_guard<std::mutex> lock(wake_mutex_);
+      frame_ready_ = true;
+    }
+    wake_cv_.notify_one();
+  });
+  worker_ = std::thread([this] { vision_worker(); });
+  loop_->start();
+}
+
+StationCore::~StationCore() {
+  // Detach the link's callbacks first: they call into the loop and the worker.
+  link_->set_link_listener(nullptr);
+  link_->set_state_provider(nullptr);
+  link_->set_frame_listener(nullptr);
+  loop_->stop();
+  {
+    std::lock_guard<std::mutex> lock(wake_mutex_);
+    stop_ = true;
+  }
+  wake_cv_.notify_all();
+  if (worker_.joinable()) worker_.join();
+  loop_.reset();
+  link_.reset();
+  joystick_.reset();
+}
+
+void StationCore::vision_worker() {
+  std::unique_ptr<vision::VisionPipeline> pipeline;
+  if (config_.run_vision) pipeline = std::make_unique<vision::VisionPipeline>(config_.vision);
+  for (;;) {
+    {
+      std::unique_lock<std::mutex> lock(wake_mutex_);
+      wake_cv_.wait_for(lock, std::chrono::milliseconds(100), [this] { return stop_ || frame_ready_; });
+      if (stop_) return;
+      frame_ready_ = false;
+    }
+    std::optional<vision::FrameMailbox::Frame> frame = mailbox_.take();
+    if (!frame || !pipeline) continue;
+    try {
+      vision::VisionResult r = pipeline->process(frame->color, frame->depth);
+      VisionSummary s;
+      {
+        std::lock_guard<std::mutex> lock(vision_mutex_);
+        s = summary_;
+      }
+      ++s.processed;
+      s.stamp = frame->stamp;
+      s.objects = r.objects.size();
+      s.used_depth = r.used_depth;
+      s.processing_ms = r.timings.total_ms;
+      s.nearest_centroid_px.reset();
+      const cv::Point2d centre(frame->color.cols / 2.0, frame->color.rows / 2.0);
+      double best = 0.0;
+      for (const vision::DetectedObject& o : r.objects) {
+        const double d = std::hypot(o.centroid_px.x - centre.x, o.centroid_px.y - centre.y);
+        if (!s.nearest_centroid_px || d < best) {
+          best = d;
+          s.nearest_centroid_px = o.centroid_px;
+        }
+      }
+      std::lock_guard<std::mutex> lock(vision_mutex_);
+      summary_ = s;
+      result_ = std::move(r);
+    } catch (const std::exception& e) {
+      std::lock_guard<std::mutex> lock(vision_mutex_);
+      ++summary_.errors;
+      summary_.last_error = e.what();
+    }
+  }
+}
+
+VisionSummary StationCore::vision() const {
+  VisionSummary s;
+  {
+    std::lock_guard<std::mutex> lock(vision_mutex_);
+    s = summary_;
+  }
+  s.superseded = mailbox_.dropped();
+  return s;
+}
+
+std::optional<vision::VisionResult> StationCore::latest_vision_result() const {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  return result_;
+}
+
+StationStatus StationCore::status() const {
+  StationStatus s;
+  s.link = link_->status();
+  s.control = loop_->status();
+  s.vision = vision();
+  return s;
+}
+
+}  // namespace vap::app

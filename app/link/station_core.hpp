@@ -1,0 +1,105 @@
+// The headless station core (issue 5, deliverable 5): the ROS link, the
+// vision pipeline on a worker thread, the joystick service and the control
+// loop, composed without widgets. vap-station-cli runs it; the GUI of a later
+// issue reuses it.
+//
+// Threads: RosLink's spinner posts frames to the FrameMailbox and wakes the
+// vision worker, which processes the newest frame only (never blocking the
+// ROS callbacks; frames overwritten meanwhile are counted by the mailbox);
+// the control loop (its own thread, ControlLoopConfig::rate_hz) reads the
+// joystick service and hands every command to RosLink; RosLink's supervisor
+// sets ControlLoop::set_link_up from the link verdict.
+//
+// One per process: the joystick service owns SDL's joystick subsystem and
+// RosLink calls ros::init.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "link/link_config.hpp"
+#include "link/ros_link.hpp"
+#include "teleop/control_loop.hpp"
+#include "teleop/joystick.hpp"
+#include "teleop/mapping.hpp"
+#include "teleop/modes.hpp"
+#include "vision/pipeline.hpp"
+
+namespace vap::app {
+
+struct StationCoreConfig {
+  LinkConfig link;
+  teleop::JoystickMapping mapping;  // e.g. teleop::load_mapping("resources/teleop/joystick.yaml")
+  teleop::ControlLoopConfig loop;
+  std::vector<teleop::ControlMode> allowed_modes = {teleop::ControlMode::kArmXY, teleop::ControlMode::kArmZ,
+                                                    teleop::ControlMode::kArmRoll, teleop::ControlMode::kHold};
+  vision::VisionPipelineConfig vision;
+  bool run_vision = true;
+};
+
+// The vision worker's latest output, condensed.
+struct VisionSummary {
+  std::uint64_t processed = 0;  // frames processed
+  std::uint64_t errors = 0;     // frames the pipeline rejected (std::exception)
+  std::string last_error;
+  double stamp = 0.0;  // of the newest processed frame (ROS time, s)
+  std::size_t objects = 0;
+  std::optional<cv::Point2d> nearest_centroid_px;  // the object nearest the image centre
+  bool used_depth = false;
+  double processing_ms = 0.0;
+  std::uint64_t superseded = 0;  // frames overwritten in the mailbox before vision took them
+};
+
+struct StationStatus {
+  LinkStatus link;
+  teleop::ControlStatus control;
+  VisionSummary vision;
+};
+
+class StationCore {
+ public:
+  // Builds and starts everything (see the class comment). argc/argv go to
+  // ros::init (remappings, __name, __ns). Throws std::invalid_argument for an
+  // invalid configuration, std::runtime_error / std::logic_error from the
+  // joystick service.
+  explicit StationCore(StationCoreConfig config, int argc = 0, char** argv = nullptr);
+  // Stops the control loop, the vision worker and the link, in that order.
+  ~StationCore();
+  StationCore(const StationCore&) = delete;
+  StationCore& operator=(const StationCore&) = delete;
+
+  StationStatus status() const;
+  VisionSummary vision() const;
+  std::optional<vision::VisionResult> latest_vision_result() const;
+
+  RosLink& link() { return *link_; }
+  teleop::ControlLoop& control() { return *loop_; }
+  teleop::JoystickService& joystick() { return *joystick_; }
+
+ private:
+  void vision_worker();
+
+  StationCoreConfig config_;
+  vision::FrameMailbox mailbox_;
+  std::unique_ptr<RosLink> link_;
+  std::unique_ptr<teleop::JoystickService> joystick_;
+  std::unique_ptr<teleop::ControlLoop> loop_;
+
+  mutable std::mutex vision_mutex_;  // guards the two below
+  VisionSummary summary_;
+  std::optional<vision::VisionResult> result_;
+
+  std::mutex wake_mutex_;
+  std::condition_variable wake_cv_;
+  bool frame_ready_ = false;
+  bool stop_ = false;
+  std::thread worker_;
+};
+
+}  // namespace vap::app

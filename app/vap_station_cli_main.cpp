@@ -1,0 +1,183 @@
+// vap-station-cli: the headless station core (issue 5, deliverable 5). The
+// same ROS link, vision pipeline, joystick service and control loop as the GUI
+// will use, without widgets; logs once per second.
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <exception>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "link/station_core.hpp"
+#include "teleop/mapping.hpp"
+#include "teleop/modes.hpp"
+
+namespace {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;
+constexpr int kExitUsage = 2;
+
+const char* const kUsage = R"(Usage: vap-station-cli [OPTIONS] [ROS remappings name:=value, __name:=..., _param:=...]
+
+The headless VAP station: ROS link, vision pipeline, joystick and control
+loop, without widgets. Talks to the robot (or vap-sim-robot) at
+ROS_MASTER_URI; logs the link state, camera rate and image age, detected
+objects and the last command once per second.
+
+Options:
+  --mapping FILE          joystick mapping (format vap-joystick/1); default:
+                          the built-in mapping, which equals
+                          resources/teleop/joystick.yaml
+  --duration SECONDS      run this long, then exit; 0 (default) = until
+                          SIGINT/SIGTERM (Ctrl-C)
+  --allowed-modes LIST    comma-separated control modes the mode button
+                          cycles through (default arm_xy,arm_z,arm_roll,hold);
+                          names: hold, arm_xy, arm_z, arm_roll, arm_pitch,
+                          base_xy, base_rotation, yaw_select
+  -h, --help              show this help and exit
+
+Topic names, rates and limits are ROS private parameters (~color_stale_s,
+~topics/color_image, ...; see app/link/link_config.hpp); topics remap as
+usual (arm/cmd_vel:=/robot/arm/cmd_vel).
+
+Exit codes: 0 clean stop (duration elapsed, SIGINT or SIGTERM), 1 failure at
+run time (unreadable or invalid mapping, joystick or ROS start-up error),
+2 invalid arguments.
+)";
+
+volatile sig_atomic_t g_stop = 0;
+void on_signal(int) { g_stop = 1; }
+
+struct UsageError {
+  std::string message;
+};
+
+std::vector<vap::teleop::ControlMode> parse_modes(const std::string& list) {
+  std::vector<vap::teleop::ControlMode> modes;
+  std::stringstream ss(list);
+  std::string name;
+  while (std::getline(ss, name, ',')) {
+    if (name.empty()) throw UsageError{"--allowed-modes: empty mode name in '" + list + "'"};
+    try {
+      modes.push_back(vap::teleop::mode_from_name(name));
+    } catch (const std::invalid_argument& e) {
+      throw UsageError{std::string("--allowed-modes: ") + e.what()};
+    }
+  }
+  if (modes.empty()) throw UsageError{"--allowed-modes: no modes given"};
+  return modes;
+}
+
+double parse_duration(const std::string& text) {
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || end == nullptr || *end != '\0' || !(v >= 0.0) || v > 1e9) {
+    throw UsageError{"--duration: expected seconds >= 0, got '" + text + "'"};
+  }
+  return v;
+}
+
+std::string fmt(double v, int precision = 2) {
+  std::ostringstream os;
+  os.precision(precision);
+  os << std::fixed << v;
+  return os.str();
+}
+
+std::string log_line(const vap::app::StationStatus& s) {
+  std::ostringstream os;
+  os << "link " << (s.link.link_up ? "UP" : "DOWN");
+  if (!s.link.link_up) os << " (" << s.link.down_reason << ")";
+  os << " | camera " << fmt(s.link.camera_fps, 1) << " fps, age "
+     << (s.link.image_age_s < 0.0 ? std::string("-") : fmt(s.link.image_age_s, 3) + " s");
+  if (s.link.drops.total() > 0) os << ", " << s.link.drops.total() << " bad dropped";
+  os << " | objects " << s.vision.objects << (s.vision.used_depth ? " (colour+depth)" : " (colour only)");
+  if (s.vision.nearest_centroid_px) {
+    os << " nearest (" << fmt(s.vision.nearest_centroid_px->x, 0) << ", " << fmt(s.vision.nearest_centroid_px->y, 0)
+       << ")";
+  }
+  const vap::teleop::MotionCommand& c = s.control.last;
+  os << " | mode " << vap::teleop::mode_name(s.control.mode) << ", joystick "
+     << (s.control.joystick.connected ? "on" : "off") << " | cmd #" << c.sequence << " arm v=(" << fmt(c.arm.vx, 3)
+     << ", " << fmt(c.arm.vy, 3) << ", " << fmt(c.arm.vz, 3) << ") wz=" << fmt(c.arm.wz, 3) << " base v=("
+     << fmt(c.base.vx, 3) << ", " << fmt(c.base.vy, 3) << ") wz=" << fmt(c.base.wz, 3) << " gripper "
+     << (c.gripper == vap::teleop::Gripper::kClosed ? "closed" : "open");
+  if (c.zero_reasons != vap::teleop::kZeroNone) os << " zeroed 0x" << std::hex << c.zero_reasons << std::dec;
+  if (s.control.estop) os << " ESTOP";
+  return os.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  vap::app::StationCoreConfig config;
+  double duration_s = 0.0;
+  std::string mapping_file;
+  std::vector<std::string> ros_args = {argc > 0 ? argv[0] : "vap-station-cli"};
+  try {
+    const std::vector<std::string> args(argv + 1, argv + argc);
+    for (std::size_t i = 0; i < args.size(); ++i) {
+      const std::string& a = args[i];
+      auto value = [&]() -> const std::string& {
+        if (i + 1 >= args.size()) throw UsageError{a + ": missing value"};
+        return args[++i];
+      };
+      if (a == "-h" || a == "--help") {
+        std::cout << kUsage;
+        return kExitOk;
+      } else if (a == "--mapping") {
+        mapping_file = value();
+      } else if (a == "--duration") {
+        duration_s = parse_duration(value());
+      } else if (a == "--allowed-modes") {
+        config.allowed_modes = parse_modes(value());
+      } else if (a.find(":=") != std::string::npos) {
+        ros_args.push_back(a);  // ROS remapping or parameter
+      } else {
+        throw UsageError{"unknown argument '" + a + "'"};
+      }
+    }
+  } catch (const UsageError& e) {
+    std::cerr << "vap-station-cli: error: " << e.message << "\n(try vap-station-cli --help)\n";
+    return kExitUsage;
+  }
+
+  struct sigaction sa {};
+  sa.sa_handler = on_signal;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  try {
+    if (!mapping_file.empty()) config.mapping = vap::teleop::load_mapping(mapping_file);
+    std::vector<char*> ros_argv;
+    for (std::string& a : ros_args) ros_argv.push_back(a.data());
+    ros_argv.push_back(nullptr);
+    vap::app::StationCore core(std::move(config), static_cast<int>(ros_args.size()), ros_argv.data());
+    std::cout << "vap-station-cli: running" << (duration_s > 0.0 ? " for " + fmt(duration_s, 1) + " s" : "")
+              << "; Ctrl-C stops" << std::endl;
+    const auto start = std::chrono::steady_clock::now();
+    auto next_log = start + std::chrono::seconds(1);
+    while (g_stop == 0) {
+      const auto now = std::chrono::steady_clock::now();
+      if (duration_s > 0.0 && std::chrono::duration<double>(now - start).count() >= duration_s) break;
+      if (now >= next_log) {
+        std::cout << log_line(core.status()) << std::endl;
+        next_log += std::chrono::seconds(1);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    std::cout << "vap-station-cli: stopping" << (g_stop != 0 ? " (signal)" : "") << std::endl;
+  } catch (const std::exception& e) {
+    std::cerr << "vap-station-cli: error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+  return kExitOk;
+}

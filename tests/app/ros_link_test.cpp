@@ -1,0 +1,358 @@
+// The station core over real ROS (issue 5): each test starts its own roscore
+// on a free port (ros_harness.hpp) and talks to the station with real ROS
+// clients (`rostopic pub`, `rostopic echo`); the joystick is an SDL virtual
+// joystick driven by this process, so the StationCore runs in-process.
+//
+// roscpp allows one ros::init per process and no restart after
+// ros::shutdown, so each test needs a process of its own: CTest runs every
+// test separately (gtest_discover_tests); run directly, the second ROS test
+// of a process skips.
+#include <SDL.h>
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+
+#include <chrono>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <regex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../teleop/virtual_stick.hpp"
+#include "link/station_core.hpp"
+#include "ros_harness.hpp"
+#include "vision/tabletop_renderer.hpp"
+
+using namespace std::chrono_literals;
+using vap::app::StationCore;
+using vap::app::StationCoreConfig;
+using vap::teleop::ControlMode;
+using vap::teleop::test_support::VirtualStick;
+using vap::test_support::Child;
+using vap::test_support::PrivateRosMaster;
+using vap::test_support::run_command;
+
+namespace {
+
+bool wait_for(const std::function<bool()>& done, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(20ms);
+  }
+  return true;
+}
+
+// `rostopic pub -s -r RATE TOPIC TYPE YAML` as a child ('now' stamps per message).
+std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::string& type, const std::string& yaml,
+                                    const std::string& rate = "10") {
+  return std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/rostopic", "pub", "-s", "-r", rate, topic, type, yaml},
+      "/tmp/vap-ros-test-logs/rostopic_pub.log");
+}
+
+const char* const kGoodColor =
+    "{header: {stamp: now}, height: 2, width: 2, encoding: bgr8, step: 6, data: [1,2,3,4,5,6,7,8,9,10,11,12]}";
+
+// linear.x of one message seen by `rostopic echo -n 1 arm/cmd_vel`; NaN on failure.
+double echo_arm_vx(std::string* raw = nullptr) {
+  std::string out;
+  const int rc = run_command("/usr/bin/rostopic echo -n 1 arm/cmd_vel", &out, 15);
+  if (raw != nullptr) *raw = out;
+  std::smatch m;
+  static const std::regex re(R"(linear:\s*\n\s*x:\s*([-0-9.eE+]+))");
+  if (rc != 0 || !std::regex_search(out, m, re)) return std::nan("");
+  return std::stod(m[1]);
+}
+
+struct StationFixture : ::testing::Test {
+  void SetUp() override {
+    if (ros::isInitialized())
+      GTEST_SKIP() << "roscpp was already initialised in this process: run each test alone (ctest)";
+    SDL_SetHint(SDL_HINT_NO_SIGNAL_HANDLERS, "1");
+    ASSERT_EQ(SDL_InitSubSystem(SDL_INIT_JOYSTICK), 0) << SDL_GetError();
+    sdl_ = true;
+    if (SDL_NumJoysticks() != 0) GTEST_SKIP() << "a real joystick is attached; these tests need none";
+    master_ = std::make_unique<PrivateRosMaster>();
+  }
+  void TearDown() override {
+    core_.reset();
+    stick_.reset();
+    children_.clear();
+    master_.reset();
+    if (sdl_) SDL_QuitSubSystem(SDL_INIT_JOYSTICK);
+  }
+
+  // The station with a virtual stick and a colour stream from `rostopic pub`.
+  void start_station(bool with_stick = true, bool with_color = true) {
+    if (with_stick) stick_ = std::make_unique<VirtualStick>("VAP Station Stick", 0x1234, 0x0051);
+    StationCoreConfig config;
+    config.mapping = vap::teleop::load_mapping(VAP_RESOURCES_DIR "/teleop/joystick.yaml");
+    core_ = std::make_unique<StationCore>(config);
+    if (with_color) children_.push_back(rostopic_pub("camera/color/image_raw", "sensor_msgs/Image", kGoodColor));
+  }
+
+  void enter_arm_xy() {
+    const auto& mapping = core_->joystick().mapping();
+    ASSERT_TRUE(wait_for([&] { return core_->status().control.joystick.connected; }, 5s));
+    std::this_thread::sleep_for(100ms);  // the loop sees the stick at centre
+    stick_->button(mapping.buttons.mode_cycle, true);
+    ASSERT_TRUE(wait_for([&] { return core_->status().control.mode == ControlMode::kArmXY; }, 3s));
+    stick_->button(mapping.buttons.mode_cycle, false);
+  }
+  void push_right(bool on) { stick_->axis(core_->joystick().mapping().x.index, on ? Sint16{32767} : Sint16{0}); }
+
+  bool sdl_ = false;
+  std::unique_ptr<PrivateRosMaster> master_;
+  std::unique_ptr<VirtualStick> stick_;
+  std::unique_ptr<StationCore> core_;
+  std::vector<std::unique_ptr<Child>> children_;
+};
+
+}  // namespace
+
+// (a) Stick pushed in arm XY -> the Twist on arm/cmd_vel seen by `rostopic
+// echo`; released -> zero.
+TEST_F(StationFixture, RosLinkVirtualJoystickTwistOnArmCmdVel) {
+  start_station();
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+  enter_arm_xy();
+  push_right(true);
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.vx > 0.0; }, 3s));
+  std::string raw;
+  EXPECT_NEAR(echo_arm_vx(&raw), 0.10, 1e-9) << raw;  // ManualSpeeds::arm_xy_mps at full deflection
+  push_right(false);
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.is_zero(); }, 3s));
+  EXPECT_EQ(echo_arm_vx(&raw), 0.0) << raw;
+}
+
+// (b) The master killed mid-run: link down, commands zero; the master back on
+// the same port: the station re-registers by itself and commands flow again
+// (to a new `rostopic echo`), over the colour stream that survived.
+TEST_F(StationFixture, RosLinkMasterRestartReconnects) {
+  start_station();
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+  enter_arm_xy();
+  push_right(true);
+  std::string raw;
+  ASSERT_NEAR(echo_arm_vx(&raw), 0.10, 1e-9) << raw;
+
+  master_->stop();
+  ASSERT_TRUE(wait_for([&] { return !core_->status().link.link_up; }, 5s));
+  ASSERT_TRUE(wait_for(
+      [&] {
+        const auto s = core_->status();
+        return s.control.last.arm.is_zero() && (s.control.last.zero_reasons & vap::teleop::kZeroLinkDown) != 0;
+      },
+      3s));
+  const auto down = core_->status().link;
+  EXPECT_FALSE(down.master_up);
+  EXPECT_NE(down.down_reason.find("master"), std::string::npos) << down.down_reason;
+
+  master_->start();  // same port
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+  EXPECT_GE(core_->status().link.reconnections, 1u);
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.vx > 0.0; }, 3s));
+  EXPECT_NEAR(echo_arm_vx(&raw), 0.10, 1e-9) << raw;  // a new subscriber finds the station
+  std::string state;
+  ASSERT_EQ(run_command("/usr/bin/rostopic echo -n 1 station/state", &state, 15), 0) << state;
+  EXPECT_NE(state.find("link_up\\\":true"), std::string::npos) << state;
+}
+
+// (c) Bad images from `rostopic pub`: counted per reason, dropped, reported in
+// /diagnostics; the station keeps running on the good stream.
+TEST_F(StationFixture, RosLinkBadImagesCountedAndDropped) {
+  start_station(/*with_stick=*/false);
+  children_.push_back(rostopic_pub("camera/color/camera_info", "sensor_msgs/CameraInfo",
+                                   "{header: {stamp: now}, height: 2, width: 2}", "2"));
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+
+  // Diagnostics, seen by a subscriber of this process.
+  std::mutex diag_mutex;
+  std::map<std::string, std::string> drop_values;
+  ros::NodeHandle nh;
+  ros::Subscriber diag = nh.subscribe<diagnostic_msgs::DiagnosticArray>(
+      "/diagnostics", 10, [&](const diagnostic_msgs::DiagnosticArrayConstPtr& m) {
+        std::lock_guard<std::mutex> lock(diag_mutex);
+        for (const auto& s : m->status) {
+          if (s.name != "vap_station: dropped frames") continue;
+          for (const auto& kv : s.values) drop_values[kv.key] = kv.value;
+        }
+      });
+
+  const std::string img = "sensor_msgs/Image";
+  children_.push_back(
+      rostopic_pub("camera/color/image_raw", img,
+                   "{header: {stamp: now}, height: 2, width: 2, encoding: mono8, step: 2, data: [1,2,3,4]}", "5"));
+  children_.push_back(rostopic_pub("camera/color/image_raw", img,
+                                   "{header: {stamp: now}, height: 0, width: 0, encoding: bgr8, step: 0, data: []}",
+                                   "5"));
+  children_.push_back(
+      rostopic_pub("camera/color/image_raw", img,
+                   "{header: {stamp: now}, height: 2, width: 2, encoding: bgr8, step: 6, data: [1,2,3,4,5,6]}", "5"));
+  children_.push_back(rostopic_pub(
+      "camera/color/image_raw", img,
+      "{header: {stamp: now}, height: 1, width: 3, encoding: rgb8, step: 9, data: [1,2,3,4,5,6,7,8,9]}", "5"));
+  children_.push_back(rostopic_pub("camera/color/image_raw", img,
+                                   "{header: {stamp: {secs: 100, nsecs: 0}}, height: 2, width: 2, encoding: bgr8, "
+                                   "step: 6, data: [1,2,3,4,5,6,7,8,9,10,11,12]}",
+                                   "5"));
+  children_.push_back(rostopic_pub("camera/depth/image_raw", img,
+                                   "{header: {stamp: now}, height: 1, width: 1, encoding: 16UC1, step: 2, data: [1,2]}",
+                                   "5"));
+
+  const auto all_counted = [&] {
+    const auto d = core_->status().link.drops;
+    return d.unsupported_encoding > 0 && d.empty_data > 0 && d.bad_data_size > 0 && d.wrong_size > 0 &&
+           d.stale_stamp > 0 && d.depth_size_mismatch > 0;
+  };
+  ASSERT_TRUE(wait_for(all_counted, 45s))
+      << "drops: enc " << core_->status().link.drops.unsupported_encoding << " empty "
+      << core_->status().link.drops.empty_data << " data " << core_->status().link.drops.bad_data_size << " size "
+      << core_->status().link.drops.wrong_size << " stale " << core_->status().link.drops.stale_stamp << " depth "
+      << core_->status().link.drops.depth_size_mismatch;
+  const auto s = core_->status();
+  EXPECT_TRUE(s.link.link_up) << s.link.down_reason;  // the good stream still counts
+  EXPECT_EQ(s.link.depth_frames, 0u);                 // every depth frame was bad
+  EXPECT_EQ(s.link.drops.conversion_error, 0u);
+  const auto frames = s.link.color_frames;
+  EXPECT_TRUE(wait_for([&] { return core_->status().link.color_frames > frames + 3; }, 5s));  // still accepting
+  EXPECT_EQ(core_->status().vision.errors, 0u);
+  ASSERT_TRUE(wait_for(
+      [&] {
+        std::lock_guard<std::mutex> lock(diag_mutex);
+        return drop_values.count("depth_size_mismatch") && drop_values["depth_size_mismatch"] != "0" &&
+               drop_values["unsupported_encoding"] != "0" && drop_values["stale_stamp"] != "0";
+      },
+      10s));
+}
+
+// Rendered tabletop frames (colour + aligned 16UC1 depth, equal stamps) from
+// a roscpp publisher: paired, posted, and the vision worker finds the objects.
+TEST_F(StationFixture, RosLinkRenderedFramesReachVision) {
+  start_station(/*with_stick=*/false, /*with_color=*/false);
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.ros_started; }, 20s));
+  const vap::vision::TabletopRenderer renderer;
+  const vap::vision::TabletopScene scene = vap::vision::make_uncluttered_scene(3);
+  const vap::vision::TabletopFrame frame = renderer.render(scene);
+  ros::NodeHandle nh;
+  ros::Publisher color = nh.advertise<sensor_msgs::Image>("camera/color/image_raw", 2);
+  ros::Publisher depth = nh.advertise<sensor_msgs::Image>("camera/depth/image_raw", 2);
+  ros::Publisher info = nh.advertise<sensor_msgs::CameraInfo>("camera/color/camera_info", 1, true);
+  sensor_msgs::CameraInfo ci;
+  ci.width = static_cast<uint32_t>(frame.color.cols);
+  ci.height = static_cast<uint32_t>(frame.color.rows);
+  info.publish(ci);
+  auto to_msg = [](const cv::Mat& m, const std::string& enc, const ros::Time& t) {
+    sensor_msgs::Image im;
+    im.header.stamp = t;
+    im.height = static_cast<uint32_t>(m.rows);
+    im.width = static_cast<uint32_t>(m.cols);
+    im.encoding = enc;
+    im.step = static_cast<uint32_t>(m.cols * m.elemSize());
+    im.data.assign(m.data, m.data + m.total() * m.elemSize());
+    return im;
+  };
+  const auto done = [&] {
+    const auto s = core_->status();
+    return s.link.posted_with_depth >= 3 && s.vision.processed >= 3 && s.vision.used_depth && s.link.link_up;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    const ros::Time t = ros::Time::now();
+    color.publish(to_msg(frame.color, "bgr8", t));
+    depth.publish(to_msg(frame.depth, "16UC1", t));
+    std::this_thread::sleep_for(100ms);
+  }
+  const auto s = core_->status();
+  ASSERT_TRUE(done()) << "posted with depth " << s.link.posted_with_depth << ", processed " << s.vision.processed
+                      << ", link " << s.link.down_reason;
+  EXPECT_EQ(s.link.drops.total(), 0u);
+  EXPECT_GE(s.vision.objects, 4u);
+  EXPECT_TRUE(s.vision.nearest_centroid_px.has_value());
+  EXPECT_TRUE(s.link.link_up) << s.link.down_reason;
+}
+
+// The config's validation names the key (no ROS needed).
+TEST(RosLinkConfig, DefaultsValidAndBadValuesNamed) {
+  EXPECT_NO_THROW(vap::app::LinkConfig{}.validate());
+  vap::app::LinkConfig c;
+  c.color_stale_s = 0.0;
+  try {
+    c.validate();
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("color_stale_s"), std::string::npos) << e.what();
+  }
+  c = {};
+  c.topics.arm_cmd_vel.clear();
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+  c = {};
+  c.image_queue_size = 0;
+  EXPECT_THROW(c.validate(), std::invalid_argument);
+}
+
+// rgb8 colour and 32FC1 (metres) depth are accepted and paired too.
+TEST_F(StationFixture, RosLinkRgb8And32FC1Accepted) {
+  start_station(/*with_stick=*/false, /*with_color=*/false);
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.ros_started; }, 20s));
+  ros::NodeHandle nh;
+  ros::Publisher color = nh.advertise<sensor_msgs::Image>("camera/color/image_raw", 2);
+  ros::Publisher depth = nh.advertise<sensor_msgs::Image>("camera/depth/image_raw", 2);
+  const cv::Mat rgb(48, 64, CV_8UC3, cv::Scalar(30, 20, 10));
+  const cv::Mat metres(48, 64, CV_32FC1, cv::Scalar(0.5));
+  auto to_msg = [](const cv::Mat& m, const std::string& enc, const ros::Time& t) {
+    sensor_msgs::Image im;
+    im.header.stamp = t;
+    im.height = static_cast<uint32_t>(m.rows);
+    im.width = static_cast<uint32_t>(m.cols);
+    im.encoding = enc;
+    im.step = static_cast<uint32_t>(m.cols * m.elemSize());
+    im.data.assign(m.data, m.data + m.total() * m.elemSize());
+    return im;
+  };
+  const auto done = [&] { return core_->status().link.posted_with_depth >= 3; };
+  const auto deadline = std::chrono::steady_clock::now() + 30s;
+  while (!done() && std::chrono::steady_clock::now() < deadline) {
+    const ros::Time t = ros::Time::now();
+    color.publish(to_msg(rgb, "rgb8", t));
+    depth.publish(to_msg(metres, "32FC1", t));
+    std::this_thread::sleep_for(100ms);
+  }
+  const auto s = core_->status();
+  EXPECT_TRUE(done()) << "posted with depth " << s.link.posted_with_depth;
+  EXPECT_EQ(s.link.drops.total(), 0u);
+  EXPECT_GT(s.link.depth_frames, 0u);
+  EXPECT_TRUE(wait_for([&] { return core_->status().vision.processed > 0; }, 5s));
+  EXPECT_EQ(core_->status().vision.errors, 0u) << core_->status().vision.last_error;
+}
+
+// The robot's camera going away (master still up): link down with the reason,
+// commands zero; the camera back: link up and motion again.
+TEST_F(StationFixture, RosLinkCameraLossAndReturn) {
+  start_station();
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+  enter_arm_xy();
+  push_right(true);
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.vx > 0.0; }, 3s));
+
+  children_.clear();  // the colour publisher stops
+  ASSERT_TRUE(wait_for([&] { return !core_->status().link.link_up; }, 5s));
+  const auto down = core_->status();
+  EXPECT_TRUE(down.link.master_up);
+  EXPECT_NE(down.link.down_reason.find("no colour frame"), std::string::npos) << down.link.down_reason;
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.is_zero(); }, 3s));
+  std::string raw;
+  EXPECT_EQ(echo_arm_vx(&raw), 0.0) << raw;
+
+  children_.push_back(rostopic_pub("camera/color/image_raw", "sensor_msgs/Image", kGoodColor));
+  ASSERT_TRUE(wait_for([&] { return core_->status().link.link_up; }, 20s)) << core_->status().link.down_reason;
+  ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.vx > 0.0; }, 3s));
+  EXPECT_NEAR(echo_arm_vx(&raw), 0.10, 1e-9) << raw;
+}
