@@ -251,10 +251,14 @@ TEST(SimRobot, SimulatedTimeRunsFasterThanRealTime) {
   // reading includes a rostopic start-up.
   EXPECT_GT(factor, 1.2);
   EXPECT_LT(factor, 2.4);
-  // Stamps follow the simulated clock.
+  // Stamps follow the simulated clock: a pose read between two /clock readings
+  // is stamped between them (each reading takes a rostopic start-up, so the
+  // bracket is seconds wide, but wall time is already far behind).
+  const double before = clock_now();
   const Pose p = read_pose();
-  const double s2 = clock_now();
-  EXPECT_NEAR(p.t, s2, 3.0);
+  const double after = clock_now();
+  EXPECT_GE(p.t, before - 0.1);
+  EXPECT_LE(p.t, after + 0.1);
 }
 
 TEST(SimRobot, LaunchFileStartsTheNodeWithItsArguments) {
