@@ -33,3 +33,5 @@ target_link_libraries(vap_link PUBLIC vap::vision vap::teleop vap::ros1 PRIVATE 
 
 add_executable(vap-station-cli vap_station_cli_main.cpp)
 target_link_libraries(vap-station-cli PRIVATE vap_link vap::warnings)
+add_custom_command(TARGET vap-station-cli POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-station-cli> ${VAP_ROS_PACKAGE_DIR}/vap-station-cli)
