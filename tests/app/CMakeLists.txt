@@ -1,12 +1,13 @@
 # App tests: the simulated world without ROS, and the ROS integration tests,
 # each of which starts its own roscore on a free port (ros_harness.hpp).
 add_executable(app_tests
+  pick_closed_loop_test.cpp
   ros_link_test.cpp
   sim_robot_test.cpp
   sim_world_test.cpp
   station_cli_test.cpp
 )
-target_link_libraries(app_tests PRIVATE vap_sim vap_link GTest::gtest_main vap::warnings)
+target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_behaviors GTest::gtest_main vap::warnings)
 target_compile_definitions(app_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
   VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>"

@@ -1,0 +1,359 @@
+#include "behaviors/pick_behavior.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
+namespace vap::behaviors {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+void require(bool ok, const char* key, const char* what) {
+  if (!ok) throw std::invalid_argument(std::string("PickBehaviorConfig.") + key + ": " + what);
+}
+
+// On-screen grasp angle (degrees, [0, 180)) to the roll error (radians) that
+// turns it to the nearer of 0° and 180°: -a wrapped to (-90°, 90°].
+double roll_error_rad(double grasp_angle_deg) {
+  double a = std::fmod(grasp_angle_deg, 180.0);
+  if (a < 0.0) a += 180.0;
+  if (a > 90.0) a -= 180.0;
+  return -a * kPi / 180.0;
+}
+
+}  // namespace
+
+const char* to_string(PickPhase phase) {
+  switch (phase) {
+    case PickPhase::kSelect:
+      return "select";
+    case PickPhase::kCentre:
+      return "centre";
+    case PickPhase::kAlign:
+      return "align";
+    case PickPhase::kDescend:
+      return "descend";
+    case PickPhase::kClose:
+      return "close";
+    case PickPhase::kLift:
+      return "lift";
+    case PickPhase::kDone:
+      return "done";
+    case PickPhase::kFailed:
+      return "failed";
+  }
+  return "?";
+}
+
+void PickBehaviorConfig::validate() const {
+  require(intrinsics.fx > 0.0 && intrinsics.fy > 0.0, "intrinsics", "fx and fy must be positive");
+  require(camera_offset_m > 0.0, "camera_offset_m", "must be positive");
+  controller.validate();
+  require(start_align_m > 0.0, "start_align_m", "must be positive");
+  require(start_descent_m > 0.0, "start_descent_m", "must be positive");
+  require(start_descent_rad > 0.0, "start_descent_rad", "must be positive");
+  require(centred_m > 0.0, "centred_m", "must be positive");
+  require(aligned_rad > 0.0, "aligned_rad", "must be positive");
+  require(at_height_m > 0.0, "at_height_m", "must be positive");
+  require(min_object_height_m >= 0.0, "min_object_height_m", "must be >= 0");
+  require(finger_offset_m >= 0.0, "finger_offset_m", "must be >= 0");
+  require(stall_m > 0.0, "stall_m", "must be positive");
+  require(stall_s > 0.0, "stall_s", "must be positive");
+  require(association_gate_px > 0.0, "association_gate_px", "must be positive");
+  require(depth_window_px >= 0, "depth_window_px", "must be >= 0");
+  require(depth_min_m >= 0.0 && depth_max_m > depth_min_m, "depth_min_m", "need 0 <= depth_min_m < depth_max_m");
+  require(max_lost_frames >= 0, "max_lost_frames", "must be >= 0");
+  require(close_wait_s >= 0.0, "close_wait_s", "must be >= 0");
+  require(lift_m >= 0.0, "lift_m", "must be >= 0");
+  require(phase_timeout_s > 0.0, "phase_timeout_s", "must be positive");
+  require(total_timeout_s > 0.0, "total_timeout_s", "must be positive");
+}
+
+PickBehavior::PickBehavior(PickBehaviorConfig config)
+    : config_((config.validate(), config)), controller_(config_.controller) {}
+
+void PickBehavior::reset() {
+  phase_ = PickPhase::kSelect;
+  failure_.clear();
+  start_s_ = -1.0;
+  phase_start_s_ = 0.0;
+  last_now_s_ = -1.0;
+  last_cmd_ = {};
+  last_centroid_px_ = {};
+  lost_frames_ = 0;
+  height_m_.reset();
+  height_sum_ = 0.0;
+  height_samples_ = 0;
+  bottom_sum_ = 0.0;
+  bottom_samples_ = 0;
+  estimate_ = {};
+  have_xy_estimate_ = false;
+  ez_estimate_.reset();
+  lift_remaining_m_ = 0.0;
+}
+
+void PickBehavior::enter(PickPhase phase, double now_s) {
+  phase_ = phase;
+  phase_start_s_ = now_s;
+  lost_frames_ = 0;
+}
+
+AutonomousStep PickBehavior::fail(const std::string& why, double now_s) {
+  enter(PickPhase::kFailed, now_s);
+  failure_ = why;
+  last_cmd_ = {};
+  AutonomousStep s;
+  s.phase = phase_;
+  s.failure = failure_;
+  return s;
+}
+
+std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d px, bool nearest) const {
+  if (depth.empty() || depth.type() != CV_16UC1) return std::nullopt;
+  const int r = config_.depth_window_px;
+  const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
+  std::vector<std::uint16_t> values;
+  int total = 0;
+  for (int y = std::max(0, v - r); y <= std::min(depth.rows - 1, v + r); ++y)
+    for (int x = std::max(0, u - r); x <= std::min(depth.cols - 1, u + r); ++x) {
+      ++total;
+      const std::uint16_t mm = depth.at<std::uint16_t>(y, x);
+      const double m = mm / 1000.0;
+      if (mm != 0 && m >= config_.depth_min_m && m <= config_.depth_max_m) values.push_back(mm);
+    }
+  if (total == 0 || values.size() * 3 < static_cast<std::size_t>(total)) return std::nullopt;  // < 1/3 usable
+  if (nearest) return *std::min_element(values.begin(), values.end()) / 1000.0;
+  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid / 1000.0;
+}
+
+std::optional<PickBehavior::FingerSurfaces> PickBehavior::finger_surfaces(const vision::DetectedObject& o,
+                                                                          const cv::Mat& depth, double plane_m,
+                                                                          double top_m) const {
+  const double a = o.grasp_angle_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
+  const double r_px = config_.finger_offset_m * config_.intrinsics.fx / top_m;
+  FingerSurfaces f{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+  for (const double side : {-1.0, 1.0}) {
+    const cv::Point2d p = o.centroid_px + side * r_px * cv::Point2d(std::cos(a), -std::sin(a));
+    const std::optional<double> d = depth_at(depth, p, true);  // the highest surface a finger could meet
+    if (!d) return std::nullopt;
+    f.lowest_m = std::min(f.lowest_m, plane_m - *d);
+    f.highest_m = std::max(f.highest_m, plane_m - *d);
+  }
+  return f;
+}
+
+bool PickBehavior::fingers_clear(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m,
+                                 double top_m) const {
+  const std::optional<FingerSurfaces> f = finger_surfaces(o, depth, plane_m, top_m);
+  if (!f) return true;  // unknown (out of view, holes): not held against it
+  const double h = plane_m - top_m;
+  const double bottom = std::clamp(f->lowest_m, 0.0, h);
+  const double grasp_height = bottom + (h - bottom) / 2.0;
+  return f->highest_m < grasp_height - config_.finger_clearance_m;
+}
+
+PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& vision, const cv::Mat& depth) {
+  Measurement m;
+  double best = config_.association_gate_px;
+  for (const vision::DetectedObject& o : vision.objects) {
+    const double d = cv::norm(o.centroid_px - last_centroid_px_);
+    if (d <= best) {
+      best = d;
+      m.found = true;
+      m.centroid_px = o.centroid_px;
+      m.grasp_angle_deg = o.grasp_angle_deg;
+    }
+  }
+  if (m.found) {
+    last_centroid_px_ = m.centroid_px;
+    m.top_m = depth_at(depth, m.centroid_px);
+  }
+  return m;
+}
+
+AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s) {
+  if (start_s_ < 0.0) {
+    start_s_ = now_s;
+    phase_start_s_ = now_s;
+  }
+  const double dt = last_now_s_ < 0.0 ? 0.0 : std::max(0.0, now_s - last_now_s_);
+  last_now_s_ = now_s;
+  // Dead reckoning: what the last command moved (a command reduces its error).
+  estimate_.ex -= last_cmd_.vx * dt;
+  estimate_.ey -= last_cmd_.vy * dt;
+  estimate_.eroll -= last_cmd_.wz * dt;
+  if (ez_estimate_) *ez_estimate_ -= last_cmd_.vz * dt;
+  if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -last_cmd_.vz * dt;  // -vz = up
+
+  AutonomousStep out;
+  if (phase_ == PickPhase::kDone || phase_ == PickPhase::kFailed) {
+    out.phase = phase_;
+    out.failure = failure_;
+    out.gripper = phase_ == PickPhase::kDone ? teleop::Gripper::kClosed : teleop::Gripper::kOpen;
+    last_cmd_ = {};
+    return out;
+  }
+  if (now_s - start_s_ > config_.total_timeout_s)
+    return fail("total timeout in " + std::string(to_string(phase_)), now_s);
+  if (now_s - phase_start_s_ > config_.phase_timeout_s)
+    return fail(std::string("timeout in ") + to_string(phase_), now_s);
+
+  const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
+  const std::optional<double> plane = vision.distances.plane_m;
+  teleop::ArmError err;
+  bool transition = false;
+
+  // The target's errors from a sighting (ez is the caller's business).
+  auto sighting = [&](const Measurement& m, double z) {
+    estimate_.ex = (m.centroid_px.x - centre.x) * z / config_.intrinsics.fx;
+    estimate_.ey = (m.centroid_px.y - centre.y) * z / config_.intrinsics.fy;
+    estimate_.eroll = roll_error_rad(m.grasp_angle_deg);
+    have_xy_estimate_ = true;
+  };
+
+  switch (phase_) {
+    case PickPhase::kSelect: {
+      double best = std::numeric_limits<double>::infinity();
+      const vision::DetectedObject* chosen = nullptr;
+      for (const vision::DetectedObject& o : vision.objects) {
+        const std::optional<double> top = depth_at(depth, o.centroid_px);
+        if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
+        double d = cv::norm(o.centroid_px - centre);
+        if (plane && top && !fingers_clear(o, depth, *plane, *top)) d += 1e6;  // only when nothing else
+        if (d < best) {
+          best = d;
+          chosen = &o;
+        }
+      }
+      if (chosen != nullptr) {
+        last_centroid_px_ = chosen->centroid_px;
+        Measurement m;
+        m.centroid_px = chosen->centroid_px;
+        m.grasp_angle_deg = chosen->grasp_angle_deg;
+        const std::optional<double> top = depth_at(depth, chosen->centroid_px);
+        sighting(m, top ? *top : (plane ? *plane : 0.4));
+        out.start_tracking_at = cv::Point(static_cast<int>(std::lround(chosen->centroid_px.x)),
+                                          static_cast<int>(std::lround(chosen->centroid_px.y)));
+        enter(PickPhase::kCentre, now_s);
+        transition = true;
+      }
+      break;
+    }
+    case PickPhase::kCentre:
+    case PickPhase::kAlign: {
+      const Measurement m = measure(vision, depth);
+      if (m.found) {
+        lost_frames_ = 0;
+        if (m.top_m && plane) {
+          height_sum_ += *plane - *m.top_m;
+          ++height_samples_;
+          vision::DetectedObject o;
+          o.centroid_px = m.centroid_px;
+          o.grasp_angle_deg = m.grasp_angle_deg;
+          if (const auto f = finger_surfaces(o, depth, *plane, *m.top_m)) {
+            // What it stands on: the lower finger surface; but a higher one that
+            // the fingers would meet above half the height is taken as the
+            // support (a stacked object overhanging it), not as a neighbour.
+            const double h = *plane - *m.top_m;
+            const double b =
+                f->highest_m > h / 2.0 && f->highest_m < h - config_.min_object_height_m ? f->highest_m : f->lowest_m;
+            bottom_sum_ += std::max(0.0, b);
+            ++bottom_samples_;
+          }
+        }
+        sighting(m, m.top_m ? *m.top_m : (plane ? *plane : 0.4));
+      } else if (!have_xy_estimate_ || ++lost_frames_ > config_.max_lost_frames) {
+        return fail("target lost while " + std::string(to_string(phase_)), now_s);
+      }
+      err.ex = estimate_.ex;
+      err.ey = estimate_.ey;
+      const double off = std::hypot(err.ex, err.ey);
+      if (phase_ == PickPhase::kCentre) {
+        if (off < config_.start_align_m) enter(PickPhase::kAlign, now_s);  // no pause: centring goes on
+      } else {
+        err.eroll = estimate_.eroll;
+        if (off < config_.start_descent_m && std::abs(err.eroll) < config_.start_descent_rad) {
+          if (height_samples_ == 0) return fail("no depth on the target: object height unknown", now_s);
+          const double h = height_sum_ / height_samples_;
+          const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
+          height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
+          enter(PickPhase::kDescend, now_s);  // no pause: aligning goes on
+          stall_ref_s_ = now_s;
+          stall_ref_m_ = std::numeric_limits<double>::infinity();
+        }
+      }
+      break;
+    }
+    case PickPhase::kDescend: {
+      const Measurement m = measure(vision, depth);
+      const double h = *height_m_;
+      const double target_top_m = config_.camera_offset_m - h / 2.0;  // camera to top at the grasp height
+      // The top: the target's, or (not detected) what is under the camera.
+      std::optional<double> top = m.found ? m.top_m : depth_at(depth, centre);
+      if (top && ez_estimate_ && std::abs((*top - target_top_m) - *ez_estimate_) > 0.03) top.reset();  // implausible
+      if (top) {
+        ez_estimate_ = *top - target_top_m;
+      } else if (!ez_estimate_) {
+        if (!plane) return fail("no depth for the descent", now_s);
+        ez_estimate_ = *plane - (config_.camera_offset_m + h / 2.0);
+      } else {
+        out.dead_reckoning = true;
+      }
+      if (m.found)
+        sighting(m, top ? *top : target_top_m + std::max(0.0, *ez_estimate_));
+      else
+        out.dead_reckoning = true;
+      err = estimate_;
+      err.ez = *ez_estimate_;
+      if (!out.dead_reckoning) {  // progress is judged on measured depth only
+        if (stall_ref_m_ - err.ez >= config_.stall_m || !std::isfinite(stall_ref_m_)) {
+          stall_ref_m_ = err.ez;
+          stall_ref_s_ = now_s;
+        } else if (err.ez > config_.at_height_m && now_s - stall_ref_s_ > config_.stall_s) {
+          return fail("descent blocked " + std::to_string(static_cast<int>(std::lround(err.ez * 1000.0))) +
+                          " mm above the grasp height (collision?)",
+                      now_s);
+        }
+      }
+      if (std::abs(err.ez) < config_.at_height_m && std::hypot(err.ex, err.ey) < config_.centred_m &&
+          std::abs(err.eroll) < config_.aligned_rad) {
+        enter(PickPhase::kClose, now_s);
+        transition = true;
+      }
+      break;
+    }
+    case PickPhase::kClose:
+      if (now_s - phase_start_s_ >= config_.close_wait_s) {
+        lift_remaining_m_ = config_.lift_m;
+        enter(PickPhase::kLift, now_s);
+      }
+      transition = true;  // no motion while closing
+      break;
+    case PickPhase::kLift:
+      err.ez = -lift_remaining_m_;  // up
+      if (lift_remaining_m_ < config_.at_height_m) {
+        enter(PickPhase::kDone, now_s);
+        transition = true;
+      }
+      break;
+    case PickPhase::kDone:
+    case PickPhase::kFailed:
+      break;
+  }
+
+  out.phase = phase_;
+  out.error = err;
+  out.arm = transition ? teleop::Twist{} : controller_.command(err);
+  const bool closed = phase_ == PickPhase::kClose || phase_ == PickPhase::kLift || phase_ == PickPhase::kDone;
+  out.gripper = closed ? teleop::Gripper::kClosed : teleop::Gripper::kOpen;
+  last_cmd_ = out.arm;
+  return out;
+}
+
+}  // namespace vap::behaviors

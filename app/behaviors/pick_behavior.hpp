@@ -1,0 +1,166 @@
+// The autonomous pick (issue 5, closed-loop test; thesis §4.1.16 and §6.1): from
+// the wrist camera's vision results alone, choose an object, centre the gripper
+// over it, align the fingers across its short side, lower to its grasp height,
+// close and lift. Pure logic, no ROS, no clock of its own: the caller passes
+// the time and feeds the returned twist and gripper command to the robot.
+//
+// What it uses. Only vision: VisionResult objects (centroid, grasp angle),
+// distances.plane_m (camera to table) and the aligned depth frame (16UC1 mm,
+// for the camera-to-top distance of the target), plus the twists it commanded
+// itself (dead reckoning, see below). No arm pose feedback.
+//
+// Geometry (sim_world.hpp, teleop/command.hpp). The camera looks down the
+// gripper's axis, camera_offset_m above the tool centre point (TCP), so the
+// TCP is under the image centre (cx, cy): an object whose centroid is at pixel
+// (u, v) and whose top is Z metres from the camera is at
+//     ex = (u - cx) Z / fx,  ey = (v - cy) Z / fy      (camera frame, metres).
+// The fingers close along image x, so an object is aligned when its on-screen
+// grasp angle a is 0 or 180°; a changes at da/dt = +wz, so eroll = -a wrapped
+// to (-90°, 90°]. The object's height is h = plane - Z (measured while high
+// above it and then kept). What it stands on is read beside it, under the
+// fingers: the lower of the two surfaces there (depth), or the higher one when
+// it is above h/2 (a stacked object overhanging its support; the fingers would
+// meet it anyway), b (0: the table); its thickness is t = h - b, its grasp
+// height b + t/2, where the camera-to-top distance is camera_offset_m - t/2:
+// ez = Z - (offset - t/2).
+//
+// Dead reckoning. Every error is kept as an estimate that the commanded twist
+// moves between measurements (de/dt = -command, per axis; the rotation of the
+// (ex, ey) vector by the roll is neglected: it is mm-sized). When the target is
+// not detected (segmentation drops it for a few frames, or it fills the view),
+// ex, ey and eroll come from the estimate; when its depth sample is unusable
+// (holes, out of the depth range), ez does; during the descent an undetected
+// target's depth is read at the image centre (it is under the camera). The
+// lift (lift_m up after closing) is dead reckoned throughout.
+//
+// Phases: kSelect (nearest object to the image centre with room for the
+// fingers, see PickBehaviorConfig) -> kCentre (ex, ey) ->
+// kAlign (and eroll) -> kDescend (and ez) -> kClose (gripper closed, wait) ->
+// kLift -> kDone; kFailed with a reason on a phase or total timeout, when
+// the target is lost before the descent, or when the descent is blocked.
+#pragma once
+
+#include <opencv2/core.hpp>
+#include <optional>
+#include <string>
+
+#include "teleop/command.hpp"
+#include "teleop/controllers.hpp"
+#include "vision/pipeline.hpp"
+#include "vision/tabletop_renderer.hpp"
+
+namespace vap::behaviors {
+
+enum class PickPhase { kSelect, kCentre, kAlign, kDescend, kClose, kLift, kDone, kFailed };
+const char* to_string(PickPhase phase);
+
+struct PickBehaviorConfig {
+  vision::CameraIntrinsics intrinsics;  // of the colour/depth frames
+  double camera_offset_m = 0.20;        // camera optical centre above the TCP
+  teleop::ArmControllerConfig controller;
+  // The phases overlap: centring goes on while aligning, aligning while
+  // descending; each hand-over has a coarse threshold, the close a fine one.
+  double start_align_m = 0.015;                    // kCentre -> kAlign: ‖(ex, ey)‖ below this
+  double start_descent_m = 0.005;                  // kAlign -> kDescend: ‖(ex, ey)‖ below this
+  double start_descent_rad = 0.08726646259971647;  // and |eroll| below this (5°)
+  double centred_m = 0.005;                        // kDescend -> kClose: ‖(ex, ey)‖ below this,
+  double aligned_rad = 0.03490658503988659;        // |eroll| below this (2°)
+  double at_height_m = 0.004;                      // and |ez| below this; also the lift's tolerance
+  double min_object_height_m = 0.008;              // thinner detections (paper, cards) are not chosen
+  // Selection prefers objects whose fingers have room: at finger_offset_m
+  // either side along the grasp direction, the surface (from depth) must be at
+  // least finger_clearance_m below the grasp height (else the open fingers
+  // would land on a neighbour). With no such object, the nearest is taken.
+  double finger_offset_m = 0.05;  // half the gripper opening
+  double finger_clearance_m = 0.005;
+  // kDescend fails as blocked when ez has not dropped by stall_m in stall_s.
+  double stall_m = 0.005;
+  double stall_s = 1.0;
+  double association_gate_px = 80.0;  // the target is the object nearest its last centroid within this
+  int depth_window_px = 5;            // half-side of the depth window at the centroid
+  double depth_min_m = 0.11;          // depth samples outside [min, max] are unusable
+  double depth_max_m = 3.0;
+  // Frames in a row without the target (before the descent) -> kFailed; in
+  // between, the errors are dead reckoned from the last sighting.
+  int max_lost_frames = 45;
+  double close_wait_s = 0.3;  // gripper closing time before the lift
+  double lift_m = 0.05;
+  double phase_timeout_s = 8.0;
+  double total_timeout_s = 30.0;
+  void validate() const;  // throws std::invalid_argument "PickBehaviorConfig.<key>: ..."
+};
+
+struct AutonomousStep {
+  PickPhase phase = PickPhase::kSelect;
+  teleop::ArmError error;  // what the controller was given
+  teleop::Twist arm;       // camera-frame arm twist (from the ArmController)
+  teleop::Gripper gripper = teleop::Gripper::kOpen;
+  // Set on the step that chose the target: where to click to start the
+  // pipeline's tracker on it (VisionPipeline::select_target), e.g. for the HUD.
+  std::optional<cv::Point> start_tracking_at;
+  bool dead_reckoning = false;  // ez came from dead reckoning this step
+  std::string failure;          // kFailed: why
+};
+
+class PickBehavior {
+ public:
+  explicit PickBehavior(PickBehaviorConfig config = {});  // validates
+
+  // One control step on the newest vision result and its depth frame (16UC1
+  // mm; may be empty: then nothing is measured from depth). now_s increases.
+  AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
+  void reset();  // back to kSelect
+
+  PickPhase phase() const { return phase_; }
+  const std::string& failure() const { return failure_; }
+  double phase_started_s() const { return phase_start_s_; }
+  // The target's thickness (top minus what it stands on), once measured.
+  std::optional<double> object_height_m() const { return height_m_; }
+  const PickBehaviorConfig& config() const { return config_; }
+
+ private:
+  struct Measurement {
+    bool found = false;
+    cv::Point2d centroid_px;
+    double grasp_angle_deg = 0.0;
+    std::optional<double> top_m;  // camera to the object's top
+  };
+
+  // Median (nearest: smallest) usable depth in the window at px, metres.
+  std::optional<double> depth_at(const cv::Mat& depth, cv::Point2d px, bool nearest = false) const;
+  struct FingerSurfaces {
+    double lowest_m = 0.0, highest_m = 0.0;  // above the table, under the two fingers
+  };
+  std::optional<FingerSurfaces> finger_surfaces(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m,
+                                                double top_m) const;
+  bool fingers_clear(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m, double top_m) const;
+  Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth);
+  void enter(PickPhase phase, double now_s);
+  AutonomousStep fail(const std::string& why, double now_s);
+
+  PickBehaviorConfig config_;
+  teleop::ArmController controller_;
+  PickPhase phase_ = PickPhase::kSelect;
+  std::string failure_;
+  double start_s_ = -1.0;
+  double phase_start_s_ = 0.0;
+  double last_now_s_ = -1.0;
+  teleop::Twist last_cmd_;  // commanded on the previous step (for dead reckoning)
+  cv::Point2d last_centroid_px_;
+  int lost_frames_ = 0;
+  std::optional<double> height_m_;  // thickness (kept once measured high up)
+  double height_sum_ = 0.0;         // of the top above the table
+  int height_samples_ = 0;
+  double bottom_sum_ = 0.0;  // of the support height (lower finger surface; 0 = the table)
+  int bottom_samples_ = 0;
+  // Last measured errors, dead reckoned with the commanded twist since then
+  // (ex, ey, eroll from the last sighting; ez from the last good depth sample).
+  teleop::ArmError estimate_;
+  bool have_xy_estimate_ = false;
+  std::optional<double> ez_estimate_;
+  double lift_remaining_m_ = 0.0;
+  double stall_ref_m_ = 0.0;  // kDescend: ez at stall_ref_s_
+  double stall_ref_s_ = 0.0;
+};
+
+}  // namespace vap::behaviors
