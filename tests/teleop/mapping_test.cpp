@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 #include <vector>
+#include "yaml_mutation.hpp"
 
 namespace vap::teleop {
 namespace {
@@ -259,44 +260,10 @@ TEST(Mapping, ValidateNamesTheKey) {
 TEST(MappingFuzz, OnlyInvalidArgumentEverComesOut) {
   const std::string base = read_file(kShipped);
   ASSERT_FALSE(base.empty());
-  const std::string specials = ":-?[]{},&*!|>'\"%@`#\n\t \\0123456789.~";
   std::mt19937 rng(20261214);
-  auto pick = [&](std::size_t n) { return std::uniform_int_distribution<std::size_t>(0, n - 1)(rng); };
   int accepted = 0, rejected = 0;
   for (int iteration = 0; iteration < 3000; ++iteration) {
-    std::string text = base;
-    const int mutations = 1 + static_cast<int>(pick(4));
-    for (int k = 0; k < mutations; ++k) {
-      const std::size_t at = text.empty() ? 0 : pick(text.size());
-      switch (pick(8)) {
-        case 0:
-          text = text.substr(0, at);
-          break;  // truncate
-        case 1:
-          text.erase(at, 1 + pick(20));
-          break;  // delete a run
-        case 2:
-          text.insert(at, 1, specials[pick(specials.size())]);
-          break;  // insert a YAML-ish byte
-        case 3:
-          if (!text.empty()) text[at] = static_cast<char>(pick(256));
-          break;  // any byte
-        case 4:
-          text.insert(at, text.substr(pick(text.size() + 1), pick(40)));
-          break;  // duplicate a slice
-        case 5:
-          text.insert(at, std::string(1 + pick(300), "[{&*"[pick(4)]));
-          break;  // nesting, anchors
-        case 6:
-          text.insert(at, "&a [*a, *a]\n");
-          break;
-        default: {  // garbage
-          std::string junk(pick(64), '\0');
-          for (char& c : junk) c = static_cast<char>(pick(256));
-          text.insert(at, junk);
-        }
-      }
-    }
+    const std::string text = test_support::mutate_yaml(base, rng, false);
     try {
       const JoystickMapping m = parse_mapping(text, "fuzz.yaml");
       EXPECT_NO_THROW(m.validate()) << "accepted a mapping that does not validate:\n" << text;
