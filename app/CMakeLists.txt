@@ -32,11 +32,11 @@ target_include_directories(vap_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_link PUBLIC vap::vision vap::teleop vap::ros1 PRIVATE vap::warnings)
 
 # Autonomous behaviours on the vision results (pure logic, no ROS).
-add_library(vap_behaviors STATIC behaviors/pick_behavior.cpp)
+add_library(vap_behaviors STATIC behaviors/pick_behavior.cpp behaviors/pick_runner.cpp)
 target_include_directories(vap_behaviors PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_behaviors PUBLIC vap::vision vap::teleop PRIVATE vap::warnings)
 
 add_executable(vap-station-cli vap_station_cli_main.cpp)
-target_link_libraries(vap-station-cli PRIVATE vap_link vap::warnings)
+target_link_libraries(vap-station-cli PRIVATE vap_link vap_behaviors vap::warnings)
 add_custom_command(TARGET vap-station-cli POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-station-cli> ${VAP_ROS_PACKAGE_DIR}/vap-station-cli)

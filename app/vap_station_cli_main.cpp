@@ -9,20 +9,25 @@
 #include <cstdlib>
 #include <exception>
 #include <iostream>
+#include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "behaviors/pick_runner.hpp"
 #include "link/station_core.hpp"
 #include "teleop/mapping.hpp"
 #include "teleop/modes.hpp"
+#include "teleop/teleop_config.hpp"
 
 namespace {
 
 constexpr int kExitOk = 0;
 constexpr int kExitFailure = 1;
 constexpr int kExitUsage = 2;
+constexpr int kExitPickFailed = 3;
 
 const char* const kUsage = R"(Usage: vap-station-cli [OPTIONS] [ROS remappings name:=value, __name:=..., _param:=...]
 
@@ -41,15 +46,34 @@ Options:
                           cycles through (default arm_xy,arm_z,arm_roll,hold);
                           names: hold, arm_xy, arm_z, arm_roll, arm_pitch,
                           base_xy, base_rotation, yaw_select
+  --teleop-config FILE    control loop, safety limits and controller gains
+                          (format vap-teleop/1; default: the built-in values,
+                          which equal resources/teleop/teleop.yaml)
+  --pick                  run one autonomous pick (select the object nearest
+                          the image centre, centre over it, align, lower,
+                          grasp, lift 5 cm) from the vision results as soon
+                          as camera info and images arrive; the joystick
+                          takes over afterwards. The program then exits when
+                          the pick ends (see exit codes). By default the
+                          joystick carries the operator's e-stop and
+                          autonomous motion needs it connected; to pick
+                          without one set control_loop.safety.
+                          joystick_required_for_autonomy: false in a
+                          --teleop-config file
+  --camera-offset METRES  height of the camera above the gripper's tool
+                          centre point, for --pick (default 0.20, as on
+                          vap-sim-robot)
   -h, --help              show this help and exit
 
 Topic names, rates and limits are ROS private parameters (~color_stale_s,
 ~topics/color_image, ...; see app/link/link_config.hpp); topics remap as
 usual (arm/cmd_vel:=/robot/arm/cmd_vel).
 
-Exit codes: 0 clean stop (duration elapsed, SIGINT or SIGTERM), 1 failure at
-run time (unreadable or invalid mapping, joystick or ROS start-up error),
-2 invalid arguments.
+Exit codes: 0 clean stop (duration elapsed, SIGINT or SIGTERM; with --pick:
+the pick completed and the robot reports an object held on gripper/held),
+1 failure at run time (unreadable or invalid mapping or teleop config, joystick or ROS
+start-up error), 2 invalid arguments, 3 (--pick) the pick failed, the robot
+reports nothing held after it, or the run stopped before it ended.
 )";
 
 volatile sig_atomic_t g_stop = 0;
@@ -75,11 +99,13 @@ std::vector<vap::teleop::ControlMode> parse_modes(const std::string& list) {
   return modes;
 }
 
-double parse_duration(const std::string& text) {
+double parse_number(const std::string& option, const std::string& text, double min, double max) {
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == nullptr || *end != '\0' || !(v >= 0.0) || v > 1e9) {
-    throw UsageError{"--duration: expected seconds >= 0, got '" + text + "'"};
+  if (text.empty() || end == nullptr || *end != '\0' || !(v >= min) || v > max) {
+    std::ostringstream os;
+    os << option << ": expected a number in [" << min << ", " << max << "], got '" << text << "'";
+    throw UsageError{os.str()};
   }
   return v;
 }
@@ -103,13 +129,17 @@ std::string log_line(const vap::app::StationStatus& s) {
     os << " nearest (" << fmt(s.vision.nearest_centroid_px->x, 0) << ", " << fmt(s.vision.nearest_centroid_px->y, 0)
        << ")";
   }
+  if (s.vision.processed > 0) {
+    os << " | vision " << fmt(s.vision.processing_ms, 1) << " ms, stamp->result p50 " << fmt(s.vision.latency_p50_ms, 1)
+       << " p99 " << fmt(s.vision.latency_p99_ms, 1) << " ms";
+  }
   const vap::teleop::MotionCommand& c = s.control.last;
   os << " | mode " << vap::teleop::mode_name(s.control.mode) << ", joystick "
      << (s.control.joystick.connected ? "on" : "off") << " | cmd #" << c.sequence << " arm v=(" << fmt(c.arm.vx, 3)
      << ", " << fmt(c.arm.vy, 3) << ", " << fmt(c.arm.vz, 3) << ") wz=" << fmt(c.arm.wz, 3) << " base v=("
      << fmt(c.base.vx, 3) << ", " << fmt(c.base.vy, 3) << ") wz=" << fmt(c.base.wz, 3) << " gripper "
      << (c.gripper == vap::teleop::Gripper::kClosed ? "closed" : "open");
-  if (c.zero_reasons != vap::teleop::kZeroNone) os << " zeroed 0x" << std::hex << c.zero_reasons << std::dec;
+  if (c.zero_reasons != vap::teleop::kZeroNone) os << " zeroed (" << vap::teleop::zero_reason_names(c.zero_reasons) << ")";
   if (s.control.estop) os << " ESTOP";
   return os.str();
 }
@@ -120,6 +150,9 @@ int main(int argc, char** argv) {
   vap::app::StationCoreConfig config;
   double duration_s = 0.0;
   std::string mapping_file;
+  std::string teleop_file;
+  bool pick = false;
+  double camera_offset_m = vap::behaviors::PickBehaviorConfig{}.camera_offset_m;
   std::vector<std::string> ros_args = {argc > 0 ? argv[0] : "vap-station-cli"};
   try {
     const std::vector<std::string> args(argv + 1, argv + argc);
@@ -135,7 +168,13 @@ int main(int argc, char** argv) {
       } else if (a == "--mapping") {
         mapping_file = value();
       } else if (a == "--duration") {
-        duration_s = parse_duration(value());
+        duration_s = parse_number(a, value(), 0.0, 1e9);
+      } else if (a == "--teleop-config") {
+        teleop_file = value();
+      } else if (a == "--pick") {
+        pick = true;
+      } else if (a == "--camera-offset") {
+        camera_offset_m = parse_number(a, value(), 0.0, 2.0);
       } else if (a == "--allowed-modes") {
         config.allowed_modes = parse_modes(value());
       } else if (a.find(":=") != std::string::npos) {
@@ -149,6 +188,7 @@ int main(int argc, char** argv) {
     return kExitUsage;
   }
 
+  int exit_code = kExitOk;
   struct sigaction sa {};
   sa.sa_handler = on_signal;
   sigemptyset(&sa.sa_mask);
@@ -157,6 +197,9 @@ int main(int argc, char** argv) {
 
   try {
     if (!mapping_file.empty()) config.mapping = vap::teleop::load_mapping(mapping_file);
+    vap::teleop::TeleopConfig teleop;
+    if (!teleop_file.empty()) teleop = vap::teleop::load_teleop_config(teleop_file);
+    config.loop = teleop.loop;
     std::vector<char*> ros_argv;
     for (std::string& a : ros_args) ros_argv.push_back(a.data());
     ros_argv.push_back(nullptr);
@@ -165,19 +208,65 @@ int main(int argc, char** argv) {
               << "; Ctrl-C stops" << std::endl;
     const auto start = std::chrono::steady_clock::now();
     auto next_log = start + std::chrono::seconds(1);
+    std::unique_ptr<vap::behaviors::PickRunner> runner;
+    std::optional<vap::behaviors::PickPhase> logged_phase;
+    std::optional<std::chrono::steady_clock::time_point> pick_ended;
     while (g_stop == 0) {
       const auto now = std::chrono::steady_clock::now();
       if (duration_s > 0.0 && std::chrono::duration<double>(now - start).count() >= duration_s) break;
+      if (pick && !runner) {
+        const vap::app::LinkStatus link = core.link().status();
+        if (link.camera && link.link_up) {
+          vap::behaviors::PickBehaviorConfig pc;
+          pc.intrinsics = *link.camera;
+          pc.camera_offset_m = camera_offset_m;
+          pc.controller = teleop.arm;
+          runner = std::make_unique<vap::behaviors::PickRunner>(pc, core.control());
+          vap::behaviors::PickRunner* r = runner.get();
+          core.set_vision_listener([r](const vap::app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
+          std::cout << "pick: started (camera " << pc.intrinsics.width << "x" << pc.intrinsics.height
+                    << ", fx " << fmt(pc.intrinsics.fx, 1) << ")" << std::endl;
+        }
+      }
+      if (runner) {
+        const vap::behaviors::PickRunnerStatus ps = runner->status();
+        if (ps.phase != logged_phase) {
+          std::cout << "pick: " << vap::behaviors::to_string(ps.phase)
+                    << (ps.failure.empty() ? "" : " (" + ps.failure + ")") << std::endl;
+          logged_phase = ps.phase;
+        }
+        if (ps.finished() && !pick_ended) pick_ended = now;
+        // The robot's report of what is held follows the close by a few messages.
+        if (pick_ended) {
+          const int held = core.link().status().robot.held_object;
+          if (ps.phase == vap::behaviors::PickPhase::kFailed) {
+            exit_code = kExitPickFailed;
+            break;
+          }
+          if (held >= 0) {
+            std::cout << "pick: the robot reports object " << held << " held" << std::endl;
+            break;
+          }
+          if (now - *pick_ended > std::chrono::seconds(2)) {
+            std::cout << "pick: the robot reports nothing held" << std::endl;
+            exit_code = kExitPickFailed;
+            break;
+          }
+        }
+      }
       if (now >= next_log) {
         std::cout << log_line(core.status()) << std::endl;
         next_log += std::chrono::seconds(1);
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
+    if (pick && !pick_ended) exit_code = kExitPickFailed;
+    core.set_vision_listener(nullptr);
+    runner.reset();
     std::cout << "vap-station-cli: stopping" << (g_stop != 0 ? " (signal)" : "") << std::endl;
   } catch (const std::exception& e) {
     std::cerr << "vap-station-cli: error: " << e.what() << "\n";
     return kExitFailure;
   }
-  return kExitOk;
+  return exit_code;
 }

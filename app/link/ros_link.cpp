@@ -457,6 +457,17 @@ struct RosLink::Impl {
       ref_width_ = info_width_;
       ref_height_ = info_height_;
     }
+    // K = [fx 0 cx; 0 fy cy; 0 0 1], row major.
+    if (m.K[0] > 0.0 && m.K[4] > 0.0 && info_width_ > 0 && info_height_ > 0) {
+      vision::CameraIntrinsics k;
+      k.width = info_width_;
+      k.height = info_height_;
+      k.fx = m.K[0];
+      k.fy = m.K[4];
+      k.cx = m.K[2];
+      k.cy = m.K[5];
+      status_.camera = k;
+    }
   }
 
   void on_pose(const geometry_msgs::PoseStamped& m) {
@@ -838,6 +849,11 @@ void RosLink::set_frame_listener(std::function<void()> listener) {
 }
 
 LinkStatus RosLink::status() const { return impl_->snapshot(); }
+
+double RosLink::ros_now_s() const {
+  if (!impl_->started_.load() || !ros::Time::isValid()) return 0.0;
+  return ros::Time::now().toSec();
+}
 
 LinkConfig RosLink::config() const {
   std::lock_guard<std::mutex> lock(impl_->mutex_);

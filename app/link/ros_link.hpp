@@ -45,12 +45,14 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "link/link_config.hpp"
 #include "teleop/command.hpp"
 #include "teleop/control_loop.hpp"
 #include "vision/pipeline.hpp"
+#include "vision/tabletop_renderer.hpp"
 
 namespace vap::app {
 
@@ -102,6 +104,8 @@ struct LinkStatus {
   std::uint64_t zeroed_by_link = 0;
   teleop::MotionCommand last_command;
   RobotState robot;
+  // From the newest camera info with a valid K (fx, fy > 0); none before.
+  std::optional<vision::CameraIntrinsics> camera;
 };
 
 // What the station publishes on station/state, asked from the state thread.
@@ -142,6 +146,9 @@ class RosLink : public teleop::CommandSink {
   void set_frame_listener(std::function<void()> listener);
 
   LinkStatus status() const;
+  // ROS time in seconds (simulated time under use_sim_time): the clock of the
+  // image stamps. 0 before ROS has started or while no /clock has arrived.
+  double ros_now_s() const;
   // The effective configuration (after ROS parameters, once started).
   LinkConfig config() const;
 

@@ -1,5 +1,6 @@
 #include "link/station_core.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <exception>
@@ -44,6 +45,7 @@ StationCore::~StationCore() {
   link_->set_link_listener(nullptr);
   link_->set_state_provider(nullptr);
   link_->set_frame_listener(nullptr);
+  set_vision_listener(nullptr);
   loop_->stop();
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
@@ -68,13 +70,16 @@ void StationCore::vision_worker() {
     }
     std::optional<vision::FrameMailbox::Frame> frame = mailbox_.take();
     if (!frame || !pipeline) continue;
+    const teleop::Clock::time_point taken = teleop::Clock::now();
     try {
       vision::VisionResult r = pipeline->process(frame->color, frame->depth);
-      VisionSummary s;
+      const double latency_ms = (link_->ros_now_s() - frame->stamp) * 1000.0;
       {
-        std::lock_guard<std::mutex> lock(vision_mutex_);
-        s = summary_;
+        std::lock_guard<std::mutex> lock(listener_mutex_);
+        if (vision_listener_) vision_listener_(ProcessedFrame{r, frame->depth, frame->stamp, taken});
       }
+      std::lock_guard<std::mutex> lock(vision_mutex_);
+      VisionSummary& s = summary_;
       ++s.processed;
       s.stamp = frame->stamp;
       s.objects = r.objects.size();
@@ -90,8 +95,12 @@ void StationCore::vision_worker() {
           s.nearest_centroid_px = o.centroid_px;
         }
       }
-      std::lock_guard<std::mutex> lock(vision_mutex_);
-      summary_ = s;
+      if (latency_ms_.size() < VisionSummary::kLatencyWindow) {
+        latency_ms_.push_back(latency_ms);
+      } else {
+        latency_ms_[latency_next_] = latency_ms;
+        latency_next_ = (latency_next_ + 1) % latency_ms_.size();
+      }
       result_ = std::move(r);
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(vision_mutex_);
@@ -101,13 +110,27 @@ void StationCore::vision_worker() {
   }
 }
 
+void StationCore::set_vision_listener(std::function<void(const ProcessedFrame&)> listener) {
+  std::lock_guard<std::mutex> lock(listener_mutex_);
+  vision_listener_ = std::move(listener);
+}
+
 VisionSummary StationCore::vision() const {
   VisionSummary s;
+  std::vector<double> latency;
   {
     std::lock_guard<std::mutex> lock(vision_mutex_);
     s = summary_;
+    latency = latency_ms_;
   }
   s.superseded = mailbox_.dropped();
+  if (!latency.empty()) {
+    std::sort(latency.begin(), latency.end());
+    auto at = [&](double q) { return latency[static_cast<std::size_t>(q * static_cast<double>(latency.size() - 1))]; };
+    s.latency_p50_ms = at(0.50);
+    s.latency_p99_ms = at(0.99);
+    s.latency_max_ms = latency.back();
+  }
   return s;
 }
 

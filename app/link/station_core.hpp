@@ -16,6 +16,7 @@
 
 #include <condition_variable>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -54,6 +55,19 @@ struct VisionSummary {
   bool used_depth = false;
   double processing_ms = 0.0;
   std::uint64_t superseded = 0;  // frames overwritten in the mailbox before vision took them
+  // Image stamp to result: ROS now when the result was ready minus the
+  // image's stamp, over the last kLatencyWindow results (0 before any).
+  double latency_p50_ms = 0.0, latency_p99_ms = 0.0, latency_max_ms = 0.0;
+  static constexpr std::size_t kLatencyWindow = 1000;
+};
+
+// One processed frame, as the vision listener sees it (on the vision worker
+// thread; the references live for the call only).
+struct ProcessedFrame {
+  const vision::VisionResult& result;
+  const cv::Mat& depth;  // the frame's aligned depth as received (16UC1 mm or 32FC1 m); may be empty
+  double stamp;          // the image's stamp (ROS time, s; simulated time under use_sim_time)
+  teleop::Clock::time_point taken;  // when the worker took the frame from the mailbox
 };
 
 struct StationStatus {
@@ -77,6 +91,10 @@ class StationCore {
   StationStatus status() const;
   VisionSummary vision() const;
   std::optional<vision::VisionResult> latest_vision_result() const;
+  // Called on the vision worker thread after every processed frame (keep it
+  // short: it delays the next frame). nullptr detaches; returns once no call
+  // of the previous listener is running.
+  void set_vision_listener(std::function<void(const ProcessedFrame&)> listener);
 
   RosLink& link() { return *link_; }
   teleop::ControlLoop& control() { return *loop_; }
@@ -94,6 +112,11 @@ class StationCore {
   mutable std::mutex vision_mutex_;  // guards the two below
   VisionSummary summary_;
   std::optional<vision::VisionResult> result_;
+  std::vector<double> latency_ms_;  // ring, kLatencyWindow
+  std::size_t latency_next_ = 0;
+
+  std::mutex listener_mutex_;  // held while the listener runs
+  std::function<void(const ProcessedFrame&)> vision_listener_;
 
   std::mutex wake_mutex_;
   std::condition_variable wake_cv_;

@@ -1,6 +1,8 @@
 #include "teleop/safety.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 
@@ -90,6 +92,24 @@ MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in
   }
   command.zero_reasons = reasons;
   return command;
+}
+
+std::string zero_reason_names(std::uint32_t reasons) {
+  static constexpr const char* kNames[] = {"estop",        "deadman",   "joystick_lost",   "joystick_stale",
+                                           "vision_stale", "link_down", "awaiting_centre", "invalid"};
+  std::string out;
+  for (std::uint32_t bit = 0; bit < 32; ++bit) {
+    if ((reasons & (1u << bit)) == 0) continue;
+    if (!out.empty()) out += ",";
+    if (bit < std::size(kNames)) {
+      out += kNames[bit];
+    } else {
+      char hex[16];
+      std::snprintf(hex, sizeof hex, "0x%x", 1u << bit);
+      out += hex;
+    }
+  }
+  return out;
 }
 
 }  // namespace vap::teleop

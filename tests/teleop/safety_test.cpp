@@ -253,3 +253,12 @@ TEST(SafetyProperties, RandomSequencesNeverBreakTheRules) {
   EXPECT_EQ(commands, 400000);
   EXPECT_GT(zeros_after_estop, 1000);  // the e-stop path was exercised
 }
+
+TEST(Safety, ZeroReasonNamesListEveryFlagInBitOrder) {
+  EXPECT_EQ(zero_reason_names(kZeroNone), "");
+  EXPECT_EQ(zero_reason_names(kZeroJoystickLost), "joystick_lost");
+  EXPECT_EQ(zero_reason_names(kZeroInvalid | kZeroEstop | kZeroLinkDown), "estop,link_down,invalid");
+  EXPECT_EQ(zero_reason_names(kZeroDeadman | kZeroJoystickStale | kZeroVisionStale | kZeroAwaitingCentre),
+            "deadman,joystick_stale,vision_stale,awaiting_centre");
+  EXPECT_EQ(zero_reason_names(1u << 31), "0x80000000");
+}

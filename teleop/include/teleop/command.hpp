@@ -39,8 +39,8 @@ enum ZeroReason : std::uint32_t {
   kZeroNone = 0,
   kZeroEstop = 1u << 0,             // e-stop latched
   kZeroDeadman = 1u << 1,           // dead-man button required and not held
-  kZeroJoystickLost = 1u << 2,      // manual command, no joystick connected
-  kZeroJoystickStale = 1u << 3,     // manual command, joystick state too old
+  kZeroJoystickLost = 1u << 2,      // no joystick connected (manual command, or autonomous while it is required)
+  kZeroJoystickStale = 1u << 3,     // joystick state too old (same cases)
   kZeroVisionStale = 1u << 4,       // autonomous command, its vision input too old
   kZeroLinkDown = 1u << 5,          // robot link down
   kZeroAwaitingCentre = 1u << 6,    // joystick (re)connected, stick not yet back at centre

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <optional>
+#include <string>
 
 #include "teleop/command.hpp"
 #include "teleop/joystick_state.hpp"
@@ -76,5 +77,11 @@ class SafetyMonitor {
 
 // Scales (vx, vy, vz) to norm <= v_max and (wx, wy, wz) to norm <= w_max.
 Twist clamp_twist(const Twist& t, double v_max, double w_max);
+
+// The names of the ZeroReason flags set in `reasons`, comma-separated in bit
+// order ("estop", "deadman", "joystick_lost", "joystick_stale",
+// "vision_stale", "link_down", "awaiting_centre", "invalid"; unknown bits as
+// "0x.."); "" for none. For logs and the HUD.
+std::string zero_reason_names(std::uint32_t reasons);
 
 }  // namespace vap::teleop
