@@ -26,3 +26,4 @@ add_test(NAME SimSession.LaunchFileStartsSimulatorAndStation
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_session_launch_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
 set_tests_properties(SimSession.LaunchFileStartsSimulatorAndStation PROPERTIES TIMEOUT 180
   ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
+add_subdirectory(bench)
