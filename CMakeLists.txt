@@ -23,6 +23,7 @@ target_compile_options(vap_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow 
 add_subdirectory(planner)
 add_subdirectory(vision)
 add_subdirectory(teleop)
+add_subdirectory(ui)
 add_subdirectory(app)
 
 if(VAP_BUILD_TESTS)

@@ -40,3 +40,17 @@ add_executable(vap-station-cli vap_station_cli_main.cpp)
 target_link_libraries(vap-station-cli PRIVATE vap_link vap_behaviors vap::warnings)
 add_custom_command(TARGET vap-station-cli POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-station-cli> ${VAP_ROS_PACKAGE_DIR}/vap-station-cli)
+
+# The operator station: the controller between the core and the widgets
+# (a library so the end-to-end tests run it in-process), and the executable.
+add_library(vap_station_ui STATIC station/subtask_bindings.cpp station/station_controller.hpp station/station_controller.cpp)
+set_target_properties(vap_station_ui PROPERTIES AUTOMOC ON)
+target_include_directories(vap_station_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_station_ui PUBLIC vap_link vap_behaviors vap::ui vap::planner PRIVATE vap::warnings)
+
+add_executable(vap-station vap_station_main.cpp)
+set_target_properties(vap-station PROPERTIES AUTORCC ON)
+target_sources(vap-station PRIVATE ${PROJECT_SOURCE_DIR}/resources/station.qrc)
+target_link_libraries(vap-station PRIVATE vap_station_ui vap::warnings)
+add_custom_command(TARGET vap-station POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-station> ${VAP_ROS_PACKAGE_DIR}/vap-station)

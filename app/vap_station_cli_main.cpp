@@ -1,7 +1,6 @@
 // vap-station-cli: the headless station core (issue 5, deliverable 5). The
 // same ROS link, vision pipeline, joystick service and control loop as the GUI
 // will use, without widgets; logs once per second.
-#include <signal.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,10 +16,13 @@
 #include <vector>
 
 #include "behaviors/pick_runner.hpp"
+#include "cli_support.hpp"
 #include "link/station_core.hpp"
 #include "teleop/mapping.hpp"
 #include "teleop/modes.hpp"
 #include "teleop/teleop_config.hpp"
+
+namespace cli = vap::app::cli;
 
 namespace {
 
@@ -76,38 +78,20 @@ start-up error), 2 invalid arguments, 3 (--pick) the pick failed, the robot
 reports nothing held after it, or the run stopped before it ended.
 )";
 
-volatile sig_atomic_t g_stop = 0;
-void on_signal(int) { g_stop = 1; }
-
-struct UsageError {
-  std::string message;
-};
-
 std::vector<vap::teleop::ControlMode> parse_modes(const std::string& list) {
   std::vector<vap::teleop::ControlMode> modes;
   std::stringstream ss(list);
   std::string name;
   while (std::getline(ss, name, ',')) {
-    if (name.empty()) throw UsageError{"--allowed-modes: empty mode name in '" + list + "'"};
+    if (name.empty()) throw cli::UsageError{"--allowed-modes: empty mode name in '" + list + "'"};
     try {
       modes.push_back(vap::teleop::mode_from_name(name));
     } catch (const std::invalid_argument& e) {
-      throw UsageError{std::string("--allowed-modes: ") + e.what()};
+      throw cli::UsageError{std::string("--allowed-modes: ") + e.what()};
     }
   }
-  if (modes.empty()) throw UsageError{"--allowed-modes: no modes given"};
+  if (modes.empty()) throw cli::UsageError{"--allowed-modes: no modes given"};
   return modes;
-}
-
-double parse_number(const std::string& option, const std::string& text, double min, double max) {
-  char* end = nullptr;
-  const double v = std::strtod(text.c_str(), &end);
-  if (text.empty() || end == nullptr || *end != '\0' || !(v >= min) || v > max) {
-    std::ostringstream os;
-    os << option << ": expected a number in [" << min << ", " << max << "], got '" << text << "'";
-    throw UsageError{os.str()};
-  }
-  return v;
 }
 
 std::string fmt(double v, int precision = 2) {
@@ -155,54 +139,45 @@ int main(int argc, char** argv) {
   double camera_offset_m = vap::behaviors::PickBehaviorConfig{}.camera_offset_m;
   std::vector<std::string> ros_args = {argc > 0 ? argv[0] : "vap-station-cli"};
   try {
-    const std::vector<std::string> args(argv + 1, argv + argc);
-    for (std::size_t i = 0; i < args.size(); ++i) {
-      const std::string& a = args[i];
-      auto value = [&]() -> const std::string& {
-        if (i + 1 >= args.size()) throw UsageError{a + ": missing value"};
-        return args[++i];
-      };
+    cli::Args args(argc, argv);
+    std::string a;
+    while (args.next(a)) {
+      auto value = [&]() -> const std::string& { return args.value(a); };
       if (a == "-h" || a == "--help") {
         std::cout << kUsage;
         return kExitOk;
       } else if (a == "--mapping") {
         mapping_file = value();
       } else if (a == "--duration") {
-        duration_s = parse_number(a, value(), 0.0, 1e9);
+        duration_s = cli::parse_number(a, value(), 0.0, 1e9);
       } else if (a == "--teleop-config") {
         teleop_file = value();
       } else if (a == "--pick") {
         pick = true;
       } else if (a == "--camera-offset") {
-        camera_offset_m = parse_number(a, value(), 0.0, 2.0);
+        camera_offset_m = cli::parse_number(a, value(), 0.0, 2.0);
       } else if (a == "--allowed-modes") {
         config.allowed_modes = parse_modes(value());
       } else if (a.find(":=") != std::string::npos) {
         ros_args.push_back(a);  // ROS remapping or parameter
       } else {
-        throw UsageError{"unknown argument '" + a + "'"};
+        throw cli::UsageError{"unknown argument '" + a + "'"};
       }
     }
-  } catch (const UsageError& e) {
+  } catch (const cli::UsageError& e) {
     std::cerr << "vap-station-cli: error: " << e.message << "\n(try vap-station-cli --help)\n";
     return kExitUsage;
   }
 
   int exit_code = kExitOk;
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
+  volatile sig_atomic_t& g_stop = cli::install_stop_signals();
 
   try {
     if (!mapping_file.empty()) config.mapping = vap::teleop::load_mapping(mapping_file);
     vap::teleop::TeleopConfig teleop;
     if (!teleop_file.empty()) teleop = vap::teleop::load_teleop_config(teleop_file);
     config.loop = teleop.loop;
-    std::vector<char*> ros_argv;
-    for (std::string& a : ros_args) ros_argv.push_back(a.data());
-    ros_argv.push_back(nullptr);
+    std::vector<char*> ros_argv = cli::c_argv(ros_args);
     vap::app::StationCore core(std::move(config), static_cast<int>(ros_args.size()), ros_argv.data());
     std::cout << "vap-station-cli: running" << (duration_s > 0.0 ? " for " + fmt(duration_s, 1) + " s" : "")
               << "; Ctrl-C stops" << std::endl;

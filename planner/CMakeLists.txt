@@ -4,6 +4,7 @@ find_package(yaml-cpp REQUIRED)
 add_library(vap_planner STATIC
   src/analysis.cpp
   src/evaluator.cpp
+  src/executive.cpp
   src/report.cpp
   src/task.cpp
   src/task_loader.cpp

@@ -49,6 +49,33 @@ const char* to_string(PickPhase phase) {
   return "?";
 }
 
+const char* to_string(PickGoal goal) {
+  switch (goal) {
+    case PickGoal::kSelect:
+      return "select";
+    case PickGoal::kCentre:
+      return "centre";
+    case PickGoal::kAlign:
+      return "align";
+    case PickGoal::kDescend:
+      return "descend";
+    case PickGoal::kGraspLift:
+      return "grasp_lift";
+    case PickGoal::kFullPick:
+      return "full_pick";
+  }
+  return "?";
+}
+
+std::optional<PickGoal> goal_for_behavior(const std::string& name) {
+  if (name == "object_selection") return PickGoal::kSelect;
+  if (name == "xy_positioning") return PickGoal::kCentre;
+  if (name == "yaw_rotation") return PickGoal::kAlign;
+  if (name == "height") return PickGoal::kDescend;
+  if (name == "grasp_lift") return PickGoal::kGraspLift;
+  return std::nullopt;
+}
+
 void PickBehaviorConfig::validate() const {
   require(intrinsics.fx > 0.0 && intrinsics.fy > 0.0, "intrinsics", "fx and fy must be positive");
   require(camera_offset_m > 0.0, "camera_offset_m", "must be positive");
@@ -64,6 +91,8 @@ void PickBehaviorConfig::validate() const {
   require(stall_m > 0.0, "stall_m", "must be positive");
   require(stall_s > 0.0, "stall_s", "must be positive");
   require(association_gate_px > 0.0, "association_gate_px", "must be positive");
+  require(reacquire_gate_px >= association_gate_px, "reacquire_gate_px", "must be >= association_gate_px");
+  require(min_height_samples >= 1, "min_height_samples", "must be >= 1");
   require(depth_window_px >= 0, "depth_window_px", "must be >= 0");
   require(depth_min_m >= 0.0 && depth_max_m > depth_min_m, "depth_min_m", "need 0 <= depth_min_m < depth_max_m");
   require(max_lost_frames >= 0, "max_lost_frames", "must be >= 0");
@@ -77,14 +106,25 @@ PickBehavior::PickBehavior(PickBehaviorConfig config)
     : config_((config.validate(), config)), controller_(config_.controller) {}
 
 void PickBehavior::reset() {
+  goal_ = PickGoal::kFullPick;
   phase_ = PickPhase::kSelect;
+  gripper_ = teleop::Gripper::kOpen;
   failure_.clear();
+  note_.clear();
   start_s_ = -1.0;
   phase_start_s_ = 0.0;
   last_now_s_ = -1.0;
   last_cmd_ = {};
-  last_centroid_px_ = {};
+  last_objects_.clear();
+  clear_target();
   lost_frames_ = 0;
+  lift_remaining_m_ = 0.0;
+}
+
+void PickBehavior::clear_target() {
+  have_target_ = false;
+  reacquiring_ = false;
+  last_centroid_px_ = {};
   height_m_.reset();
   height_sum_ = 0.0;
   height_samples_ = 0;
@@ -93,13 +133,75 @@ void PickBehavior::reset() {
   estimate_ = {};
   have_xy_estimate_ = false;
   ez_estimate_.reset();
+}
+
+void PickBehavior::new_target(cv::Point2d centroid_px) {
+  clear_target();
+  have_target_ = true;
+  last_centroid_px_ = centroid_px;
+}
+
+std::optional<cv::Point2d> PickBehavior::target_px() const {
+  if (!have_target_) return std::nullopt;
+  return last_centroid_px_;
+}
+
+void PickBehavior::begin(PickGoal goal) {
+  goal_ = goal;
+  failure_.clear();
+  note_.clear();
+  start_s_ = -1.0;  // the timeouts count from the next step
+  lost_frames_ = 0;
+  last_cmd_ = {};
+  // The operator may have moved the arm since the last estimate: re-measure.
+  estimate_ = {};
+  have_xy_estimate_ = false;
+  ez_estimate_.reset();
+  reacquiring_ = have_target_;
   lift_remaining_m_ = 0.0;
+  switch (goal) {
+    case PickGoal::kSelect:
+      phase_ = PickPhase::kSelect;  // always selects anew
+      break;
+    case PickGoal::kCentre:
+    case PickGoal::kDescend:
+    case PickGoal::kFullPick:
+      phase_ = have_target_ ? PickPhase::kCentre : PickPhase::kSelect;
+      break;
+    case PickGoal::kAlign:
+      phase_ = have_target_ ? PickPhase::kAlign : PickPhase::kSelect;
+      break;
+    case PickGoal::kGraspLift:
+      phase_ = PickPhase::kClose;
+      break;
+  }
+  if (phase_ == PickPhase::kSelect && goal != PickGoal::kSelect && goal != PickGoal::kFullPick)
+    note_ = "no target: selecting the nearest object (autonomous object selection)";
+}
+
+cv::Point2d PickBehavior::set_target(cv::Point2d image_px) {
+  cv::Point2d chosen = image_px;
+  double best = config_.association_gate_px;
+  for (const vision::DetectedObject& o : last_objects_) {
+    const double d = cv::norm(o.centroid_px - image_px);
+    if (d <= best) {
+      best = d;
+      chosen = o.centroid_px;
+    }
+  }
+  new_target(chosen);
+  return chosen;
 }
 
 void PickBehavior::enter(PickPhase phase, double now_s) {
   phase_ = phase;
   phase_start_s_ = now_s;
   lost_frames_ = 0;
+}
+
+void PickBehavior::finish(double now_s) {
+  enter(PickPhase::kDone, now_s);
+  last_cmd_ = {};
 }
 
 AutonomousStep PickBehavior::fail(const std::string& why, double now_s) {
@@ -109,6 +211,7 @@ AutonomousStep PickBehavior::fail(const std::string& why, double now_s) {
   AutonomousStep s;
   s.phase = phase_;
   s.failure = failure_;
+  s.gripper = gripper_;
   return s;
 }
 
@@ -160,7 +263,8 @@ bool PickBehavior::fingers_clear(const vision::DetectedObject& o, const cv::Mat&
 
 PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& vision, const cv::Mat& depth) {
   Measurement m;
-  double best = config_.association_gate_px;
+  if (!have_target_) return m;
+  double best = reacquiring_ ? config_.reacquire_gate_px : config_.association_gate_px;
   for (const vision::DetectedObject& o : vision.objects) {
     const double d = cv::norm(o.centroid_px - last_centroid_px_);
     if (d <= best) {
@@ -171,13 +275,60 @@ PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& visi
     }
   }
   if (m.found) {
+    reacquiring_ = false;
     last_centroid_px_ = m.centroid_px;
     m.top_m = depth_at(depth, m.centroid_px);
   }
   return m;
 }
 
+const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& vision, const cv::Mat& depth) const {
+  const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
+  const std::optional<double> plane = vision.distances.plane_m;
+  double best = std::numeric_limits<double>::infinity();
+  const vision::DetectedObject* chosen = nullptr;
+  for (const vision::DetectedObject& o : vision.objects) {
+    const std::optional<double> top = depth_at(depth, o.centroid_px);
+    if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
+    double d = cv::norm(o.centroid_px - centre);
+    if (plane && top && !fingers_clear(o, depth, *plane, *top)) d += 1e6;  // only when nothing else
+    if (d < best) {
+      best = d;
+      chosen = &o;
+    }
+  }
+  return chosen;
+}
+
+void PickBehavior::collect_height(const Measurement& m, const cv::Mat& depth, double plane_m) {
+  if (height_m_ || !m.top_m) return;  // kept once the descent fixed it
+  height_sum_ += plane_m - *m.top_m;
+  ++height_samples_;
+  vision::DetectedObject o;
+  o.centroid_px = m.centroid_px;
+  o.grasp_angle_deg = m.grasp_angle_deg;
+  if (const auto f = finger_surfaces(o, depth, plane_m, *m.top_m)) {
+    // What it stands on: the lower finger surface; but a higher one that
+    // the fingers would meet above half the height is taken as the
+    // support (a stacked object overhanging it), not as a neighbour.
+    const double h = plane_m - *m.top_m;
+    const double b =
+        f->highest_m > h / 2.0 && f->highest_m < h - config_.min_object_height_m ? f->highest_m : f->lowest_m;
+    bottom_sum_ += std::max(0.0, b);
+    ++bottom_samples_;
+  }
+}
+
+void PickBehavior::observe(const vision::VisionResult& vision, const cv::Mat& depth, double now_s) {
+  last_objects_ = vision.objects;
+  last_now_s_ = now_s;
+  last_cmd_ = {};  // the operator drives: nothing of ours to dead reckon
+  const Measurement m = measure(vision, depth);  // follows the target (keeps the last centroid when unseen)
+  (void)m;
+}
+
 AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s) {
+  last_objects_ = vision.objects;
   if (start_s_ < 0.0) {
     start_s_ = now_s;
     phase_start_s_ = now_s;
@@ -192,17 +343,31 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
   if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -last_cmd_.vz * dt;  // -vz = up
 
   AutonomousStep out;
+  out.note = std::move(note_);
+  note_.clear();
   if (phase_ == PickPhase::kDone || phase_ == PickPhase::kFailed) {
     out.phase = phase_;
     out.failure = failure_;
-    out.gripper = phase_ == PickPhase::kDone ? teleop::Gripper::kClosed : teleop::Gripper::kOpen;
+    out.gripper = gripper_;
     last_cmd_ = {};
     return out;
   }
+  const bool single = goal_ != PickGoal::kFullPick;
+  auto failed = [&](const std::string& why) {
+    AutonomousStep f = fail(why, now_s);
+    f.note = std::move(out.note);
+    return f;
+  };
   if (now_s - start_s_ > config_.total_timeout_s)
-    return fail("total timeout in " + std::string(to_string(phase_)), now_s);
-  if (now_s - phase_start_s_ > config_.phase_timeout_s)
-    return fail(std::string("timeout in ") + to_string(phase_), now_s);
+    return failed("total timeout in " + std::string(to_string(phase_)));
+  if (now_s - phase_start_s_ > config_.phase_timeout_s) {
+    if (phase_ == PickPhase::kSelect && single && goal_ != PickGoal::kSelect)
+      return failed("no target: run object selection first (no object to select)");
+    if (phase_ == PickPhase::kAlign && !height_m_ && height_samples_ < config_.min_height_samples &&
+        (goal_ == PickGoal::kDescend || goal_ == PickGoal::kFullPick))
+      return failed("timeout in align: no depth on the target, object height unknown");
+    return failed(std::string("timeout in ") + to_string(phase_));
+  }
 
   const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
   const std::optional<double> plane = vision.distances.plane_m;
@@ -219,20 +384,8 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
 
   switch (phase_) {
     case PickPhase::kSelect: {
-      double best = std::numeric_limits<double>::infinity();
-      const vision::DetectedObject* chosen = nullptr;
-      for (const vision::DetectedObject& o : vision.objects) {
-        const std::optional<double> top = depth_at(depth, o.centroid_px);
-        if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
-        double d = cv::norm(o.centroid_px - centre);
-        if (plane && top && !fingers_clear(o, depth, *plane, *top)) d += 1e6;  // only when nothing else
-        if (d < best) {
-          best = d;
-          chosen = &o;
-        }
-      }
-      if (chosen != nullptr) {
-        last_centroid_px_ = chosen->centroid_px;
+      if (const vision::DetectedObject* chosen = choose(vision, depth)) {
+        new_target(chosen->centroid_px);
         Measurement m;
         m.centroid_px = chosen->centroid_px;
         m.grasp_angle_deg = chosen->grasp_angle_deg;
@@ -240,7 +393,10 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
         sighting(m, top ? *top : (plane ? *plane : 0.4));
         out.start_tracking_at = cv::Point(static_cast<int>(std::lround(chosen->centroid_px.x)),
                                           static_cast<int>(std::lround(chosen->centroid_px.y)));
-        enter(PickPhase::kCentre, now_s);
+        if (goal_ == PickGoal::kSelect)
+          finish(now_s);
+        else
+          enter(goal_ == PickGoal::kAlign ? PickPhase::kAlign : PickPhase::kCentre, now_s);
         transition = true;
       }
       break;
@@ -250,39 +406,40 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
       const Measurement m = measure(vision, depth);
       if (m.found) {
         lost_frames_ = 0;
-        if (m.top_m && plane) {
-          height_sum_ += *plane - *m.top_m;
-          ++height_samples_;
-          vision::DetectedObject o;
-          o.centroid_px = m.centroid_px;
-          o.grasp_angle_deg = m.grasp_angle_deg;
-          if (const auto f = finger_surfaces(o, depth, *plane, *m.top_m)) {
-            // What it stands on: the lower finger surface; but a higher one that
-            // the fingers would meet above half the height is taken as the
-            // support (a stacked object overhanging it), not as a neighbour.
-            const double h = *plane - *m.top_m;
-            const double b =
-                f->highest_m > h / 2.0 && f->highest_m < h - config_.min_object_height_m ? f->highest_m : f->lowest_m;
-            bottom_sum_ += std::max(0.0, b);
-            ++bottom_samples_;
-          }
-        }
+        if (plane) collect_height(m, depth, *plane);
         sighting(m, m.top_m ? *m.top_m : (plane ? *plane : 0.4));
-      } else if (!have_xy_estimate_ || ++lost_frames_ > config_.max_lost_frames) {
-        return fail("target lost while " + std::string(to_string(phase_)), now_s);
+      } else if (++lost_frames_ > config_.max_lost_frames) {
+        return failed("target lost while " + std::string(to_string(phase_)));
+      } else if (!have_xy_estimate_) {
+        transition = true;  // nothing measured since begin(): wait for a sighting, do not move
+        break;
       }
       err.ex = estimate_.ex;
       err.ey = estimate_.ey;
       const double off = std::hypot(err.ex, err.ey);
       if (phase_ == PickPhase::kCentre) {
-        if (off < config_.start_align_m) enter(PickPhase::kAlign, now_s);  // no pause: centring goes on
+        if (goal_ == PickGoal::kCentre) {
+          if (off < config_.centred_m) {
+            finish(now_s);
+            transition = true;
+          }
+        } else if (off < config_.start_align_m) {
+          enter(PickPhase::kAlign, now_s);  // no pause: centring goes on
+        }
       } else {
         err.eroll = estimate_.eroll;
-        if (off < config_.start_descent_m && std::abs(err.eroll) < config_.start_descent_rad) {
-          if (height_samples_ == 0) return fail("no depth on the target: object height unknown", now_s);
-          const double h = height_sum_ / height_samples_;
-          const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
-          height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
+        if (goal_ == PickGoal::kAlign) {
+          if (std::abs(err.eroll) < config_.aligned_rad) {
+            finish(now_s);
+            transition = true;
+          }
+        } else if (off < config_.start_descent_m && std::abs(err.eroll) < config_.start_descent_rad &&
+                   (height_m_ || height_samples_ >= config_.min_height_samples)) {
+          if (!height_m_) {
+            const double h = height_sum_ / height_samples_;
+            const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
+            height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
+          }
           enter(PickPhase::kDescend, now_s);  // no pause: aligning goes on
           stall_ref_s_ = now_s;
           stall_ref_m_ = std::numeric_limits<double>::infinity();
@@ -300,7 +457,7 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
       if (top) {
         ez_estimate_ = *top - target_top_m;
       } else if (!ez_estimate_) {
-        if (!plane) return fail("no depth for the descent", now_s);
+        if (!plane) return failed("no depth for the descent");
         ez_estimate_ = *plane - (config_.camera_offset_m + h / 2.0);
       } else {
         out.dead_reckoning = true;
@@ -316,13 +473,15 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
           stall_ref_m_ = err.ez;
           stall_ref_s_ = now_s;
         } else if (err.ez > config_.at_height_m && now_s - stall_ref_s_ > config_.stall_s) {
-          return fail("descent blocked " + std::to_string(static_cast<int>(std::lround(err.ez * 1000.0))) +
-                          " mm above the grasp height (collision?)",
-                      now_s);
+          return failed("descent blocked " + std::to_string(static_cast<int>(std::lround(err.ez * 1000.0))) +
+                        " mm above the grasp height (collision?)");
         }
       }
-      if (std::abs(err.ez) < config_.at_height_m && std::hypot(err.ex, err.ey) < config_.centred_m &&
-          std::abs(err.eroll) < config_.aligned_rad) {
+      const bool at_height = std::abs(err.ez) < config_.at_height_m && std::hypot(err.ex, err.ey) < config_.centred_m;
+      if (goal_ == PickGoal::kDescend && at_height) {
+        finish(now_s);
+        transition = true;
+      } else if (at_height && std::abs(err.eroll) < config_.aligned_rad) {
         enter(PickPhase::kClose, now_s);
         transition = true;
       }
@@ -338,7 +497,7 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
     case PickPhase::kLift:
       err.ez = -lift_remaining_m_;  // up
       if (lift_remaining_m_ < config_.at_height_m) {
-        enter(PickPhase::kDone, now_s);
+        finish(now_s);
         transition = true;
       }
       break;
@@ -350,8 +509,9 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
   out.phase = phase_;
   out.error = err;
   out.arm = transition ? teleop::Twist{} : controller_.command(err);
-  const bool closed = phase_ == PickPhase::kClose || phase_ == PickPhase::kLift || phase_ == PickPhase::kDone;
-  out.gripper = closed ? teleop::Gripper::kClosed : teleop::Gripper::kOpen;
+  if (phase_ == PickPhase::kClose || phase_ == PickPhase::kLift) gripper_ = teleop::Gripper::kClosed;
+  else if (phase_ != PickPhase::kDone) gripper_ = teleop::Gripper::kOpen;  // the fingers go down open
+  out.gripper = gripper_;
   last_cmd_ = out.arm;
   return out;
 }

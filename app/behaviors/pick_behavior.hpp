@@ -38,11 +38,48 @@
 // kAlign (and eroll) -> kDescend (and ez) -> kClose (gripper closed, wait) ->
 // kLift -> kDone; kFailed with a reason on a phase or total timeout, when
 // the target is lost before the descent, or when the descent is blocked.
+//
+// Goals (issue 6, deliverable 5): the executive runs the five bin-picking
+// subtasks of thesis §6.1 one at a time, autonomously or by the operator, in
+// any order the task graph allows (select -> xy -> height/yaw either way ->
+// grasp, or xy by hand first). So the pick is also runnable one goal at a time
+// (begin(goal)); PickGoal::kFullPick is the whole sequence above, the default.
+// Each goal runs the phases it needs and ends in kDone as soon as its
+// criterion holds (phase() is then kDone with the goal's own completion, and
+// the arm stops), or kFailed with a reason:
+//  - kSelect (object_selection): the target is chosen (the selector above);
+//  - kCentre (xy_positioning): ‖(ex, ey)‖ < centred_m;
+//  - kAlign (yaw_rotation): |eroll| < aligned_rad, centring meanwhile;
+//  - kDescend (height): |ez| < at_height_m and ‖(ex, ey)‖ < centred_m,
+//    centring and aligning meanwhile. The descent starts, as in the full pick,
+//    once centred within start_descent_m and aligned within start_descent_rad:
+//    the open fingers are 2 finger_offset_m apart along the closing axis, so
+//    lowering them unaligned (or rotating them at the grasp height) would put
+//    one on any object longer than the opening. Thus "height, then yaw" (the
+//    graph allows both orders) runs a coarse alignment (5°) inside the height
+//    goal and leaves the fine one (2°, not required for the height's kDone) to
+//    the yaw goal, which then turns at the grasp height; "yaw, then height"
+//    aligns fully first. Both orders end in the same pose.
+//  - kGraspLift (grasp_lift): close, wait close_wait_s, lift lift_m (dead
+//    reckoned); no target needed (it grasps whatever the arm is at).
+// Between goals the target is KEPT (and its measured height): a goal that needs
+// one and has none selects it itself, as the thesis's autonomous selector
+// (nearest the image centre; the step says so in AutonomousStep::note). As a
+// manual module in between may move the arm, the target is re-associated by
+// centroid (nearest within association_gate_px of its last centroid): feed the
+// frames between goals to observe(), which follows it frame to frame without
+// commanding anything; a goal's first frame also searches a wider gate
+// (reacquire_gate_px) in case frames were missed. The dead-reckoned errors are
+// dropped at begin() (the operator's motion is unknown) and re-measured: until
+// the target is seen again the goal holds still (failing after
+// max_lost_frames).
+// set_target() is the manual object selection (the operator's click).
 #pragma once
 
 #include <opencv2/core.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "teleop/command.hpp"
 #include "teleop/controllers.hpp"
@@ -53,6 +90,14 @@ namespace vap::behaviors {
 
 enum class PickPhase { kSelect, kCentre, kAlign, kDescend, kClose, kLift, kDone, kFailed };
 const char* to_string(PickPhase phase);
+
+// What one run of the behaviour achieves (see the file comment).
+enum class PickGoal { kSelect, kCentre, kAlign, kDescend, kGraspLift, kFullPick };
+const char* to_string(PickGoal goal);  // "select", "centre", "align", "descend", "grasp_lift", "full_pick"
+// The goal of a task file's `behavior:` key (resources/tasks/*.yaml):
+// object_selection, xy_positioning, yaw_rotation, height, grasp_lift; nullopt
+// for any other name. kFullPick has no task name.
+std::optional<PickGoal> goal_for_behavior(const std::string& name);
 
 struct PickBehaviorConfig {
   vision::CameraIntrinsics intrinsics;  // of the colour/depth frames
@@ -77,6 +122,8 @@ struct PickBehaviorConfig {
   double stall_m = 0.005;
   double stall_s = 1.0;
   double association_gate_px = 80.0;  // the target is the object nearest its last centroid within this
+  double reacquire_gate_px = 160.0;   // the same on a goal's first frames, until it is found (>= the gate)
+  int min_height_samples = 3;         // depth samples of the target's height before a descent
   int depth_window_px = 5;            // half-side of the depth window at the centroid
   double depth_min_m = 0.11;          // depth samples outside [min, max] are unusable
   double depth_max_m = 3.0;
@@ -94,24 +141,49 @@ struct AutonomousStep {
   PickPhase phase = PickPhase::kSelect;
   teleop::ArmError error;  // what the controller was given
   teleop::Twist arm;       // camera-frame arm twist (from the ArmController)
+  // Open in the goals before the grasp (the fingers go down open), closed from
+  // the close on; a finished goal's steps repeat what it left.
   teleop::Gripper gripper = teleop::Gripper::kOpen;
   // Set on the step that chose the target: where to click to start the
   // pipeline's tracker on it (VisionPipeline::select_target), e.g. for the HUD.
   std::optional<cv::Point> start_tracking_at;
   bool dead_reckoning = false;  // ez came from dead reckoning this step
   std::string failure;          // kFailed: why
+  std::string note;             // e.g. "no target: selected the nearest object" (the step that did)
 };
 
 class PickBehavior {
  public:
   explicit PickBehavior(PickBehaviorConfig config = {});  // validates
 
+  // Starts `goal` (ending any running one), keeping the target and its
+  // measured height; its timeouts count from the next step(). Without a
+  // begin(), the first step() begins kFullPick (the issue 5 usage).
+  void begin(PickGoal goal);
   // One control step on the newest vision result and its depth frame (16UC1
   // mm; may be empty: then nothing is measured from depth). now_s increases.
+  // Once the goal is done or failed, steps return that phase and no motion
+  // (the gripper as the goal left it) until the next begin().
   AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
-  void reset();  // back to kSelect
+  // A frame while no goal runs (the operator drives): follows the target by
+  // centroid, commands nothing. Also remembers the objects for set_target().
+  void observe(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
+  // Manual object selection: the operator clicked image_px in the last frame
+  // seen (step or observe). The target becomes the detected object whose
+  // centroid is nearest the click within association_gate_px, else the click
+  // itself (an object segmentation merged or missed; the next frames associate
+  // it by centroid). Returns the target's centroid. Resets the measured height.
+  cv::Point2d set_target(cv::Point2d image_px);
+  void clear_target();
+  void reset();  // no target, no goal: as constructed
 
+  PickGoal goal() const { return goal_; }
   PickPhase phase() const { return phase_; }
+  // The goal ended (kDone or kFailed).
+  bool finished() const { return phase_ == PickPhase::kDone || phase_ == PickPhase::kFailed; }
+  // The target's centroid where it was last seen (image pixels), if chosen.
+  std::optional<cv::Point2d> target_px() const;
+  teleop::Gripper gripper() const { return gripper_; }  // as last commanded
   const std::string& failure() const { return failure_; }
   double phase_started_s() const { return phase_start_s_; }
   // The target's thickness (top minus what it stands on), once measured.
@@ -135,13 +207,25 @@ class PickBehavior {
                                                 double top_m) const;
   bool fingers_clear(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m, double top_m) const;
   Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth);
+  // The selector: the nearest object to the image centre with room for the
+  // fingers (then any), or nullptr.
+  const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
+  void new_target(cv::Point2d centroid_px);  // forgets the measured height and the estimates
+  void collect_height(const Measurement& m, const cv::Mat& depth, double plane_m);
   void enter(PickPhase phase, double now_s);
+  void finish(double now_s);  // the goal's criterion holds: kDone
   AutonomousStep fail(const std::string& why, double now_s);
 
   PickBehaviorConfig config_;
   teleop::ArmController controller_;
+  PickGoal goal_ = PickGoal::kFullPick;
   PickPhase phase_ = PickPhase::kSelect;
+  teleop::Gripper gripper_ = teleop::Gripper::kOpen;
+  bool have_target_ = false;
+  bool reacquiring_ = false;  // wider gate until the target is seen after begin()
+  std::vector<vision::DetectedObject> last_objects_;  // of the last frame (set_target)
   std::string failure_;
+  std::string note_;  // reported on the goal's next step
   double start_s_ = -1.0;
   double phase_start_s_ = 0.0;
   double last_now_s_ = -1.0;

@@ -72,6 +72,18 @@ void StationCore::vision_worker() {
     if (!frame || !pipeline) continue;
     const teleop::Clock::time_point taken = teleop::Clock::now();
     try {
+      std::optional<cv::Point> click;
+      std::uint64_t request = 0;
+      {
+        std::lock_guard<std::mutex> lock(vision_mutex_);
+        click.swap(pending_click_);
+        request = click_requests_;
+      }
+      if (click) {
+        SelectionOutcome outcome{request, pipeline->select_target(*click)};
+        std::lock_guard<std::mutex> lock(vision_mutex_);
+        selection_ = outcome;
+      }
       vision::VisionResult r = pipeline->process(frame->color, frame->depth);
       const double latency_ms = (link_->ros_now_s() - frame->stamp) * 1000.0;
       {
@@ -102,6 +114,7 @@ void StationCore::vision_worker() {
         latency_next_ = (latency_next_ + 1) % latency_ms_.size();
       }
       result_ = std::move(r);
+      result_color_ = frame->color;
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(vision_mutex_);
       ++summary_.errors;
@@ -137,6 +150,23 @@ VisionSummary StationCore::vision() const {
 std::optional<vision::VisionResult> StationCore::latest_vision_result() const {
   std::lock_guard<std::mutex> lock(vision_mutex_);
   return result_;
+}
+
+std::optional<DisplayFrame> StationCore::latest_frame() const {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  if (!result_) return std::nullopt;
+  return DisplayFrame{result_color_, *result_, summary_.stamp, summary_.processed};
+}
+
+void StationCore::request_target(cv::Point click) {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  pending_click_ = click;
+  ++click_requests_;
+}
+
+StationCore::SelectionOutcome StationCore::last_selection() const {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  return selection_;
 }
 
 StationStatus StationCore::status() const {

@@ -70,6 +70,14 @@ struct ProcessedFrame {
   teleop::Clock::time_point taken;  // when the worker took the frame from the mailbox
 };
 
+// The newest processed frame with its result, for display.
+struct DisplayFrame {
+  cv::Mat color;  // BGR, shared with the vision worker's input (never written after posting)
+  vision::VisionResult result;
+  double stamp = 0.0;
+  std::uint64_t processed = 0;  // VisionSummary::processed when it was stored: tells new from seen
+};
+
 struct StationStatus {
   LinkStatus link;
   teleop::ControlStatus control;
@@ -91,6 +99,17 @@ class StationCore {
   StationStatus status() const;
   VisionSummary vision() const;
   std::optional<vision::VisionResult> latest_vision_result() const;
+  std::optional<DisplayFrame> latest_frame() const;
+  // Asks the vision worker to start the tracker at `click` (image pixels)
+  // before it processes the next frame (VisionPipeline::select_target); the
+  // outcome is in last_selection() once that frame is processed. A newer
+  // request replaces one not yet served.
+  void request_target(cv::Point click);
+  struct SelectionOutcome {
+    std::uint64_t request = 0;  // 1, 2, ... per request_target call
+    std::optional<vision::TargetSelection> selection;  // nullopt: nothing selectable there
+  };
+  SelectionOutcome last_selection() const;
   // Called on the vision worker thread after every processed frame (keep it
   // short: it delays the next frame). nullptr detaches; returns once no call
   // of the previous listener is running.
@@ -112,6 +131,10 @@ class StationCore {
   mutable std::mutex vision_mutex_;  // guards the two below
   VisionSummary summary_;
   std::optional<vision::VisionResult> result_;
+  cv::Mat result_color_;
+  std::optional<cv::Point> pending_click_;
+  std::uint64_t click_requests_ = 0;
+  SelectionOutcome selection_;
   std::vector<double> latency_ms_;  // ring, kLatencyWindow
   std::size_t latency_next_ = 0;
 

@@ -6,21 +6,38 @@ add_executable(app_tests
   sim_robot_test.cpp
   sim_world_test.cpp
   station_cli_test.cpp
+  station_exe_test.cpp
 )
 target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_behaviors GTest::gtest_main vap::warnings)
 target_compile_definitions(app_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
   VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>"
+  VAP_STATION_EXE="$<TARGET_FILE:vap-station>"
   VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-add_dependencies(app_tests vap-sim-robot vap-station-cli)
+add_dependencies(app_tests vap-sim-robot vap-station-cli vap-station)
 # ROS tests start processes; give them room and keep SDL headless.
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
 
-add_test(NAME SimStack.RunsTheSimulatorAndStationAndCleansUp
-  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
-set_tests_properties(SimStack.RunsTheSimulatorAndStationAndCleansUp PROPERTIES TIMEOUT 180
-  ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
+# The station end to end: real widgets offscreen, the controller and core in
+# the test process, vap-sim-robot and roscore as processes.
+add_executable(station_tests station_e2e_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
+find_package(Qt6 REQUIRED COMPONENTS Test)
+target_link_libraries(station_tests PRIVATE vap_station_ui Qt6::Test GTest::gtest vap::warnings)
+target_compile_definitions(station_tests PRIVATE
+  VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
+  VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources"
+  VAP_SCREENSHOT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+add_dependencies(station_tests vap-sim-robot)
+gtest_discover_tests(station_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen;SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
+
+foreach(mode headless window)
+  add_test(NAME SimStack.RunsTheSimulatorAndStationAndCleansUp.${mode}
+    COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} ${mode})
+  set_tests_properties(SimStack.RunsTheSimulatorAndStationAndCleansUp.${mode} PROPERTIES TIMEOUT 180
+    ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
+endforeach()
 
 add_test(NAME SimSession.LaunchFileStartsSimulatorAndStation
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_session_launch_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})

@@ -10,6 +10,7 @@ target_link_libraries(vap_planner_test_support PUBLIC vap::planner PRIVATE vap::
 add_executable(planner_tests
   analysis_test.cpp
   evaluator_test.cpp
+  executive_test.cpp
   property_test.cpp
   task_loader_test.cpp
   malformed_corpus_test.cpp

@@ -1,0 +1,276 @@
+// End to end, headless (issue 6): the station's real widgets (offscreen), its
+// controller and core in this process, vap-sim-robot and a private roscore
+// as separate processes, a virtual SDL joystick driven by the test. A whole
+// bin-picking trial runs under the plan chosen in the plan view; the
+// simulator itself reports what is held (`rostopic echo`).
+//
+// One roscpp per process: run each test alone (ctest does).
+#include <SDL.h>
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <QApplication>
+#include <QPushButton>
+#include <QTest>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "../teleop/virtual_stick.hpp"
+#include "link/station_core.hpp"
+#include "planner/task_loader.hpp"
+#include "ros_harness.hpp"
+#include "station/station_controller.hpp"
+#include "teleop/mapping.hpp"
+#include "ui/autonomy_panel.hpp"
+#include "ui/camera_hud.hpp"
+#include "ui/main_window.hpp"
+#include "ui/plan_view.hpp"
+#include "ui/task_strip.hpp"
+
+namespace {
+
+using namespace std::chrono_literals;
+using vap::app::StationController;
+using vap::app::StationCore;
+using vap::app::StationCoreConfig;
+using vap::app::StationOptions;
+using vap::test_support::Child;
+using vap::test_support::PrivateRosMaster;
+using vap::test_support::run_command;
+using vap::teleop::test_support::VirtualStick;
+
+// Runs the Qt event loop until `done` holds or `limit` passes.
+bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    QTest::qWait(20);
+  }
+  return true;
+}
+
+const std::string kTaskFile = VAP_RESOURCES_DIR "/tasks/bin-picking-uncluttered-trial2.yaml";
+
+int held_object() {
+  std::string out;
+  if (run_command("/usr/bin/rostopic echo -n 1 /gripper/held", &out, 15) != 0) return -2;
+  const std::size_t at = out.find("data: ");
+  return at == std::string::npos ? -2 : std::stoi(out.substr(at + 6));
+}
+
+struct StationE2E : ::testing::Test {
+  void SetUp() override {
+    if (ros::isInitialized()) GTEST_SKIP() << "roscpp was already initialised in this process: run each test alone";
+    SDL_SetHint(SDL_HINT_NO_SIGNAL_HANDLERS, "1");
+    ASSERT_EQ(SDL_InitSubSystem(SDL_INIT_JOYSTICK), 0) << SDL_GetError();
+    sdl_ = true;
+    if (SDL_NumJoysticks() != 0) GTEST_SKIP() << "a real joystick is attached; these tests need none";
+    master_ = std::make_unique<PrivateRosMaster>();
+    sim_ = std::make_unique<Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=5"},
+                                   "/tmp/vap-ros-test-logs/station_e2e_sim.log");
+    stick_ = std::make_unique<VirtualStick>("VAP Station Stick", 0x1234, 0x0051);
+    StationCoreConfig config;
+    config.mapping = vap::teleop::load_mapping(VAP_RESOURCES_DIR "/teleop/joystick.yaml");
+    core_ = std::make_unique<StationCore>(config);
+    window_ = std::make_unique<vap::ui::MainWindow>();
+    window_->show();
+  }
+  void TearDown() override {
+    controller_.reset();
+    window_.reset();
+    core_.reset();
+    stick_.reset();
+    sim_.reset();
+    master_.reset();
+    if (sdl_) SDL_QuitSubSystem(SDL_INIT_JOYSTICK);
+  }
+
+  void start(vap::ui::PlanChoice choice, const std::string& task_file = kTaskFile, bool start_trial = true) {
+    StationOptions options;
+    options.initial_choice = choice;
+    options.task_file = task_file;
+    controller_ = std::make_unique<StationController>(*core_, *window_, vap::planner::load_task_file(task_file), options);
+    ASSERT_TRUE(pump_until(
+        [&] {
+          const vap::app::StationStatus s = core_->status();
+          return s.link.link_up && s.link.camera && s.vision.processed > 5 && s.control.joystick.connected;
+        },
+        30s))
+        << core_->status().link.down_reason;
+    if (!start_trial) return;
+    QTest::mouseClick(window_->strip()->start_button(), Qt::LeftButton);
+    ASSERT_EQ(controller_->executive().state().phase, vap::planner::Phase::Running);
+  }
+
+  void save_screenshot(const std::string& name) {
+    window_->grab().save(QString::fromStdString(std::string(VAP_SCREENSHOT_DIR) + "/" + name));
+  }
+
+  bool sdl_ = false;
+  std::unique_ptr<PrivateRosMaster> master_;
+  std::unique_ptr<Child> sim_;
+  std::unique_ptr<VirtualStick> stick_;
+  std::unique_ptr<StationCore> core_;
+  std::unique_ptr<vap::ui::MainWindow> window_;
+  std::unique_ptr<StationController> controller_;
+};
+
+}  // namespace
+
+// All five subtasks autonomous (VAP+ level 5): the trial runs without the
+// operator and ends with the object held.
+TEST_F(StationE2E, AllAutonomousTrialPicksAnObject) {
+  start({vap::ui::PlanSource::kVapPlusChosenLevel, 5});
+  ASSERT_TRUE(pump_until([&] { return controller_->stats().trials_ended == 1; }, 90s))
+      << window_->strip()->progress().prompt.toStdString();
+  save_screenshot("e2e-all-autonomous-done.png");
+  const vap::planner::ExecutiveState& s = controller_->executive().state();
+  EXPECT_EQ(s.outcome, vap::planner::TrialOutcome::Success) << s.reason;
+  EXPECT_EQ(s.module_runs, 5);
+  const vap::ui::TrialProgress& p = window_->strip()->progress();
+  ASSERT_EQ(p.chips.size(), 5u);
+  for (const vap::ui::ModuleChip& c : p.chips) {
+    EXPECT_TRUE(c.autonomous) << c.subtask.toStdString();
+    EXPECT_EQ(c.state, vap::ui::ModuleChip::State::kDone) << c.subtask.toStdString();
+  }
+  EXPECT_GE(held_object(), 0);
+}
+
+// The VAP+ optimum of this task (level 4) leaves object selection to the
+// operator: the test clicks the object nearest the image centre on the HUD
+// and pulls the virtual joystick's trigger; the robot does the rest.
+TEST_F(StationE2E, MixedPlanTrialTheOperatorSelectsByClickAndTrigger) {
+  start({vap::ui::PlanSource::kVapPlusOptimal, 0});
+  const vap::ui::TrialProgress& p = window_->strip()->progress();
+  ASSERT_EQ(p.chips.size(), 1u);
+  EXPECT_FALSE(p.chips[0].autonomous);
+  save_screenshot("e2e-mixed-manual-selection.png");
+
+  // The object nearest the image centre in the newest frame.
+  std::optional<vap::app::DisplayFrame> frame = core_->latest_frame();
+  ASSERT_TRUE(frame && !frame->result.objects.empty());
+  const cv::Point2d centre(frame->color.cols / 2.0, frame->color.rows / 2.0);
+  cv::Point2d target = frame->result.objects[0].centroid_px;
+  for (const vap::vision::DetectedObject& o : frame->result.objects) {
+    if (std::hypot(o.centroid_px.x - centre.x, o.centroid_px.y - centre.y) <
+        std::hypot(target.x - centre.x, target.y - centre.y)) {
+      target = o.centroid_px;
+    }
+  }
+  const QPointF at = window_->hud()->image_to_widget(QPointF(target.x, target.y));
+  QTest::mouseClick(window_->hud(), Qt::LeftButton, Qt::NoModifier, at.toPoint());
+  ASSERT_TRUE(pump_until([&] { return core_->last_selection().request == 1; }, 5s));
+  ASSERT_TRUE(core_->last_selection().selection.has_value());
+  EXPECT_FALSE(core_->last_selection().selection->is_point());
+
+  const int trigger = core_->joystick().mapping().buttons.trigger;
+  stick_->button(trigger, true);
+  ASSERT_TRUE(pump_until([&] { return controller_->executive().state().module_runs >= 2; }, 5s));
+  stick_->button(trigger, false);
+
+  ASSERT_TRUE(pump_until([&] { return controller_->stats().trials_ended == 1; }, 90s))
+      << window_->strip()->progress().prompt.toStdString();
+  save_screenshot("e2e-mixed-done.png");
+  const vap::planner::ExecutiveState& s = controller_->executive().state();
+  EXPECT_EQ(s.outcome, vap::planner::TrialOutcome::Success) << s.reason;
+  ASSERT_EQ(p.chips.size(), 5u);
+  EXPECT_FALSE(p.chips[0].autonomous);
+  for (std::size_t i = 1; i < p.chips.size(); ++i) EXPECT_TRUE(p.chips[i].autonomous);
+  EXPECT_GE(held_object(), 0);
+}
+
+// Space engages the e-stop while the robot moves on its own: the HUD shows
+// the banner, and from then on only zero motion goes out (in the link's last
+// command and on arm/cmd_vel as `rostopic echo` sees it); Ctrl+R resets it.
+TEST_F(StationE2E, SpaceEngagesTheEstopBannerAndOnlyZeroMotionGoesOut) {
+  start({vap::ui::PlanSource::kVapPlusChosenLevel, 5});
+  ASSERT_TRUE(pump_until([&] { return !core_->link().status().last_command.arm.is_zero(); }, 30s));
+  QTest::keyClick(window_.get(), Qt::Key_Space);
+  ASSERT_TRUE(pump_until([&] { return window_->hud()->state().estop; }, 2s));
+  EXPECT_TRUE(core_->status().control.estop);
+  // The banner crosses the whole HUD at mid-height (its text is white).
+  const QImage hud = window_->hud()->grab().toImage();
+  int red = 0;
+  for (int x = 0; x < hud.width(); ++x) red += hud.pixel(x, hud.height() / 2) == vap::ui::CameraHud::kEstopColour;
+  EXPECT_GT(red, hud.width() / 2);
+  EXPECT_EQ(hud.pixel(2, hud.height() / 2), vap::ui::CameraHud::kEstopColour);
+  EXPECT_EQ(hud.pixel(hud.width() - 3, hud.height() / 2), vap::ui::CameraHud::kEstopColour);
+  window_->hud()->grab().save(VAP_SCREENSHOT_DIR "/e2e-estop.png");
+  const auto until = std::chrono::steady_clock::now() + 1s;
+  while (std::chrono::steady_clock::now() < until) {
+    QTest::qWait(20);
+    const vap::teleop::MotionCommand c = core_->link().status().last_command;
+    ASSERT_TRUE(c.arm.is_zero() && c.base.is_zero()) << "a moving command went out under the e-stop";
+  }
+  std::string echo;
+  ASSERT_EQ(run_command("/usr/bin/rostopic echo -n 1 /arm/cmd_vel", &echo, 15), 0) << echo;
+  EXPECT_NE(echo.find("linear: \n  x: 0.0\n  y: 0.0\n  z: 0.0"), std::string::npos) << echo;
+  QTest::keyClick(window_.get(), Qt::Key_R, Qt::ControlModifier);
+  EXPECT_TRUE(pump_until([&] { return !core_->status().control.estop; }, 2s));
+}
+
+// The VAP slider (keyboard +) changes the plan the executive uses; the
+// running module keeps its mode and the next one follows the new level.
+TEST_F(StationE2E, SliderChangesThePlanAtTheNextSubtaskBoundary) {
+  start({vap::ui::PlanSource::kVapOperatorLevel, 0});
+  const vap::planner::Executive& ex = controller_->executive();
+  ASSERT_EQ(ex.state().mode, vap::planner::Mode::Manual);  // level 0: all manual
+  for (int i = 0; i < 5; ++i) QTest::keyClick(window_.get(), Qt::Key_Plus);
+  EXPECT_EQ(window_->autonomy()->level(), 5);
+  EXPECT_EQ(ex.plan_info().level, 5);
+  EXPECT_EQ(ex.plan_info().planner, "vap");
+  for (vap::planner::Mode m : ex.plan()) EXPECT_EQ(m, vap::planner::Mode::Autonomous);
+  EXPECT_EQ(ex.state().mode, vap::planner::Mode::Manual);  // the running module keeps its mode
+  QTest::keyClick(window_.get(), Qt::Key_S);                // the operator reports it done
+  EXPECT_EQ(ex.state().module_runs, 2);
+  EXPECT_EQ(ex.state().mode, vap::planner::Mode::Autonomous);
+  QTest::keyClick(window_.get(), Qt::Key_Minus);  // level 4: select manual again, for the next trial
+  EXPECT_EQ(ex.plan_info().level, 4);
+  EXPECT_EQ(ex.state().mode, vap::planner::Mode::Autonomous);
+  QTest::keyClick(window_.get(), Qt::Key_Escape);
+  EXPECT_EQ(ex.state().outcome, vap::planner::TrialOutcome::Aborted);
+  EXPECT_EQ(window_->strip()->progress().outcome, "aborted");
+}
+
+// The task file is watched: new statistics in it recompute the plan; a file
+// that no longer loads is reported and the previous task stays.
+TEST_F(StationE2E, TaskFileChangesRecomputeThePlanAndBadFilesAreReported) {
+  const std::string path = "/tmp/vap-ros-test-logs/station-e2e-task.yaml";
+  auto write = [&](const std::string& text) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+  };
+  std::string original;
+  {
+    std::FILE* f = std::fopen(kTaskFile.c_str(), "r");
+    ASSERT_NE(f, nullptr);
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) original.append(buf, n);
+    std::fclose(f);
+  }
+  write(original);
+  start({vap::ui::PlanSource::kVapPlusOptimal, 0}, path, false);
+  const double before = window_->plan()->analysis().all_manual;
+  // New statistics: manual XY positioning now takes 500 s; the all-manual cost follows.
+  const std::string from = "manual:     {p: 0.5, cost: 3.2}";
+  std::string slower = original;
+  const std::size_t at = slower.find(from);
+  ASSERT_NE(at, std::string::npos);
+  slower.replace(at, from.size(), "manual:     {p: 0.5, cost: 500}");
+  write(slower);
+  ASSERT_TRUE(pump_until([&] { return window_->plan()->analysis().all_manual > before + 100.0; }, 10s));
+  write("format: vap-task/1\nname: broken\nsubtasks: [\n");
+  ASSERT_TRUE(pump_until([&] { return window_->plan()->has_error(); }, 10s));
+  EXPECT_NE(window_->plan()->error_text().toStdString().find(path), std::string::npos)
+      << window_->plan()->error_text().toStdString();
+  EXPECT_EQ(controller_->task().name, "bin-picking-uncluttered-trial2");
+  EXPECT_EQ(controller_->task().subtasks[0].modules[1]->cost, 500.0);  // the last good version stays
+}

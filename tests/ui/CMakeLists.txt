@@ -1,0 +1,15 @@
+# Widget tests: real widgets rendered offscreen (QT_QPA_PLATFORM=offscreen),
+# driven with Qt Test's input functions, asserted with GoogleTest.
+find_package(Qt6 REQUIRED COMPONENTS Test)
+add_executable(ui_tests
+  ui_test_main.cpp
+  image_convert_test.cpp
+  camera_hud_test.cpp
+  plan_panels_test.cpp
+)
+target_link_libraries(ui_tests PRIVATE vap::ui Qt6::Test GTest::gtest vap::warnings)
+target_compile_definitions(ui_tests PRIVATE
+  VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks"
+  VAP_UI_SCREENSHOT_DIR="${CMAKE_CURRENT_BINARY_DIR}/screenshots")
+gtest_discover_tests(ui_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen")

@@ -1,0 +1,524 @@
+// CameraHud (ui/camera_hud.hpp): rendered offscreen with grab(), checked at
+// known pixels, screenshots saved under VAP_UI_SCREENSHOT_DIR; click-to-target
+// with QTest::mouseClick and QSignalSpy; a paint benchmark that prints (never
+// asserts) the mean paint time.
+#include "ui/camera_hud.hpp"
+
+#include <gtest/gtest.h>
+
+#include <QDir>
+#include <QElapsedTimer>
+#include <QImage>
+#include <QKeyEvent>
+#include <QSignalSpy>
+#include <QTest>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "ui/image_convert.hpp"
+#include "vision/pipeline.hpp"
+
+namespace {
+
+using vap::ui::CameraHud;
+using vap::ui::HudObject;
+using vap::ui::HudState;
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr QRgb kFrameGrey = qRgb(128, 128, 128);
+constexpr QRgb kFrameBlock = qRgb(30, 90, 200);  // the coloured rectangle (RGB)
+
+// 640x480 solid grey "table" with a blue block at x 80..239, y 300..419.
+QImage synthetic_frame() {
+  cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  cv::rectangle(bgr, cv::Rect(80, 300, 160, 120), cv::Scalar(200, 90, 30), cv::FILLED);  // BGR
+  return vap::ui::to_qimage(bgr);
+}
+
+HudObject box_object(int id, QPointF centre, double w, double h, double rot_deg, double grasp_deg) {
+  HudObject o;
+  o.id = id;
+  o.centroid_px = centre;
+  const double a = rot_deg * kPi / 180.0;
+  const QPointF u(std::cos(a) * w / 2, -std::sin(a) * w / 2);
+  const QPointF v(std::sin(a) * h / 2, std::cos(a) * h / 2);
+  o.corners_px = {centre - u - v, centre + u - v, centre + u + v, centre - u + v};
+  o.grasp_angle_deg = grasp_deg;
+  return o;
+}
+
+// The block as object 1, a rotated bar as object 2 (also the target), and a
+// small object 3.
+HudState manual_state() {
+  HudState s;
+  s.autonomous = false;
+  s.mode_text = QStringLiteral("ARM XY");
+  s.centre_m = 0.423;
+  s.left_m = 0.401;
+  s.right_m = 0.385;
+  s.speed_mps = 0.12;
+  s.roll_rad = 0.35;
+  s.objects = {box_object(1, {159.5, 359.5}, 160, 120, 0, 90), box_object(2, {470, 330}, 110, 40, 35, 125),
+               box_object(3, {430, 120}, 16, 14, 0, 0)};
+  s.target = s.objects[1];
+  s.fps = 29.8;
+  s.image_age_s = 0.045;
+  s.link_up = true;
+  s.link_text = QStringLiteral("12 ms");
+  s.joystick_connected = true;
+  s.joystick_text = QStringLiteral("Extreme 3D");
+  s.prompt = QStringLiteral("Move over the object, then pull the trigger");
+  return s;
+}
+
+HudState auto_state() {
+  HudState s = manual_state();
+  s.autonomous = true;
+  s.mode_text = QStringLiteral("AUTO: DESCEND");
+  s.prompt.clear();
+  s.speed_mps = 0.38;
+  return s;
+}
+
+QImage render(CameraHud& hud) { return hud.grab().toImage().convertToFormat(QImage::Format_RGB32); }
+
+void save(const QImage& img, const char* name) {
+  const QString dir = QStringLiteral(VAP_UI_SCREENSHOT_DIR);
+  ASSERT_TRUE(QDir().mkpath(dir));
+  const QString path = dir + QStringLiteral("/") + QString::fromUtf8(name) + QStringLiteral(".png");
+  EXPECT_TRUE(img.save(path)) << path.toStdString();
+}
+
+QRgb at(const QImage& img, QPointF p) {
+  return img.pixel(static_cast<int>(std::floor(p.x())), static_cast<int>(std::floor(p.y())));
+}
+
+std::string hex(QRgb c) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "#%06x", c & 0xffffffu);
+  return buf;
+}
+
+#define EXPECT_RGB(actual, expected) EXPECT_EQ(hex(actual), hex(expected))
+
+// A thin antialiased line may straddle pixels: some pixel of the 3x3 around
+// `p` is within `tol` of `colour` in every channel.
+bool colour_near(const QImage& img, QPointF p, QRgb colour, int tol) {
+  const int cx = static_cast<int>(std::floor(p.x()));
+  const int cy = static_cast<int>(std::floor(p.y()));
+  for (int y = cy - 1; y <= cy + 1; ++y)
+    for (int x = cx - 1; x <= cx + 1; ++x) {
+      if (!img.valid(x, y)) continue;
+      const QRgb c = img.pixel(x, y);
+      if (std::abs(qRed(c) - qRed(colour)) <= tol && std::abs(qGreen(c) - qGreen(colour)) <= tol &&
+          std::abs(qBlue(c) - qBlue(colour)) <= tol)
+        return true;
+    }
+  return false;
+}
+
+struct CameraHudTest : ::testing::Test {
+  CameraHud hud;
+  void SetUp() override {
+    hud.resize(800, 600);
+    hud.set_frame(synthetic_frame());
+    hud.show();
+    ASSERT_TRUE(QTest::qWaitForWindowExposed(&hud));
+  }
+  void click(QPointF widget_pt, Qt::MouseButton button = Qt::LeftButton) {
+    QTest::mouseClick(&hud, button, Qt::NoModifier,
+                      QPoint(static_cast<int>(std::floor(widget_pt.x())), static_cast<int>(std::floor(widget_pt.y()))));
+  }
+};
+
+TEST_F(CameraHudTest, ImageRectKeepsTheAspectRatioCentred) {
+  EXPECT_EQ(hud.image_rect(), QRectF(0, 0, 800, 600));
+  hud.resize(1280, 600);  // wider: bars left and right
+  EXPECT_EQ(hud.image_rect(), QRectF(240, 0, 800, 600));
+  hud.resize(800, 800);  // taller: bars above and below
+  EXPECT_EQ(hud.image_rect(), QRectF(0, 100, 800, 600));
+  hud.resize(1280, 720);
+  EXPECT_EQ(hud.image_rect(), QRectF(160, 0, 960, 720));
+  hud.clear_frame();
+  EXPECT_TRUE(hud.image_rect().isEmpty());
+  EXPECT_FALSE(hud.has_frame());
+  hud.set_frame(synthetic_frame());
+  EXPECT_TRUE(hud.has_frame());
+  hud.set_frame(QImage());  // a null frame is clear_frame()
+  EXPECT_FALSE(hud.has_frame());
+}
+
+TEST_F(CameraHudTest, SetFrameKeepsTheNewestOfAnyConvertedType) {
+  hud.set_frame(vap::ui::to_qimage(cv::Mat(480, 640, CV_8UC3, cv::Scalar(0, 0, 255))));  // red
+  hud.set_frame(vap::ui::to_qimage(cv::Mat(240, 320, CV_8UC1, cv::Scalar(77))));         // newest: grey, half size
+  EXPECT_EQ(hud.frame_size(), QSize(320, 240));
+  QImage img = render(hud);
+  EXPECT_RGB(img.pixel(250, 100), qRgb(77, 77, 77));
+  hud.set_frame(vap::ui::to_qimage(cv::Mat(480, 640, CV_8UC4, cv::Scalar(10, 20, 30, 255))));  // BGRA
+  img = render(hud);
+  EXPECT_RGB(img.pixel(250, 100), qRgb(30, 20, 10));
+}
+
+TEST_F(CameraHudTest, MappingRoundTripAndPixelCentreConvention) {
+  for (const QSize size : {QSize(800, 600), QSize(1280, 600), QSize(700, 900), QSize(1280, 720)}) {
+    hud.resize(size);
+    const QRectF r = hud.image_rect();
+    // OpenCV convention: the frame spans [-0.5, w-0.5]; its centre is ((w-1)/2, (h-1)/2).
+    const QPointF tl = hud.image_to_widget({-0.5, -0.5});
+    EXPECT_NEAR(tl.x(), r.left(), 1e-9);
+    EXPECT_NEAR(tl.y(), r.top(), 1e-9);
+    const QPointF br = hud.image_to_widget({639.5, 479.5});
+    EXPECT_NEAR(br.x(), r.right(), 1e-9);
+    EXPECT_NEAR(br.y(), r.bottom(), 1e-9);
+    const QPointF c = hud.image_to_widget({319.5, 239.5});
+    EXPECT_NEAR(c.x(), r.center().x(), 1e-9);
+    EXPECT_NEAR(c.y(), r.center().y(), 1e-9);
+    for (const QPointF p : {QPointF(0, 0), QPointF(17.25, 401.5), QPointF(639, 479), QPointF(320, 10)}) {
+      const QPointF back = hud.widget_to_image(hud.image_to_widget(p));
+      EXPECT_NEAR(back.x(), p.x(), 1e-9);
+      EXPECT_NEAR(back.y(), p.y(), 1e-9);
+    }
+    const QPointF w(r.left() + 33.3, r.top() + 77.7);
+    const QPointF back = hud.image_to_widget(hud.widget_to_image(w));
+    EXPECT_NEAR(back.x(), w.x(), 1e-9);
+    EXPECT_NEAR(back.y(), w.y(), 1e-9);
+  }
+}
+
+TEST_F(CameraHudTest, ManualStateReticleAndIndicator) {
+  hud.set_state(manual_state());
+  const QImage img = render(hud);
+  save(img, "hud_manual");
+  ASSERT_EQ(img.size(), QSize(800, 600));
+  // Reticle centre dot at the image centre, which the frame paints grey.
+  const QImage frame = synthetic_frame();
+  EXPECT_RGB(frame.pixel(320, 240), kFrameGrey);
+  EXPECT_RGB(at(img, {400, 300}), CameraHud::kReticleColour);
+  EXPECT_NE(at(img, {400, 300}) & 0xffffff, kFrameGrey & 0xffffff);
+  // The frame itself is drawn (a plain table pixel and a block pixel).
+  EXPECT_RGB(at(img, {250, 100}), kFrameGrey);
+  EXPECT_RGB(at(img, hud.image_to_widget({100, 400})), kFrameBlock);
+  // MANUAL indicator: amber fill in its left padding (its box starts 12 px in
+  // from the image corner at 600 px height), dark text inside.
+  EXPECT_EQ(hud.mode_indicator_text(), QStringLiteral("MANUAL"));
+  EXPECT_RGB(at(img, {19, 33}), CameraHud::kManualColour);
+  int dark = 0;
+  for (int y = 14; y < 52; ++y)
+    for (int x = 14; x < 140; ++x)
+      if (qGray(img.pixel(x, y)) < 60) ++dark;
+  EXPECT_GT(dark, 60);  // the black "MANUAL" text
+  // Target: thick magenta box edge (midpoint of its first edge) and the lime
+  // grasp line inside the box, off the centroid dot.
+  const HudObject t = *manual_state().target;
+  const QPointF on_edge = hud.image_to_widget(t.corners_px[0] * 0.75 + t.corners_px[1] * 0.25);
+  EXPECT_RGB(at(img, on_edge), CameraHud::kTargetColour);
+  const double g = t.grasp_angle_deg * kPi / 180.0;
+  const QPointF on_grasp = hud.image_to_widget(t.centroid_px) + QPointF(std::cos(g), -std::sin(g)) * 12.0;
+  EXPECT_RGB(at(img, on_grasp), CameraHud::kGraspColour);
+  // A non-target object is drawn thin in the object colour.
+  const HudObject o = manual_state().objects[0];
+  const QPointF left_mid = hud.image_to_widget((o.corners_px[0] + o.corners_px[3]) / 2);
+  EXPECT_TRUE(colour_near(img, left_mid, CameraHud::kObjectColour, 60));
+  EXPECT_FALSE(colour_near(img, left_mid + QPointF(40, 0), CameraHud::kObjectColour, 60));  // inside: the block
+}
+
+TEST_F(CameraHudTest, AutoStateIndicatorIsGreenWithOtherText) {
+  hud.set_state(manual_state());
+  const QImage manual = render(hud);
+  hud.set_state(auto_state());
+  const QImage img = render(hud);
+  save(img, "hud_auto");
+  EXPECT_EQ(hud.mode_indicator_text(), QStringLiteral("AUTO"));
+  EXPECT_RGB(at(img, {19, 33}), CameraHud::kAutoColour);
+  int white = 0;
+  for (int y = 14; y < 52; ++y)
+    for (int x = 14; x < 140; ++x)
+      if (qGray(img.pixel(x, y)) > 220) ++white;
+  EXPECT_GT(white, 40);  // the white "AUTO" text
+  // The indicator's pixels differ beyond the fill colour (the text differs).
+  EXPECT_NE(img.copy(12, 12, 130, 42), manual.copy(12, 12, 130, 42));
+  EXPECT_RGB(at(img, {400, 300}), CameraHud::kReticleColour);
+}
+
+TEST_F(CameraHudTest, EstopBannerIsRedAcrossTheWidth) {
+  HudState s = manual_state();
+  s.estop = true;
+  hud.set_state(s);
+  const QImage img = render(hud);
+  save(img, "hud_estop");
+  // Band: max(70, 0.18 * 600) = 108 px high, centred: rows 246..353.
+  for (int x = 0; x < 800; x += 5) {
+    EXPECT_RGB(img.pixel(x, 249), CameraHud::kEstopColour) << "x " << x;
+    EXPECT_RGB(img.pixel(x, 350), CameraHud::kEstopColour) << "x " << x;
+  }
+  // Over everything: also where the reticle and the side distances are.
+  EXPECT_RGB(img.pixel(30, 300), CameraHud::kEstopColour);
+  EXPECT_RGB(img.pixel(770, 300), CameraHud::kEstopColour);
+  // The white "E-STOP" text in the middle of the band.
+  int white = 0;
+  for (int y = 250; y < 350; ++y)
+    for (int x = 250; x < 550; ++x)
+      if (qGray(img.pixel(x, y)) > 230) ++white;
+  EXPECT_GT(white, 500);
+  // A red frame round the widget.
+  EXPECT_RGB(img.pixel(2, 100), CameraHud::kEstopColour);
+  EXPECT_RGB(img.pixel(797, 500), CameraHud::kEstopColour);
+  EXPECT_RGB(img.pixel(400, 1), CameraHud::kEstopColour);
+  EXPECT_RGB(img.pixel(400, 598), CameraHud::kEstopColour);
+}
+
+TEST_F(CameraHudTest, NoCameraStateIsDarkWithoutFrameColours) {
+  HudState s = manual_state();
+  s.link_up = false;
+  s.link_text = QStringLiteral("DOWN 1.2 s");
+  s.fps = 0;
+  s.image_age_s = -1;
+  hud.set_state(s);
+  hud.clear_frame();
+  const QImage bare = render(hud);
+  hud.set_no_camera_reason(QStringLiteral("link down: no colour frame for 1.2 s"));
+  const QImage img = render(hud);
+  save(img, "hud_no_camera");
+  EXPECT_FALSE(hud.has_frame());
+  EXPECT_NE(img, bare);  // the reason text is drawn
+  int dark = 0;
+  int frame_coloured = 0;
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) {
+      const QRgb c = img.pixel(x, y) & 0xffffff;
+      if (c == (kFrameGrey & 0xffffff) || c == (kFrameBlock & 0xffffff)) ++frame_coloured;
+      if (qRed(c) < 60 && qGreen(c) < 60 && qBlue(c) < 60) ++dark;
+    }
+  EXPECT_EQ(frame_coloured, 0);
+  EXPECT_GT(dark, img.width() * img.height() * 85 / 100);
+  EXPECT_RGB(img.pixel(400, 150), CameraHud::kNoCameraColour);
+  EXPECT_RGB(img.pixel(400, 5), CameraHud::kNoCameraColour);
+  EXPECT_RGB(img.pixel(5, 300), CameraHud::kNoCameraColour);
+  // The big "NO CAMERA" text: light pixels in the middle band.
+  int light = 0;
+  for (int y = 255; y < 335; ++y)
+    for (int x = 150; x < 650; ++x)
+      if (qGray(img.pixel(x, y)) > 200) ++light;
+  EXPECT_GT(light, 1000);
+  // Clicks do nothing without a frame.
+  QSignalSpy spy(&hud, &CameraHud::target_requested);
+  click({400, 300});
+  EXPECT_EQ(spy.count(), 0);
+}
+
+TEST_F(CameraHudTest, LetterboxBarsBesideAndAboveTheFrame) {
+  hud.set_state(manual_state());
+  hud.resize(1280, 600);
+  QImage img = render(hud);
+  save(img, "hud_letterbox_wide");
+  for (const QPoint p :
+       {QPoint(100, 300), QPoint(1180, 300), QPoint(0, 0), QPoint(239, 599), QPoint(1040, 10), QPoint(1279, 599)})
+    EXPECT_RGB(img.pixel(p), CameraHud::kLetterboxColour) << p.x() << "," << p.y();
+  EXPECT_RGB(img.pixel(250 + 240, 100), kFrameGrey);  // inside the image
+  EXPECT_RGB(img.pixel(640, 300), CameraHud::kReticleColour);
+  // Indicators stay on the video: MANUAL 12 px in from the image corner.
+  EXPECT_RGB(img.pixel(240 + 19, 33), CameraHud::kManualColour);
+
+  hud.resize(800, 800);
+  img = render(hud);
+  save(img, "hud_letterbox_tall");
+  for (const QPoint p : {QPoint(400, 50), QPoint(400, 750), QPoint(0, 99), QPoint(799, 700)})
+    EXPECT_RGB(img.pixel(p), CameraHud::kLetterboxColour) << p.x() << "," << p.y();
+  EXPECT_RGB(img.pixel(400, 400), CameraHud::kReticleColour);
+}
+
+TEST_F(CameraHudTest, ClickOnObjectEmitsItsId) {
+  hud.set_state(manual_state());
+  QSignalSpy spy(&hud, &CameraHud::target_requested);
+  const HudState s = manual_state();
+  // On object 2's centroid.
+  click(hud.image_to_widget(s.objects[1].centroid_px));
+  ASSERT_EQ(spy.count(), 1);
+  QPointF p = spy.at(0).at(0).toPointF();
+  EXPECT_EQ(spy.at(0).at(1).toInt(), 2);
+  EXPECT_NEAR(p.x(), 470, 1.0);
+  EXPECT_NEAR(p.y(), 330, 1.0);
+  // Inside object 1's box, far (> snap radius) from its centroid.
+  click(hud.image_to_widget({90, 310}));
+  ASSERT_EQ(spy.count(), 2);
+  EXPECT_EQ(spy.at(1).at(1).toInt(), 1);
+  // Outside the tiny object 3's box but within the snap radius of its centroid.
+  click(hud.image_to_widget({430 + 10, 120}));
+  ASSERT_EQ(spy.count(), 3);
+  EXPECT_EQ(spy.at(2).at(1).toInt(), 3);
+}
+
+TEST_F(CameraHudTest, ObjectAtPrefersTheNearestCentroid) {
+  HudState s;
+  s.objects = {box_object(7, {100, 100}, 200, 200, 0, 0), box_object(8, {150, 100}, 40, 40, 0, 0)};
+  hud.set_state(s);
+  EXPECT_EQ(hud.object_at({145, 100}), 8);  // inside both boxes: 8's centroid is nearer
+  EXPECT_EQ(hud.object_at({40, 100}), 7);
+  EXPECT_EQ(hud.object_at({300, 300}), -1);
+  EXPECT_EQ(hud.object_at({100 + 100 + 11, 100}), -1);  // 11 px past 7's box, 111 px from its centroid
+}
+
+TEST_F(CameraHudTest, ClickOnEmptyTableEmitsPointTarget) {
+  hud.set_state(manual_state());
+  QSignalSpy spy(&hud, &CameraHud::target_requested);
+  for (const QPointF target : {QPointF(520, 110), QPointF(33, 44), QPointF(600.25, 470.75)}) {
+    spy.clear();
+    click(hud.image_to_widget(target));
+    ASSERT_EQ(spy.count(), 1);
+    EXPECT_EQ(spy.at(0).at(1).toInt(), -1);
+    const QPointF p = spy.at(0).at(0).toPointF();
+    EXPECT_NEAR(p.x(), target.x(), 1.0);
+    EXPECT_NEAR(p.y(), target.y(), 1.0);
+  }
+  // Letterboxed: the mapping accounts for the bar.
+  hud.resize(1280, 600);
+  spy.clear();
+  click(hud.image_to_widget({520, 110}));
+  ASSERT_EQ(spy.count(), 1);
+  EXPECT_NEAR(spy.at(0).at(0).toPointF().x(), 520, 1.0);
+  EXPECT_NEAR(spy.at(0).at(0).toPointF().y(), 110, 1.0);
+}
+
+TEST_F(CameraHudTest, ClickOnLetterboxOrWithOtherButtonEmitsNothing) {
+  hud.set_state(manual_state());
+  hud.resize(1280, 600);
+  QSignalSpy spy(&hud, &CameraHud::target_requested);
+  click({100, 300});
+  click({1200, 10});
+  click({239, 300});  // last bar column
+  EXPECT_EQ(spy.count(), 0);
+  click({640, 300}, Qt::RightButton);
+  EXPECT_EQ(spy.count(), 0);
+  click({240, 300});  // first image column
+  EXPECT_EQ(spy.count(), 1);
+}
+
+TEST_F(CameraHudTest, YawLineDrawnAtTheGivenAngle) {
+  HudState s = manual_state();
+  s.mode_text = QStringLiteral("YAW SELECT");
+  s.prompt = QStringLiteral("Twist to set the gripper angle, then pull the trigger");
+  s.objects.clear();
+  s.target.reset();
+  const QPointF c(400, 300);
+  auto along = [&](double deg, double r) {
+    const double a = deg * kPi / 180.0;
+    return c + QPointF(std::cos(a), -std::sin(a)) * r;
+  };
+  const QImage none = render(hud);
+  EXPECT_NE(at(none, along(30, 150)), CameraHud::kYawColour);
+
+  s.yaw_selection_rad = 30 * kPi / 180.0;
+  hud.set_state(s);
+  QImage img = render(hud);
+  save(img, "hud_yaw_select");
+  for (const double r : {60.0, 150.0, 200.0, -150.0}) EXPECT_RGB(at(img, along(30, r)), CameraHud::kYawColour) << r;
+  EXPECT_NE(at(img, along(120, 150)), CameraHud::kYawColour);
+  EXPECT_NE(at(img, along(60, 150)), CameraHud::kYawColour);
+
+  s.yaw_selection_rad = 120 * kPi / 180.0;  // the twist turned it
+  hud.set_state(s);
+  img = render(hud);
+  EXPECT_RGB(at(img, along(120, 150)), CameraHud::kYawColour);
+  EXPECT_RGB(at(img, along(120, -180)), CameraHud::kYawColour);
+  EXPECT_NE(at(img, along(30, 150)), CameraHud::kYawColour);
+  EXPECT_RGB(at(img, c), CameraHud::kReticleColour);  // the reticle stays on top
+}
+
+TEST_F(CameraHudTest, StrongFocusAndKeysPropagateToTheParent) {
+  struct Parent : QWidget {
+    int keys = 0;
+    void keyPressEvent(QKeyEvent* e) override {
+      ++keys;
+      e->accept();
+    }
+  } parent;
+  auto* child = new CameraHud(&parent);
+  EXPECT_EQ(child->focusPolicy(), Qt::StrongFocus);
+  QTest::keyClick(child, Qt::Key_Space);
+  QTest::keyClick(child, Qt::Key_M);
+  EXPECT_EQ(parent.keys, 2);
+}
+
+TEST_F(CameraHudTest, ToHudObjectTakesTheGraspBox) {
+  vap::vision::DetectedObject d;
+  d.id = 4;
+  d.centroid_px = {10.5, 20.25};
+  d.grasp_angle_deg = 135;
+  d.grasp.valid = true;
+  d.grasp.corners = {cv::Point2f(1, 2), cv::Point2f(3, 2), cv::Point2f(3, 5), cv::Point2f(1, 5)};
+  HudObject h = vap::ui::to_hud_object(d);
+  EXPECT_EQ(h.id, 4);
+  EXPECT_EQ(h.centroid_px, QPointF(10.5, 20.25));
+  EXPECT_EQ(h.grasp_angle_deg, 135);
+  EXPECT_EQ(h.corners_px[2], QPointF(3, 5));
+  d.grasp.valid = false;
+  d.min_area_rect = cv::RotatedRect(cv::Point2f(50, 60), cv::Size2f(10, 4), 0);
+  h = vap::ui::to_hud_object(d);
+  double minx = 1e9, maxx = -1e9;
+  for (const QPointF& p : h.corners_px) {
+    minx = std::min(minx, p.x());
+    maxx = std::max(maxx, p.x());
+  }
+  EXPECT_NEAR(minx, 45, 1e-4);
+  EXPECT_NEAR(maxx, 55, 1e-4);
+}
+
+TEST_F(CameraHudTest, ScreenshotAt1280x720) {
+  hud.resize(1280, 720);
+  hud.set_state(manual_state());
+  save(render(hud), "hud_manual_1280x720");
+  HudState s = auto_state();
+  s.joystick_connected = false;
+  s.joystick_text.clear();
+  s.centre_m.reset();
+  hud.set_state(s);
+  save(render(hud), "hud_auto_1280x720_no_joystick");
+}
+
+// Benchmark (prints, never asserts): mean paint time of a 640x480 frame into a
+// 1280x720 widget with the full HUD, via grab().
+TEST(CameraHudBenchmark, MeanPaintTime) {
+  CameraHud hud;
+  hud.resize(1280, 720);
+  hud.set_frame(synthetic_frame());
+  hud.set_state(manual_state());
+  HudState s = manual_state();
+  s.yaw_selection_rad = 0.5;
+  hud.set_state(s);
+  for (int i = 0; i < 5; ++i) (void)hud.grab();
+  constexpr int kRuns = 60;
+  QElapsedTimer timer;
+  double min_ms = 1e9;
+  double total_ms = 0;
+  for (int i = 0; i < kRuns; ++i) {
+    timer.restart();
+    (void)hud.grab();
+    const double ms = static_cast<double>(timer.nsecsElapsed()) / 1e6;
+    min_ms = std::min(min_ms, ms);
+    total_ms += ms;
+  }
+  const double grab_ms = total_ms / kRuns;
+
+  // The frame path too: BGR Mat -> to_qimage -> set_frame -> paint.
+  cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
+  timer.restart();
+  for (int i = 0; i < kRuns; ++i) {
+    hud.set_frame(vap::ui::to_qimage(bgr));
+    (void)hud.grab();
+  }
+  const double frame_ms = static_cast<double>(timer.nsecsElapsed()) / 1e6 / kRuns;
+  timer.restart();
+  for (int i = 0; i < kRuns; ++i) (void)vap::ui::to_qimage(bgr);
+  const double convert_ms = static_cast<double>(timer.nsecsElapsed()) / 1e6 / kRuns;
+
+  std::cout << "[ bench    ] CameraHud 640x480 frame into 1280x720, full HUD: grab() mean " << grab_ms << " ms (min "
+            << min_ms << " ms); to_qimage + set_frame + grab() mean " << frame_ms << " ms; to_qimage(640x480 BGR) mean "
+            << convert_ms << " ms (" << kRuns << " runs)\n";
+  RecordProperty("grab_ms", std::to_string(grab_ms));
+}
+
+}  // namespace
