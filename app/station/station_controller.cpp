@@ -2,6 +2,7 @@
 
 #include <QComboBox>
 #include <QPointF>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iostream>
@@ -102,13 +103,37 @@ StationController::StationController(StationCore& core, ui::MainWindow& window, 
     connect(&watcher_, &QFileSystemWatcher::fileChanged, this,
             [this] { QTimer::singleShot(300, this, [this] { reload_task_file(); }); });
   }
+  // Every processed frame: the pick runner steps on it (vision thread), and
+  // the GUI is told with a payload-free queued call, coalesced (conventions
+  // rule 5), so the HUD shows each new frame without polling for it.
+  core_.set_vision_listener([this](const ProcessedFrame& f) {
+    {
+      std::lock_guard<std::mutex> lock(runner_mutex_);
+      if (frame_runner_ != nullptr) frame_runner_->on_frame(f.result, f.depth, f.stamp, f.taken);
+    }
+    if (!frame_pending_.exchange(true)) {
+      QMetaObject::invokeMethod(
+          this,
+          [this] {
+            frame_pending_ = false;
+            update_hud(core_.status());
+          },
+          Qt::QueuedConnection);
+    }
+  });
   connect(&timer_, &QTimer::timeout, this, [this] { tick(); });
   timer_.start(static_cast<int>(std::lround(1000.0 / options_.ui_rate_hz)));
 }
 
 StationController::~StationController() {
-  core_.set_vision_listener(nullptr);
-  runner_.reset();
+  core_.set_vision_listener(nullptr);  // returns once no call runs: nothing uses the runner after this
+  set_runner(nullptr);
+}
+
+void StationController::set_runner(std::unique_ptr<behaviors::PickRunner> runner) {
+  std::lock_guard<std::mutex> lock(runner_mutex_);
+  runner_ = std::move(runner);
+  frame_runner_ = runner_.get();
 }
 
 std::string StationController::behavior_of(int subtask) const {
@@ -156,8 +181,7 @@ void StationController::apply_plan() {
 
 void StationController::start_trial() {
   if (executive_.state().phase == planner::Phase::Running || executive_.state().phase == planner::Phase::Branch) return;
-  core_.set_vision_listener(nullptr);
-  runner_.reset();
+  set_runner(nullptr);
   pending_target_.reset();
   chips_.clear();
   last_failure_.clear();
@@ -212,11 +236,10 @@ bool StationController::ensure_runner() {
   if (!link.camera) return false;
   behaviors::PickBehaviorConfig pc = options_.pick;
   pc.intrinsics = *link.camera;
-  runner_ = std::make_unique<behaviors::PickRunner>(pc, core_.control(), std::nullopt);
-  if (pending_target_) runner_->set_target(*pending_target_);
+  auto runner = std::make_unique<behaviors::PickRunner>(pc, core_.control(), std::nullopt);
+  if (pending_target_) runner->set_target(*pending_target_);
   pending_target_.reset();
-  behaviors::PickRunner* r = runner_.get();
-  core_.set_vision_listener([r](const ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
+  set_runner(std::move(runner));
   return true;
 }
 
@@ -305,7 +328,13 @@ void StationController::tick() {
     report(ModuleOutcome::HardFault, "robot fault: " + status.link.robot.last_fault);
   }
 
-  update_hud(status);
+  // New frames update the HUD as they come; without them (camera lost) the
+  // tick does, so that the "no camera" state shows.
+  if (status.link.since_last_color_s < 0.0 || status.link.since_last_color_s > options_.no_camera_after_s) {
+    update_hud(status);
+  }
+  // Text changes relayout their widgets: the status panel at 5 Hz is enough.
+  if (stats_.ui_ticks % static_cast<std::uint64_t>(std::max(1.0, options_.ui_rate_hz / 5.0)) != 0) return;
   ui::StationHealth h;
   h.link_up = status.link.link_up;
   h.link_text = QString::fromStdString(status.link.link_up ? "UP" : status.link.down_reason);
@@ -329,7 +358,6 @@ void StationController::tick() {
   h.zero_reasons = QString::fromStdString(teleop::zero_reason_names(status.control.last.zero_reasons));
   h.estop = status.control.estop;
   window_.status()->set_health(h);
-  update_strip();
 }
 
 void StationController::update_hud(const StationStatus& status) {

@@ -18,7 +18,9 @@
 #include <QFileSystemWatcher>
 #include <QObject>
 #include <QTimer>
+#include <atomic>
 #include <chrono>
+#include <mutex>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -105,7 +107,11 @@ class StationController : public QObject {
   QFileSystemWatcher watcher_;
   bool reload_pending_ = false;  // the task file changed during a trial
 
+  void set_runner(std::unique_ptr<behaviors::PickRunner> runner);
+  std::mutex runner_mutex_;  // guards frame_runner_ against the vision thread
   std::unique_ptr<behaviors::PickRunner> runner_;  // one per trial: the target persists across goals
+  behaviors::PickRunner* frame_runner_ = nullptr;  // = runner_.get(), read by the vision listener
+  std::atomic<bool> frame_pending_{false};         // a queued HUD update not yet run
   std::optional<cv::Point2d> pending_target_;       // clicked before the runner existed
   std::optional<SubtaskBinding> binding_;          // of the running module
   bool module_autonomous_ = false;

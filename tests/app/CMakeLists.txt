@@ -19,6 +19,17 @@ add_dependencies(app_tests vap-sim-robot vap-station-cli vap-station)
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
 
+# The pick through ROS with vap-station-cli: real time, so alone.
+add_executable(ros_pick_tests ros_pick_test.cpp)
+target_link_libraries(ros_pick_tests PRIVATE GTest::gtest_main vap::warnings)
+target_compile_definitions(ros_pick_tests PRIVATE
+  VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
+  VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>")
+add_dependencies(ros_pick_tests vap-sim-robot vap-station-cli)
+gtest_discover_tests(ros_pick_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs"
+  TIMEOUT 300 RUN_SERIAL TRUE)
+
 # The station end to end: real widgets offscreen, the controller and core in
 # the test process, vap-sim-robot and roscore as processes.
 add_executable(station_tests station_e2e_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
@@ -29,8 +40,12 @@ target_compile_definitions(station_tests PRIVATE
   VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources"
   VAP_SCREENSHOT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
 add_dependencies(station_tests vap-sim-robot)
+# Whole trials in real time on a 2-core machine: alone, so that another test's
+# load cannot starve the 30 Hz loop (seen: a grasp closed 5 cm high with three
+# trials at once).
 gtest_discover_tests(station_tests DISCOVERY_TIMEOUT 60
-  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen;SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
+  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen;SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs"
+  TIMEOUT 300 RUN_SERIAL TRUE)
 
 foreach(mode headless window)
   add_test(NAME SimStack.RunsTheSimulatorAndStationAndCleansUp.${mode}

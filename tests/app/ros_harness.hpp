@@ -135,4 +135,14 @@ class PrivateRosMaster {
   std::unique_ptr<Child> master_;
 };
 
+// Polls `rostopic list` until it lists `topic` or `limit_s` passes.
+inline bool topic_listed(const std::string& topic, int limit_s) {
+  for (int i = 0; i < limit_s * 2; ++i) {
+    std::string out;
+    if (run_command("/usr/bin/rostopic list", &out, 5) == 0 && out.find(topic + "\n") != std::string::npos) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  return false;
+}
+
 }  // namespace vap::test_support

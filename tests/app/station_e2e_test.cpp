@@ -162,9 +162,11 @@ TEST_F(StationE2E, MixedPlanTrialTheOperatorSelectsByClickAndTrigger) {
       target = o.centroid_px;
     }
   }
+  ASSERT_TRUE(window_->hud()->has_frame());
   const QPointF at = window_->hud()->image_to_widget(QPointF(target.x, target.y));
   QTest::mouseClick(window_->hud(), Qt::LeftButton, Qt::NoModifier, at.toPoint());
-  ASSERT_TRUE(pump_until([&] { return core_->last_selection().request == 1; }, 5s));
+  ASSERT_TRUE(pump_until([&] { return core_->last_selection().request == 1; }, 5s))
+      << "click at widget (" << at.x() << ", " << at.y() << ") for image (" << target.x << ", " << target.y << ")";
   ASSERT_TRUE(core_->last_selection().selection.has_value());
   EXPECT_FALSE(core_->last_selection().selection->is_point());
 
