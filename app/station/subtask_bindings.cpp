@@ -10,6 +10,8 @@ SubtaskBinding binding_for(const std::string& behavior) {
   b.behavior = behavior;
   b.goal = behaviors::goal_for_behavior(behavior);
   b.known = b.goal.has_value();
+  // Each manual module starts on hold (the stick moves nothing until the
+  // operator picks the mode: teleop's ModeCycler), hence "mode button".
   const std::string confirm = ", then pull the trigger (or press S)";
   if (behavior == "object_selection") {
     b.manual_modes = {ControlMode::kHold};
@@ -18,23 +20,23 @@ SubtaskBinding binding_for(const std::string& behavior) {
     b.autonomous_prompt = "Robot: selecting the object nearest the centre of the view";
   } else if (behavior == "xy_positioning") {
     b.manual_modes = {ControlMode::kArmXY};
-    b.manual_prompt = "Move the gripper over the object with the stick" + confirm;
+    b.manual_prompt = "Mode button to ARM XY, move the gripper over the object" + confirm;
     b.autonomous_prompt = "Robot: centring over the object";
   } else if (behavior == "yaw_rotation") {
     b.manual_modes = {ControlMode::kArmRoll, ControlMode::kYawSelect};
-    b.manual_prompt = "Turn the gripper across the object (twist the stick)" + confirm;
+    b.manual_prompt = "Mode button to ARM ROLL, twist the stick to turn the gripper across the object" + confirm;
     b.autonomous_prompt = "Robot: aligning the fingers across the object";
   } else if (behavior == "height") {
     b.manual_modes = {ControlMode::kArmZ};
-    b.manual_prompt = "Lower the gripper to the object's grasp height" + confirm;
+    b.manual_prompt = "Mode button to ARM Z, lower the gripper to the object's grasp height" + confirm;
     b.autonomous_prompt = "Robot: lowering to the grasp height";
   } else if (behavior == "grasp_lift") {
     b.manual_modes = {ControlMode::kArmZ};
-    b.manual_prompt = "Close the gripper (gripper button) and lift the object" + confirm;
+    b.manual_prompt = "Gripper button to close, mode button to ARM Z, lift the object" + confirm;
     b.autonomous_prompt = "Robot: grasping and lifting";
   } else {
     b.manual_modes = {ControlMode::kArmXY, ControlMode::kArmZ, ControlMode::kArmRoll, ControlMode::kHold};
-    b.manual_prompt = "Do this subtask with the joystick" + confirm;
+    b.manual_prompt = "Do this subtask with the joystick (mode button cycles the modes)" + confirm;
     b.autonomous_prompt = behavior.empty()
                               ? "No robot behaviour is bound to this subtask: report its outcome (S, E or F)"
                               : "Unknown behaviour '" + behavior + "': report the outcome (S, E or F)";

@@ -32,7 +32,7 @@ gtest_discover_tests(ros_pick_tests DISCOVERY_TIMEOUT 60
 
 # The station end to end: real widgets offscreen, the controller and core in
 # the test process, vap-sim-robot and roscore as processes.
-add_executable(station_tests station_e2e_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
+add_executable(station_tests station_e2e_test.cpp subtask_bindings_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
 find_package(Qt6 REQUIRED COMPONENTS Test)
 target_link_libraries(station_tests PRIVATE vap_station_ui Qt6::Test GTest::gtest vap::warnings)
 target_compile_definitions(station_tests PRIVATE

@@ -98,7 +98,10 @@ struct StationE2E : ::testing::Test {
     ASSERT_TRUE(pump_until(
         [&] {
           const vap::app::StationStatus s = core_->status();
-          return s.link.link_up && s.link.camera && s.vision.processed > 5 && s.control.joystick.connected;
+          // The operator sees the camera (the HUD got a frame through the
+          // controller's queued update), the link and the stick are up.
+          return s.link.link_up && s.link.camera && s.vision.processed > 5 && s.control.joystick.connected &&
+                 window_->hud()->has_frame();
         },
         30s))
         << core_->status().link.down_reason;
