@@ -1,3 +1,12 @@
+add_executable(vap-stats vap_stats_main.cpp)
+target_link_libraries(vap-stats PRIVATE vap::planner vap::warnings)
+
+# Session recording (issue 7): session.json + events.jsonl, crash-safe; no ROS, no Qt.
+find_package(nlohmann_json 3 REQUIRED)
+add_library(vap_session STATIC session/recorder.cpp)
+target_include_directories(vap_session PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_session PUBLIC vap::planner PRIVATE nlohmann_json::nlohmann_json vap::warnings)
+
 add_executable(vap-plan vap_plan_main.cpp)
 target_link_libraries(vap-plan PRIVATE vap::planner vap::warnings)
 
@@ -27,7 +36,7 @@ add_custom_command(TARGET vap-sim-robot POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-sim-robot> ${VAP_ROS_PACKAGE_DIR}/vap-sim-robot)
 
 # The station side of the link (the only station code that includes ros/).
-add_library(vap_link STATIC link/link_config.cpp link/ros_link.cpp link/station_core.cpp)
+add_library(vap_link STATIC link/link_config.cpp link/ros_link.cpp link/station_core.cpp link/bag_recorder.cpp)
 target_include_directories(vap_link PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_link PUBLIC vap::vision vap::teleop vap::ros1 PRIVATE vap::warnings)
 
@@ -46,7 +55,7 @@ add_custom_command(TARGET vap-station-cli POST_BUILD
 add_library(vap_station_ui STATIC station/subtask_bindings.cpp station/station_controller.hpp station/station_controller.cpp)
 set_target_properties(vap_station_ui PROPERTIES AUTOMOC ON)
 target_include_directories(vap_station_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vap_station_ui PUBLIC vap_link vap_behaviors vap::ui vap::planner PRIVATE vap::warnings)
+target_link_libraries(vap_station_ui PUBLIC vap_link vap_behaviors vap_session vap::ui vap::planner PRIVATE vap::warnings)
 
 add_executable(vap-station vap_station_main.cpp)
 set_target_properties(vap-station PROPERTIES AUTORCC ON)

@@ -123,7 +123,8 @@ std::string log_line(const vap::app::StationStatus& s) {
      << ", " << fmt(c.arm.vy, 3) << ", " << fmt(c.arm.vz, 3) << ") wz=" << fmt(c.arm.wz, 3) << " base v=("
      << fmt(c.base.vx, 3) << ", " << fmt(c.base.vy, 3) << ") wz=" << fmt(c.base.wz, 3) << " gripper "
      << (c.gripper == vap::teleop::Gripper::kClosed ? "closed" : "open");
-  if (c.zero_reasons != vap::teleop::kZeroNone) os << " zeroed (" << vap::teleop::zero_reason_names(c.zero_reasons) << ")";
+  if (c.zero_reasons != vap::teleop::kZeroNone)
+    os << " zeroed (" << vap::teleop::zero_reason_names(c.zero_reasons) << ")";
   if (s.control.estop) os << " ESTOP";
   return os.str();
 }
@@ -198,9 +199,10 @@ int main(int argc, char** argv) {
           pc.controller = teleop.arm;
           runner = std::make_unique<vap::behaviors::PickRunner>(pc, core.control());
           vap::behaviors::PickRunner* r = runner.get();
-          core.set_vision_listener([r](const vap::app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
-          std::cout << "pick: started (camera " << pc.intrinsics.width << "x" << pc.intrinsics.height
-                    << ", fx " << fmt(pc.intrinsics.fx, 1) << ")" << std::endl;
+          core.set_vision_listener(
+              [r](const vap::app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
+          std::cout << "pick: started (camera " << pc.intrinsics.width << "x" << pc.intrinsics.height << ", fx "
+                    << fmt(pc.intrinsics.fx, 1) << ")" << std::endl;
         }
       }
       if (runner) {

@@ -20,6 +20,7 @@
 #include "station/station_controller.hpp"
 #include "teleop/mapping.hpp"
 #include "teleop/teleop_config.hpp"
+#include "ui/experimenter_panel.hpp"
 #include "ui/main_window.hpp"
 
 namespace cli = vap::app::cli;
@@ -61,11 +62,26 @@ Options:
                           level L)
   --camera-offset METRES  camera height above the gripper's tool centre
                           point (default 0.20, as on vap-sim-robot)
+  --session DIR           record to this session folder from the start
+                          (session.json + events.jsonl, shared/docs/
+                          sessions.md; an existing session is resumed, a
+                          cut last line repaired); needs --subject. The
+                          Experiment tab opens, closes and annotates sessions
+  --record-topics LIST    comma-separated ROS topics to record into the
+                          session folder's record.bag while a session is
+                          open (any type; e.g. /arm/cmd_vel,/arm/pose)
+  --bag-split-mb MB       start a new bag file (record_1.bag, ...) after MB
+                          megabytes (default: never)
+  --subject ID            the subject of --session
+  --condition TEXT        the condition of --session (free text)
   --trials N              headless runs: start a trial as soon as the robot's
                           camera is up, and the next when one ends, N times;
                           then exit (0 when every trial succeeded, else 3)
   --duration SECONDS      quit after SECONDS (0, the default: run until the
                           window is closed or SIGINT/SIGTERM)
+  --reset-service NAME    with --trials: call this std_srvs/Trigger service
+                          before each trial (vap-sim-robot's sim/reset: a new
+                          scene); a failed call ends the run (exit 3)
   --screenshot-after SECONDS FILE.png
                           render the main window to FILE.png after SECONDS
                           and exit (0 when saved, 1 when not)
@@ -73,6 +89,7 @@ Options:
 
 Exit codes: 0 normal exit (window closed, --duration over, SIGINT/SIGTERM, --trials all
 succeeded, screenshot saved), 1 failure (unreadable task, config or mapping;
+a --session folder that cannot be recorded to;
 ROS or joystick start-up error; screenshot not saved), 2 invalid arguments or
 an invalid task file (the message names FILE:LINE:COL), 3 (--trials) a trial
 did not succeed.
@@ -92,6 +109,9 @@ int main(int argc, char** argv) {
   double screenshot_after_s = -1.0, camera_offset_m = 0.20, duration_s = 0.0;
   int level = 0, trials = 0;
   vap::app::BehaviorOverrides behavior_overrides;
+  std::string session_dir, subject, condition, reset_service;
+  std::vector<std::string> record_topics;
+  double bag_split_mb = 0.0;
   std::vector<std::string> ros_args = {argc > 0 ? argv[0] : "vap-station"};
   std::vector<std::string> qt_args = {argc > 0 ? argv[0] : "vap-station"};
   try {
@@ -115,6 +135,24 @@ int main(int argc, char** argv) {
           throw cli::UsageError{"--behavior: expected SUBTASK=NAME, got '" + binding + "'"};
         }
         behavior_overrides[binding.substr(0, eq)] = binding.substr(eq + 1);
+      } else if (a == "--reset-service") {
+        reset_service = value();
+      } else if (a == "--session") {
+        session_dir = value();
+      } else if (a == "--record-topics") {
+        std::stringstream list(value());
+        std::string topic;
+        while (std::getline(list, topic, ',')) {
+          if (topic.empty()) throw cli::UsageError{"--record-topics: empty topic name"};
+          record_topics.push_back(topic);
+        }
+        if (record_topics.empty()) throw cli::UsageError{"--record-topics: no topics given"};
+      } else if (a == "--bag-split-mb") {
+        bag_split_mb = cli::parse_number(a, value(), 1.0, 1e6);
+      } else if (a == "--subject") {
+        subject = value();
+      } else if (a == "--condition") {
+        condition = value();
       } else if (a == "--level") {
         level = cli::parse_int(a, value(), 0, 64);
       } else if (a == "--plan") {
@@ -158,6 +196,12 @@ int main(int argc, char** argv) {
   options.auto_trials = trials;
   options.task_file = task_file;
   options.behavior_overrides = behavior_overrides;
+  options.session_dir = session_dir;
+  options.reset_service = reset_service;
+  options.record_topics = record_topics;
+  options.bag_options.split_bytes = static_cast<std::uint64_t>(bag_split_mb * 1e6);
+  options.subject = subject;
+  options.condition = condition;
   options.pick.camera_offset_m = camera_offset_m;
   const int k = static_cast<int>(task.switchable().size());
   try {
@@ -165,6 +209,13 @@ int main(int argc, char** argv) {
       vap::app::validate_behavior_overrides(task, behavior_overrides);
     } catch (const std::invalid_argument& e) {
       throw cli::UsageError{e.what()};
+    }
+    if (!session_dir.empty() && subject.empty()) throw cli::UsageError{"--session needs --subject"};
+    if (session_dir.empty() && (!record_topics.empty() || bag_split_mb > 0.0)) {
+      throw cli::UsageError{"--record-topics and --bag-split-mb go with --session"};
+    }
+    if (session_dir.empty() && (!subject.empty() || !condition.empty())) {
+      throw cli::UsageError{"--subject and --condition go with --session"};
     }
     if (level > k) throw cli::UsageError{"--level: the task has " + std::to_string(k) + " switchable subtasks"};
     if (plan_text == "vap") {
@@ -199,6 +250,10 @@ int main(int argc, char** argv) {
     vap::app::StationCore core(std::move(config), static_cast<int>(ros_args.size()), ros_argv.data());
     vap::ui::MainWindow window;
     vap::app::StationController controller(core, window, task, options);
+    if (!session_dir.empty() && controller.recorder() == nullptr) {
+      std::cerr << "vap-station: error: " << window.experimenter()->summary().status.toStdString() << "\n";
+      return kExitFailure;
+    }
     window.show();
 
     int exit_code = kExitOk;
@@ -209,8 +264,9 @@ int main(int argc, char** argv) {
     signal_poll.start(100);
     QObject::connect(&controller, &vap::app::StationController::auto_trials_done, [&] {
       const vap::app::ControllerStats& s = controller.stats();
-      std::cout << "vap-station: " << s.trials_succeeded << " of " << s.trials_ended << " trials succeeded" << std::endl;
-      if (s.trials_succeeded != s.trials_ended) exit_code = kExitTrialsFailed;
+      std::cout << "vap-station: " << s.trials_succeeded << " of " << s.trials_ended << " trials succeeded"
+                << std::endl;
+      if (s.trials_ended < trials || s.trials_succeeded != s.trials_ended) exit_code = kExitTrialsFailed;
       QApplication::quit();
     });
     if (duration_s > 0.0) QTimer::singleShot(static_cast<int>(duration_s * 1000.0), [] { QApplication::quit(); });
@@ -228,9 +284,9 @@ int main(int argc, char** argv) {
     const double ran_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
     const vap::app::ControllerStats& st = controller.stats();
     std::cout << "vap-station: ran " << ran_s << " s; the HUD showed " << st.frames_shown << " camera frames ("
-              << (ran_s > 0.0 ? static_cast<double>(st.frames_shown) / ran_s : 0.0) << " per second), "
-              << st.ui_ticks << " UI ticks; " << st.trials_ended << " trials ended, " << st.trials_succeeded
-              << " succeeded" << std::endl;
+              << (ran_s > 0.0 ? static_cast<double>(st.frames_shown) / ran_s : 0.0) << " per second), " << st.ui_ticks
+              << " UI ticks; " << st.trials_ended << " trials ended, " << st.trials_succeeded << " succeeded"
+              << std::endl;
     if (qt_code != 0) return kExitFailure;
     return exit_code;
   } catch (const std::exception& e) {

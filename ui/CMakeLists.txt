@@ -9,6 +9,7 @@ add_library(vap_ui STATIC
   include/ui/plan_view.hpp src/plan_view.cpp
   include/ui/status_panel.hpp src/status_panel.cpp
   include/ui/task_strip.hpp src/task_strip.cpp
+  include/ui/experimenter_panel.hpp src/experimenter_panel.cpp
   include/ui/main_window.hpp src/main_window.cpp
 )
 add_library(vap::ui ALIAS vap_ui)

@@ -18,6 +18,7 @@
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int32.h>
 #include <std_msgs/String.h>
+#include <std_srvs/Trigger.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
 #include <algorithm>
@@ -849,6 +850,15 @@ void RosLink::set_frame_listener(std::function<void()> listener) {
 }
 
 LinkStatus RosLink::status() const { return impl_->snapshot(); }
+
+std::string RosLink::call_trigger(const std::string& service, double timeout_s) {
+  if (!impl_->started_.load()) return "ROS is not started (no master yet)";
+  if (!ros::service::waitForService(service, ros::Duration(timeout_s))) return "no service " + service;
+  std_srvs::Trigger srv;
+  if (!ros::service::call(service, srv)) return "the call to " + service + " failed";
+  if (!srv.response.success) return service + " refused: " + srv.response.message;
+  return {};
+}
 
 double RosLink::ros_now_s() const {
   if (!impl_->started_.load() || !ros::Time::isValid()) return 0.0;

@@ -146,6 +146,11 @@ class RosLink : public teleop::CommandSink {
   void set_frame_listener(std::function<void()> listener);
 
   LinkStatus status() const;
+  // Calls a std_srvs/Trigger service (e.g. the simulator's sim/reset, a
+  // remappable name) and waits for it at most timeout_s; "" on success,
+  // else why not (ROS not started, no such service, refused: its message).
+  // Blocks the caller: not for the GUI thread of an operator.
+  std::string call_trigger(const std::string& service, double timeout_s);
   // ROS time in seconds (simulated time under use_sim_time): the clock of the
   // image stamps. 0 before ROS has started or while no /clock has arrived.
   double ros_now_s() const;

@@ -1,6 +1,7 @@
 #include "station/station_controller.hpp"
 
 #include <QComboBox>
+#include <QFile>
 #include <QPointF>
 #include <algorithm>
 #include <chrono>
@@ -13,6 +14,7 @@
 #include "teleop/safety.hpp"
 #include "ui/autonomy_panel.hpp"
 #include "ui/camera_hud.hpp"
+#include "ui/experimenter_panel.hpp"
 #include "ui/image_convert.hpp"
 #include "ui/main_window.hpp"
 #include "ui/status_panel.hpp"
@@ -61,8 +63,13 @@ StationController::StationController(StationCore& core, ui::MainWindow& window, 
     apply_plan();
   });
   connect(window_.plan(), &ui::PlanView::choice_changed, this, [this](const ui::PlanChoice&) { apply_plan(); });
+  // Engaging is recorded from the loop's kEstopEngaged event (the joystick's
+  // button and this path alike); a reset has no event, so it is recorded here.
   connect(&window_, &ui::MainWindow::estop_requested, this, [this] { core_.control().engage_estop(); });
-  connect(&window_, &ui::MainWindow::estop_reset_requested, this, [this] { core_.control().reset_estop(); });
+  connect(&window_, &ui::MainWindow::estop_reset_requested, this, [this] {
+    const bool was = core_.control().status().estop;
+    if (core_.control().reset_estop() && was && recorder_) recorder_->estop(false);
+  });
   connect(&window_, &ui::MainWindow::next_branch_requested, this, [this] { next_branch(); });
   connect(window_.hud(), &ui::CameraHud::target_requested, this, [this](QPointF px, int) {
     core_.request_target(cv::Point(static_cast<int>(std::lround(px.x())), static_cast<int>(std::lround(px.y()))));
@@ -92,9 +99,41 @@ StationController::StationController(StationCore& core, ui::MainWindow& window, 
   });
   connect(strip, &ui::TaskStrip::branch_requested, this, [this](int index) {
     const std::vector<int> groups = executive_.enabled_groups();
-    if (index >= 0 && index < static_cast<int>(groups.size())) executive_.choose_group(groups[static_cast<std::size_t>(index)]);
+    if (index >= 0 && index < static_cast<int>(groups.size()))
+      executive_.choose_group(groups[static_cast<std::size_t>(index)]);
     update_strip();
   });
+
+  ui::ExperimenterPanel* ex = window_.experimenter();
+  connect(ex, &ui::ExperimenterPanel::open_session_requested, this, [this](const ui::SessionForm& f) {
+    open_session(f.folder.toStdString(), f.subject.toStdString(), f.condition.toStdString());
+  });
+  connect(ex, &ui::ExperimenterPanel::close_session_requested, this, [this] { close_session(); });
+  connect(ex, &ui::ExperimenterPanel::note_requested, this, [this](const QString& text) {
+    if (recorder_ && !recorder_->note(text.toStdString())) session_message_ = "note not recorded";
+    update_session_panel();
+  });
+  connect(ex, &ui::ExperimenterPanel::start_trial_requested, this, [this] { start_trial(); });
+  connect(ex, &ui::ExperimenterPanel::stop_trial_requested, this, [this] {
+    const planner::Phase phase = executive_.state().phase;
+    if (phase != planner::Phase::Running && phase != planner::Phase::Branch) return;
+    executive_.stop_trial("stopped by the experimenter");
+    if (runner_) runner_->cancel();
+    on_module_started();
+  });
+  connect(ex, &ui::ExperimenterPanel::abort_trial_requested, strip, &ui::TaskStrip::abort_requested);
+  connect(ex, &ui::ExperimenterPanel::soft_error_requested, this, [this] { report(ModuleOutcome::SoftError); });
+  connect(ex, &ui::ExperimenterPanel::hard_fault_requested, this,
+          [this] { report(ModuleOutcome::HardFault, "marked by the experimenter"); });
+  connect(window_.plan(), &ui::PlanView::load_estimates_requested, this, [this] { load_session_estimates(); });
+  connect(window_.plan(), &ui::PlanView::save_task_requested, this, [this] { save_task_with_estimates(); });
+  if (!options_.session_dir.empty()) {
+    window_.experimenter()->set_form({QString::fromStdString(options_.subject),
+                                      QString::fromStdString(options_.condition),
+                                      QString::fromStdString(options_.session_dir)});
+    open_session(options_.session_dir, options_.subject, options_.condition);
+  }
+  update_session_panel();
 
   if (!options_.task_file.empty() && options_.task_file.rfind(":/", 0) != 0) {
     watcher_.addPath(QString::fromStdString(options_.task_file));
@@ -128,6 +167,190 @@ StationController::StationController(StationCore& core, ui::MainWindow& window, 
 StationController::~StationController() {
   core_.set_vision_listener(nullptr);  // returns once no call runs: nothing uses the runner after this
   set_runner(nullptr);
+  wait_for_summary();
+  if (bag_) bag_->stop();
+  if (recorder_) recorder_->close();
+}
+
+namespace {
+
+// The task file's text: a file or a Qt resource (":/..."); empty when unreadable.
+std::string read_task_text(const std::string& path) {
+  QFile f(QString::fromStdString(path));
+  if (!f.open(QIODevice::ReadOnly)) return {};
+  return f.readAll().toStdString();
+}
+
+}  // namespace
+
+bool StationController::open_session(const std::string& dir, const std::string& subject, const std::string& condition) {
+  if (dir.empty() || subject.empty()) {
+    session_message_ = "a session needs a subject and a folder";
+    update_session_panel();
+    return false;
+  }
+  close_session();
+  session::SessionInfo info;
+  info.subject = subject;
+  info.condition = condition;
+  info.task_name = task_.name;
+  info.task_path = options_.task_file;
+  const std::string text = read_task_text(options_.task_file);
+  if (!text.empty()) info.task_sha256 = session::sha256_hex(text);
+  info.station_version = options_.station_version;
+  info.topics_recorded = options_.record_topics;
+  auto recorder = std::make_unique<session::Recorder>();
+  if (!recorder->open(dir, info)) {
+    session_message_ = "cannot record to " + dir + ": " + recorder->status().error;
+    update_session_panel();
+    return false;
+  }
+  const session::ResumeReport resume = recorder->resume_report();
+  session_message_ = resume.resumed ? resume.summary() : "new session";
+  recorder_ = std::move(recorder);
+  session_dir_ = dir;
+  if (!options_.record_topics.empty()) {
+    bag_ = std::make_unique<BagRecorder>();
+    if (!bag_->start(options_.record_topics, dir, options_.bag_options)) {
+      session_message_ += "; rosbag not recording: " + bag_->status().reason;
+    }
+  }
+  // The live plan, so the session says what level runs from the start.
+  const planner::PlanInfo& pi = executive_.plan_info();
+  recorder_->level_changed(pi.level, pi.planner);
+  refresh_summary();
+  update_session_panel();
+  return true;
+}
+
+void StationController::close_session() {
+  if (!recorder_) return;
+  wait_for_summary();
+  if (bag_) bag_->stop();
+  bag_.reset();
+  recorder_->close();
+  recorder_.reset();
+  session_message_ = "session " + session_dir_ + " closed";
+  session_dir_.clear();
+  update_session_panel();
+}
+
+void StationController::wait_for_summary() {
+  if (summary_thread_.joinable()) summary_thread_.join();
+}
+
+// The session's estimates are computed from its files on a worker thread
+// (reading them is I/O; the GUI never waits for it) and shown when ready.
+void StationController::refresh_summary() {
+  if (!recorder_) return;
+  wait_for_summary();
+  summary_thread_ = std::thread([this, dir = session_dir_, task = task_] {
+    planner::SessionData data = planner::read_sessions({dir});
+    planner::StatsReport report = planner::compute_stats(data, {}, &task);
+    QMetaObject::invokeMethod(
+        this, [this, report = std::move(report), data = std::move(data)] { show_summary(report, data); },
+        Qt::QueuedConnection);
+  });
+}
+
+void StationController::show_summary(const planner::StatsReport& report, const planner::SessionData& data) {
+  last_report_ = report;
+  int successes = 0;
+  double duration = 0.0;
+  int counted = 0;
+  for (const planner::TrialRecord& t : data.trials) {
+    if (t.outcome == planner::TrialOutcome::Aborted) continue;
+    ++counted;
+    duration += t.duration;
+    if (t.outcome == planner::TrialOutcome::Success) ++successes;
+  }
+  summary_.trials = counted;
+  summary_.successes = successes;
+  summary_.mean_duration_s = counted > 0 ? duration / counted : 0.0;
+  summary_.estimates.clear();
+  for (const planner::ModuleEstimate& m : report.all.modules) {
+    ui::EstimateRow row;
+    row.subtask = QString::fromStdString(m.subtask);
+    row.mode = planner::to_string(m.mode);
+    row.n = m.n;
+    row.p = m.p;
+    row.p_low = m.p_low;
+    row.p_high = m.p_high;
+    row.cost = m.cost;
+    row.cost_sd = std::isnan(m.cost_sd) ? 0.0 : m.cost_sd;
+    summary_.estimates.push_back(row);
+  }
+  update_session_panel();
+}
+
+void StationController::update_session_panel() {
+  ui::SessionSummary s = summary_;
+  s.recording = recorder_ != nullptr;
+  if (recorder_) {
+    const session::RecorderStatus st = recorder_->status();
+    s.failed = st.failed;
+    std::string text = st.failed ? "recording stopped: " + st.error
+                                 : "recording to " + session_dir_ + " (" + std::to_string(st.lines_written) +
+                                       " lines; " + session_message_ + ")";
+    if (bag_) {
+      // A full disk or a write error stops the bag, not the station.
+      const BagRecorderStatus b = bag_->status();
+      text += "; rosbag " + std::string(bag_recorder_state_name(b.state)) + ": " + std::to_string(b.messages) +
+              " messages, " + std::to_string(b.bytes / 1024) + " KiB in " + std::to_string(b.files.size()) + " file(s)";
+      if (b.dropped > 0) text += ", " + std::to_string(b.dropped) + " dropped";
+      if (!b.reason.empty()) text += " (" + b.reason + ")";
+      s.failed = s.failed || b.failed;
+    }
+    s.status = QString::fromStdString(text);
+  } else {
+    s.failed = false;
+    s.status = QString::fromStdString(session_message_);
+    s.estimates.clear();
+    s.trials = 0;
+  }
+  window_.experimenter()->set_summary(s);
+  window_.plan()->set_estimates_available(recorder_ && !summary_.estimates.empty(), estimated_task_text_.has_value());
+}
+
+bool StationController::load_session_estimates() {
+  if (!recorder_ || !last_report_ || last_report_->all.modules.empty()) {
+    session_message_ = "no session estimates yet";
+    update_session_panel();
+    return false;
+  }
+  const std::string text = read_task_text(options_.task_file);
+  try {
+    const planner::IntoResult into = planner::write_estimates_into(
+        text, task_, last_report_->all.modules, "estimates of session " + session_dir_ + " (not saved)");
+    planner::Task updated = planner::parse_task(into.text, options_.task_file + " + session estimates");
+    estimated_task_text_ = into.text;
+    set_task(std::move(updated));
+    session_message_ = std::to_string(into.replaced.size()) + " modules now use the session's estimates (" +
+                       std::to_string(into.kept.size()) + " without data kept)";
+  } catch (const std::exception& e) {
+    session_message_ = std::string("estimates not loaded: ") + e.what();
+    update_session_panel();
+    return false;
+  }
+  update_session_panel();
+  return true;
+}
+
+std::string StationController::save_task_with_estimates() {
+  if (!estimated_task_text_ || session_dir_.empty()) return {};
+  const std::string path = session_dir_ + "/task-with-estimates.yaml";
+  QFile f(QString::fromStdString(path));
+  const QByteArray bytes = QByteArray::fromStdString(*estimated_task_text_);
+  if (!f.open(QIODevice::WriteOnly | QIODevice::Truncate) || f.write(bytes) != bytes.size() || !f.flush()) {
+    session_message_ = "cannot write " + path;
+    update_session_panel();
+    return {};
+  }
+  f.close();
+  estimated_task_text_.reset();
+  session_message_ = "saved " + path + " (vap-station --task " + path + ")";
+  update_session_panel();
+  return path;
 }
 
 void StationController::set_runner(std::unique_ptr<behaviors::PickRunner> runner) {
@@ -187,6 +410,7 @@ void StationController::start_trial() {
   last_failure_.clear();
   ensure_runner();
   const planner::TrialStart t = executive_.start_trial();
+  trial_started_ = std::chrono::steady_clock::now();
   if (!t.feasible) last_failure_ = "warning: this plan cannot reach the goal with certainty (infeasible)";
   last_trial_ = t.trial;
   on_module_started();
@@ -204,6 +428,7 @@ void StationController::on_module_started() {
       if (ok) ++stats_.trials_succeeded;
       if (!s.reason.empty()) last_failure_ = s.reason;
       emit trial_ended(ok);
+      refresh_summary();
       if (reload_pending_) reload_task_file();
       if (options_.auto_trials > 0 && stats_.trials_ended >= options_.auto_trials) emit auto_trials_done();
     }
@@ -295,7 +520,10 @@ void StationController::next_branch() {
 }
 
 void StationController::drain_executive_events() {
-  for (const planner::ExecutiveEvent& e : executive_.take_events()) std::cout << "event " << describe(e) << std::endl;
+  for (const planner::ExecutiveEvent& e : executive_.take_events()) {
+    std::cout << "event " << describe(e) << std::endl;
+    if (recorder_) recorder_->record(e);  // a trial_end's reason goes in as a note before it
+  }
 }
 
 void StationController::tick() {
@@ -303,11 +531,31 @@ void StationController::tick() {
   const StationStatus status = core_.status();
   const planner::ExecutiveState& s = executive_.state();
 
-  if (options_.auto_trials > 0 && stats_.trials_ended < options_.auto_trials && s.phase != planner::Phase::Running &&
-      s.phase != planner::Phase::Branch && status.link.link_up && status.link.camera && status.vision.processed > 0) {
+  if (options_.auto_trials > 0 && stats_.trials_ended < options_.auto_trials && !waiting_for_new_scene_ &&
+      s.phase != planner::Phase::Running && s.phase != planner::Phase::Branch && status.link.link_up &&
+      status.link.camera && status.vision.processed > 0) {
+    if (!options_.reset_service.empty()) {
+      const std::string error = core_.link().call_trigger(options_.reset_service, 5.0);
+      if (!error.empty()) {
+        last_failure_ = "cannot reset the scene: " + error;
+        std::cout << "vap-station: " << last_failure_ << std::endl;
+        options_.auto_trials = 0;
+        emit auto_trials_done();
+        return;
+      }
+      // The new scene's first frames are processed before the trial starts.
+      frames_at_reset_ = status.vision.processed;
+      waiting_for_new_scene_ = true;
+      return;
+    }
+    start_trial();
+  }
+  if (waiting_for_new_scene_ && status.vision.processed >= frames_at_reset_ + 10) {
+    waiting_for_new_scene_ = false;
     start_trial();
   }
   for (const teleop::ControlEvent& e : core_.control().take_events()) {
+    if (e.kind == teleop::ControlEvent::Kind::kEstopEngaged && recorder_) recorder_->estop(true);
     if (e.kind == teleop::ControlEvent::Kind::kConfirm && executive_.state().phase == planner::Phase::Running &&
         !module_autonomous_) {
       report(ModuleOutcome::Success);
@@ -358,16 +606,28 @@ void StationController::tick() {
   h.zero_reasons = QString::fromStdString(teleop::zero_reason_names(status.control.last.zero_reasons));
   h.estop = status.control.estop;
   window_.status()->set_health(h);
+  ui::TrialClock clock;
+  clock.trial = recorder_ ? recorder_->status().trial : executive_.state().trial;
+  clock.running =
+      executive_.state().phase == planner::Phase::Running || executive_.state().phase == planner::Phase::Branch;
+  if (trial_started_ && clock.running) {
+    clock.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - *trial_started_).count();
+    trial_elapsed_s_ = clock.elapsed_s;
+  } else {
+    clock.elapsed_s = trial_elapsed_s_;
+  }
+  window_.experimenter()->set_clock(clock);
+  if (recorder_) update_session_panel();
 }
 
 void StationController::update_hud(const StationStatus& status) {
   ui::CameraHud* hud = window_.hud();
   const std::optional<DisplayFrame> frame = core_.latest_frame();
-  const bool fresh = frame && status.link.since_last_color_s >= 0.0 &&
-                     status.link.since_last_color_s <= options_.no_camera_after_s;
+  const bool fresh =
+      frame && status.link.since_last_color_s >= 0.0 && status.link.since_last_color_s <= options_.no_camera_after_s;
   if (!fresh) {
     hud->set_no_camera_reason(QString::fromStdString(status.link.link_up ? "no processed frame yet"
-                                                                          : "link down: " + status.link.down_reason));
+                                                                         : "link down: " + status.link.down_reason));
     hud->clear_frame();
   } else if (frame->processed != last_frame_shown_) {
     last_frame_shown_ = frame->processed;
@@ -427,8 +687,8 @@ void StationController::update_strip() {
     } else if (c.outcome == ModuleOutcome::Success) {
       chip.state = ui::ModuleChip::State::kDone;
     } else {
-      chip.state = c.outcome == ModuleOutcome::SoftError ? ui::ModuleChip::State::kSoftError
-                                                         : ui::ModuleChip::State::kHardFault;
+      chip.state =
+          c.outcome == ModuleOutcome::SoftError ? ui::ModuleChip::State::kSoftError : ui::ModuleChip::State::kHardFault;
     }
     p.chips.push_back(chip);
   }
@@ -438,8 +698,8 @@ void StationController::update_strip() {
                                       (module_autonomous_ ? binding_->autonomous_prompt : binding_->manual_prompt));
     p.can_report = true;
   } else if (s.phase == planner::Phase::Ended) {
-    p.prompt = QString::fromStdString("Trial " + std::to_string(s.trial) + " ended: " +
-                                      planner::to_string(*s.outcome) + ". Enter starts the next.");
+    p.prompt = QString::fromStdString("Trial " + std::to_string(s.trial) + " ended: " + planner::to_string(*s.outcome) +
+                                      ". Enter starts the next.");
   } else {
     p.prompt = "Press Enter to start a trial";
   }

@@ -20,19 +20,25 @@
 #include <QTimer>
 #include <atomic>
 #include <chrono>
-#include <mutex>
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "behaviors/pick_runner.hpp"
+#include "link/bag_recorder.hpp"
 #include "link/station_core.hpp"
 #include "planner/analysis.hpp"
 #include "planner/executive.hpp"
+#include "planner/session_stats.hpp"
 #include "planner/task.hpp"
+#include "session/recorder.hpp"
 #include "station/subtask_bindings.hpp"
+#include "ui/experimenter_panel.hpp"
 #include "ui/plan_view.hpp"
 
 namespace vap::ui {
@@ -49,6 +55,10 @@ struct StationOptions {
   // link is up and a frame was processed, and again after each trial until
   // `trials` have ended (0: never start by itself).
   int auto_trials = 0;
+  // Before each of those trials, call this std_srvs/Trigger service (the
+  // simulator's sim/reset: a new scene); "" for none. A failed call stops the
+  // run (auto_trials_done) with the reason.
+  std::string reset_service;
   ui::PlanChoice initial_choice{ui::PlanSource::kVapPlusOptimal, 0};
   int initial_level = 0;  // the VAP slider
   // The task's file: watched, and reloaded when it changes (between trials;
@@ -56,6 +66,14 @@ struct StationOptions {
   // Empty or a Qt resource (":/..."): not watched.
   std::string task_file;
   BehaviorOverrides behavior_overrides;  // validated by the constructor (std::invalid_argument)
+  // Open this session at start (the experimenter panel can open one later).
+  std::string session_dir;
+  std::string subject, condition;
+  std::string station_version = "vap-station 0.1.0";
+  // ROS topics recorded into the session folder's record.bag while a session
+  // is open (empty: none); split and free-space guard as in bag_options.
+  std::vector<std::string> record_topics;
+  BagRecorderOptions bag_options;
 };
 
 struct ControllerStats {
@@ -74,6 +92,21 @@ class StationController : public QObject {
 
   const planner::Executive& executive() const { return executive_; }
   const planner::Task& task() const { return task_; }
+  // The session being recorded (nullptr when none).
+  const session::Recorder* recorder() const { return recorder_.get(); }
+  // Opens a session folder (creating it, or resuming it after a crash) and
+  // records from now on; false with the reason in the experimenter panel.
+  bool open_session(const std::string& dir, const std::string& subject, const std::string& condition);
+  void close_session();
+  // The current session's estimates into the live task, in memory (the task
+  // file is untouched until save_task_with_estimates()); false when there are
+  // none (the panel says why).
+  bool load_session_estimates();
+  // Writes the live task with its estimates into the session folder; the path
+  // written, empty on failure.
+  std::string save_task_with_estimates();
+  // Blocks until the summary worker has finished (tests).
+  void wait_for_summary();
   const ControllerStats& stats() const { return stats_; }
   // One UI tick, public so tests can drive it (the timer calls it too).
   void tick();
@@ -94,6 +127,9 @@ class StationController : public QObject {
   void update_strip();
   void next_branch();
   void set_task(planner::Task task);
+  void refresh_summary();
+  void show_summary(const planner::StatsReport& report, const planner::SessionData& data);
+  void update_session_panel();
   void reload_task_file();
   std::string behavior_of(int subtask) const;
 
@@ -105,14 +141,26 @@ class StationController : public QObject {
   ControllerStats stats_;
   QTimer timer_;
   QFileSystemWatcher watcher_;
+  std::unique_ptr<session::Recorder> recorder_;
+  std::unique_ptr<BagRecorder> bag_;
+  std::string session_dir_;
+  std::string session_message_;  // the last thing said about the session
+  std::optional<std::chrono::steady_clock::time_point> trial_started_;
+  std::thread summary_thread_;                       // session estimates off the GUI thread
+  std::optional<std::string> estimated_task_text_;   // the live task with estimates, not saved yet
+  std::optional<planner::StatsReport> last_report_;  // the session's latest estimates
+  ui::SessionSummary summary_;
+  double trial_elapsed_s_ = 0.0;
+  bool waiting_for_new_scene_ = false;  // auto trials: reset called, frames of the new scene awaited
+  std::uint64_t frames_at_reset_ = 0;
   bool reload_pending_ = false;  // the task file changed during a trial
 
   void set_runner(std::unique_ptr<behaviors::PickRunner> runner);
-  std::mutex runner_mutex_;  // guards frame_runner_ against the vision thread
+  std::mutex runner_mutex_;                        // guards frame_runner_ against the vision thread
   std::unique_ptr<behaviors::PickRunner> runner_;  // one per trial: the target persists across goals
   behaviors::PickRunner* frame_runner_ = nullptr;  // = runner_.get(), read by the vision listener
   std::atomic<bool> frame_pending_{false};         // a queued HUD update not yet run
-  std::optional<cv::Point2d> pending_target_;       // clicked before the runner existed
+  std::optional<cv::Point2d> pending_target_;      // clicked before the runner existed
   std::optional<SubtaskBinding> binding_;          // of the running module
   bool module_autonomous_ = false;
   bool goal_started_ = false;

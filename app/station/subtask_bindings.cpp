@@ -47,7 +47,8 @@ SubtaskBinding binding_for(const std::string& behavior) {
 void validate_behavior_overrides(const planner::Task& task, const BehaviorOverrides& overrides) {
   for (const auto& [subtask, behavior] : overrides) {
     if (task.subtask_index(subtask) < 0) {
-      throw std::invalid_argument("--behavior " + subtask + "=" + behavior + ": the task has no subtask '" + subtask + "'");
+      throw std::invalid_argument("--behavior " + subtask + "=" + behavior + ": the task has no subtask '" + subtask +
+                                  "'");
     }
     if (!behaviors::goal_for_behavior(behavior)) {
       throw std::invalid_argument("--behavior " + subtask + "=" + behavior +

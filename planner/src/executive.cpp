@@ -182,6 +182,11 @@ void Executive::abort_trial() {
   end_trial(TrialOutcome::Aborted, "");
 }
 
+void Executive::stop_trial(const std::string& reason) {
+  require("stop_trial", {Phase::Running, Phase::Branch});
+  end_trial(TrialOutcome::Failure, reason);
+}
+
 void Executive::choose_group(int group) {
   require("choose_group", {Phase::Running, Phase::Branch});
   const Node& node = task_.nodes[state_.node];

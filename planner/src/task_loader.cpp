@@ -82,7 +82,7 @@ class Loader {
   double probability(const YAML::Node& node, const std::string& what) const;
   double cost(const YAML::Node& node, const std::string& what) const;
 
-  Module module(const YAML::Node& node, const std::string& what) const;
+  Module module(const YAML::Node& node, const std::string& what, ModuleLocation& where) const;
   void subtasks(const YAML::Node& node, Task& task);
   void graph(const YAML::Node& node, Task& task);
   Node node_header(const YAML::Node& node, std::map<std::string, YAML::Node>& fields);
@@ -193,11 +193,16 @@ double Loader::cost(const YAML::Node& node, const std::string& what) const {
   return c;
 }
 
-Module Loader::module(const YAML::Node& node, const std::string& what) const {
+Module Loader::module(const YAML::Node& node, const std::string& what, ModuleLocation& where) const {
   auto f = mapping(node, what, {"p", "cost"});
   if (!f.count("p")) fail(node, what + " needs 'p'");
   if (!f.count("cost")) fail(node, what + " needs 'cost'");
-  return {probability(f["p"], what + " p"), cost(f["cost"], what + " cost")};
+  Module m;
+  m.p = probability(f["p"], what + " p");
+  m.cost = cost(f["cost"], what + " cost");
+  where.p = location_of(f["p"]);
+  where.cost = location_of(f["cost"]);
+  return m;
 }
 
 void Loader::subtasks(const YAML::Node& node, Task& task) {
@@ -213,7 +218,8 @@ void Loader::subtasks(const YAML::Node& node, Task& task) {
     if (f.count("behavior")) s.behavior = identifier(f["behavior"], "subtask behavior");
     for (Mode m : {Mode::Autonomous, Mode::Manual}) {
       if (f.count(to_string(m))) {
-        s.modules[index_of(m)] = module(f[to_string(m)], "subtask '" + s.id + "' " + to_string(m) + " module");
+        s.modules[index_of(m)] = module(f[to_string(m)], "subtask '" + s.id + "' " + to_string(m) + " module",
+                                        s.module_locations[index_of(m)]);
       }
     }
     if (!s.modules[0] && !s.modules[1]) {

@@ -1,5 +1,6 @@
 # App tests: the simulated world without ROS, and the ROS integration tests,
 # each of which starts its own roscore on a free port (ros_harness.hpp).
+find_package(nlohmann_json 3 REQUIRED)
 add_executable(app_tests
   pick_closed_loop_test.cpp
   ros_link_test.cpp
@@ -7,14 +8,21 @@ add_executable(app_tests
   sim_world_test.cpp
   station_cli_test.cpp
   station_exe_test.cpp
+  recorder_test.cpp
+  bag_recorder_test.cpp
 )
-target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_behaviors GTest::gtest_main vap::warnings)
+target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_behaviors vap_session nlohmann_json::nlohmann_json GTest::gtest_main vap::warnings)
+# Writes sessions until killed: the recorder's crash-safety test (recorder_test.cpp).
+add_executable(session_crash_driver session_crash_driver.cpp)
+target_link_libraries(session_crash_driver PRIVATE vap_session vap::warnings)
+
 target_compile_definitions(app_tests PRIVATE
+  VAP_SESSION_CRASH_DRIVER_EXE="$<TARGET_FILE:session_crash_driver>"
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
   VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>"
   VAP_STATION_EXE="$<TARGET_FILE:vap-station>"
   VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
-add_dependencies(app_tests vap-sim-robot vap-station-cli vap-station)
+add_dependencies(app_tests vap-sim-robot vap-station-cli vap-station session_crash_driver)
 # ROS tests start processes; give them room and keep SDL headless.
 gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs" TIMEOUT 300)
@@ -37,9 +45,11 @@ find_package(Qt6 REQUIRED COMPONENTS Test)
 target_link_libraries(station_tests PRIVATE vap_station_ui Qt6::Test GTest::gtest vap::warnings)
 target_compile_definitions(station_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
+  VAP_STATS_EXE="$<TARGET_FILE:vap-stats>"
+  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>"
   VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources"
   VAP_SCREENSHOT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
-add_dependencies(station_tests vap-sim-robot)
+add_dependencies(station_tests vap-sim-robot vap-stats vap-plan)
 # Whole trials in real time on a 2-core machine: alone, so that another test's
 # load cannot starve the 30 Hz loop (seen: a grasp closed 5 cm high with three
 # trials at once).

@@ -45,7 +45,8 @@ TEST(StationCli, PicksAnObjectFromTheSimulatorThroughRos) {
     const int rc = run_command(kCli + " --pick --duration 60 --teleop-config " + no_joystick_config(), &out, 90);
     EXPECT_EQ(rc, 0) << out;
     EXPECT_NE(out.find("pick: started (camera 640x480"), std::string::npos) << out;
-    for (const char* phase : {"pick: centre", "pick: align", "pick: descend", "pick: close", "pick: lift", "pick: done"}) {
+    for (const char* phase :
+         {"pick: centre", "pick: align", "pick: descend", "pick: close", "pick: lift", "pick: done"}) {
       EXPECT_NE(out.find(phase), std::string::npos) << phase << "\n" << out;
     }
     EXPECT_NE(out.find("pick: the robot reports object "), std::string::npos) << out;

@@ -28,6 +28,7 @@
 #include "teleop/mapping.hpp"
 #include "ui/autonomy_panel.hpp"
 #include "ui/camera_hud.hpp"
+#include "ui/experimenter_panel.hpp"
 #include "ui/main_window.hpp"
 #include "ui/plan_view.hpp"
 #include "ui/task_strip.hpp"
@@ -39,10 +40,10 @@ using vap::app::StationController;
 using vap::app::StationCore;
 using vap::app::StationCoreConfig;
 using vap::app::StationOptions;
+using vap::teleop::test_support::VirtualStick;
 using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::run_command;
-using vap::teleop::test_support::VirtualStick;
 
 // Runs the Qt event loop until `done` holds or `limit` passes.
 bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds limit) {
@@ -94,7 +95,8 @@ struct StationE2E : ::testing::Test {
     StationOptions options;
     options.initial_choice = choice;
     options.task_file = task_file;
-    controller_ = std::make_unique<StationController>(*core_, *window_, vap::planner::load_task_file(task_file), options);
+    controller_ =
+        std::make_unique<StationController>(*core_, *window_, vap::planner::load_task_file(task_file), options);
     ASSERT_TRUE(pump_until(
         [&] {
           const vap::app::StationStatus s = core_->status();
@@ -231,7 +233,7 @@ TEST_F(StationE2E, SliderChangesThePlanAtTheNextSubtaskBoundary) {
   EXPECT_EQ(ex.plan_info().planner, "vap");
   for (vap::planner::Mode m : ex.plan()) EXPECT_EQ(m, vap::planner::Mode::Autonomous);
   EXPECT_EQ(ex.state().mode, vap::planner::Mode::Manual);  // the running module keeps its mode
-  QTest::keyClick(window_.get(), Qt::Key_S);                // the operator reports it done
+  QTest::keyClick(window_.get(), Qt::Key_S);               // the operator reports it done
   EXPECT_EQ(ex.state().module_runs, 2);
   EXPECT_EQ(ex.state().mode, vap::planner::Mode::Autonomous);
   QTest::keyClick(window_.get(), Qt::Key_Minus);  // level 4: select manual again, for the next trial
@@ -278,4 +280,75 @@ TEST_F(StationE2E, TaskFileChangesRecomputeThePlanAndBadFilesAreReported) {
       << window_->plan()->error_text().toStdString();
   EXPECT_EQ(controller_->task().name, "bin-picking-uncluttered-trial2");
   EXPECT_EQ(controller_->task().subtasks[0].modules[1]->cost, 500.0);  // the last good version stays
+}
+
+// Issue 7's round trip: a session recorded by the station on the simulator,
+// one all-autonomous trial and one all-manual trial whose modules the test
+// drives with the virtual joystick (mode button, stick, trigger), then
+// `vap-stats --into` and `vap-plan` on the result; and the plan view's
+// "Use session estimates" re-plans the live task without touching its file.
+TEST_F(StationE2E, RecordedSessionRoundTripsThroughVapStatsIntoVapPlan) {
+  const std::string dir = "/tmp/vap-ros-test-logs/station-e2e-session";
+  std::string ignored;
+  run_command("rm -rf " + dir, &ignored);
+  start({vap::ui::PlanSource::kVapPlusChosenLevel, 5}, kTaskFile, false);
+  ASSERT_TRUE(controller_->open_session(dir, "s01", "uncluttered"));
+  QTest::mouseClick(window_->strip()->start_button(), Qt::LeftButton);
+  ASSERT_TRUE(pump_until([&] { return controller_->stats().trials_ended == 1; }, 90s));
+
+  // All manual: every module gets the mode button, a push of the stick and the trigger.
+  window_->plan()->set_choice({vap::ui::PlanSource::kVapOperatorLevel, 0});
+  window_->autonomy()->set_level(0);
+  ASSERT_EQ(controller_->executive().plan_info().level, 0);
+  QTest::mouseClick(window_->strip()->start_button(), Qt::LeftButton);
+  const vap::teleop::JoystickMapping& m = core_->joystick().mapping();
+  auto press = [&](int button) {
+    stick_->button(button, true);
+    QTest::qWait(120);
+    stick_->button(button, false);
+    QTest::qWait(120);
+  };
+  for (int module = 0; module < 8 && controller_->stats().trials_ended == 1; ++module) {
+    const int runs = controller_->executive().state().module_runs;
+    press(m.buttons.mode_cycle);
+    stick_->axis(m.y.index, 12000);
+    QTest::qWait(300);
+    stick_->axis(m.y.index, 0);
+    QTest::qWait(150);
+    press(m.buttons.trigger);
+    ASSERT_TRUE(pump_until(
+        [&] { return controller_->executive().state().module_runs > runs || controller_->stats().trials_ended == 2; },
+        5s));
+  }
+  ASSERT_EQ(controller_->stats().trials_ended, 2);
+  EXPECT_EQ(controller_->executive().state().outcome, vap::planner::TrialOutcome::Success);
+
+  // The panel's summary and the plan view's button.
+  ASSERT_TRUE(pump_until([&] { return window_->experimenter()->summary().trials == 2; }, 10s))
+      << window_->experimenter()->summary().status.toStdString();
+  EXPECT_EQ(window_->experimenter()->summary().estimates.size(), 10u);  // 5 subtasks x 2 modes
+  const double before = window_->plan()->analysis().all_manual;
+  ASSERT_TRUE(window_->plan()->load_estimates_button()->isEnabled());
+  QTest::mouseClick(window_->plan()->load_estimates_button(), Qt::LeftButton);
+  EXPECT_NE(window_->plan()->analysis().all_manual, before);  // re-planned on the session's costs
+  EXPECT_TRUE(window_->plan()->save_task_button()->isEnabled());
+  const std::string saved = controller_->save_task_with_estimates();
+  ASSERT_FALSE(saved.empty());
+  controller_->close_session();
+
+  std::string out;
+  ASSERT_EQ(run_command(std::string(VAP_STATS_EXE) + " " + dir + " --json", &out, 30), 0) << out;
+  for (const char* mode : {"\"mode\": \"autonomous\"", "\"mode\": \"manual\""}) {
+    EXPECT_NE(out.find(mode), std::string::npos) << mode << "\n" << out;
+  }
+  EXPECT_NE(out.find("\"trials\": 2,"), std::string::npos) << out;
+  const std::string into = dir + "/into.yaml";
+  ASSERT_EQ(run_command(std::string(VAP_STATS_EXE) + " " + dir + " --task " + kTaskFile + " --into " + into, &out, 30),
+            0)
+      << out;
+  EXPECT_EQ(run_command(std::string(VAP_PLAN_EXE) + " " + into, &out, 30), 0) << out;
+  EXPECT_EQ(run_command(std::string(VAP_PLAN_EXE) + " " + saved, &out, 30), 0) << out;
+  // The task file itself was not touched.
+  EXPECT_EQ(run_command("git -C " VAP_RESOURCES_DIR " diff --quiet -- tasks/bin-picking-uncluttered-trial2.yaml", &out),
+            0);
 }

@@ -28,16 +28,34 @@ TEST(StationExe, HelpExitsZeroAndNamesEveryOption) {
   std::string out;
   EXPECT_EQ(run_command(kStation + " --help", &out), 0) << out;
   for (const char* option : {"Usage: vap-station", "--task", "--config", "--mapping", "--behavior", "--level", "--plan",
-                             "--trials", "--duration", "--screenshot-after", "Exit codes"}) {
+                             "--trials", "--reset-service", "--session", "--subject", "--condition", "--record-topics",
+                             "--bag-split-mb", "--duration", "--screenshot-after", "Exit codes"}) {
     EXPECT_NE(out.find(option), std::string::npos) << option << "\n" << out;
   }
 }
 
 TEST(StationExe, BadArgumentsExitTwo) {
-  for (const std::string args :
-       {"--bogus", "--task", "--level", "--level -1", "--level 6", "--level 1.5", "--plan warp", "--plan vap+:9",
-        "--screenshot-after 2", "--screenshot-after x y.png", "--trials 0", "--behavior", "--behavior xy",
-        "--behavior nosuch=height", "--behavior xy=fly", "extra"}) {
+  for (const std::string args : {"--bogus",
+                                 "--task",
+                                 "--level",
+                                 "--level -1",
+                                 "--level 6",
+                                 "--level 1.5",
+                                 "--plan warp",
+                                 "--plan vap+:9",
+                                 "--screenshot-after 2",
+                                 "--screenshot-after x y.png",
+                                 "--trials 0",
+                                 "--behavior",
+                                 "--behavior xy",
+                                 "--behavior nosuch=height",
+                                 "--behavior xy=fly",
+                                 "--session /tmp/x",
+                                 "--subject s01",
+                                 "--record-topics /a",
+                                 "--session /tmp/x --subject s --record-topics ,",
+                                 "--bag-split-mb 0",
+                                 "extra"}) {
     std::string out;
     EXPECT_EQ(run_command(kStation + " " + args, &out), 2) << args << ": " << out;
     EXPECT_NE(out.find("vap-station: error:"), std::string::npos) << args << ": " << out;
@@ -45,10 +63,11 @@ TEST(StationExe, BadArgumentsExitTwo) {
 }
 
 TEST(StationExe, InvalidTaskFileExitsTwoNamingFileAndLine) {
-  const std::string path = write_file("bad-task.yaml",
-                                      "format: vap-task/1\nname: x\nsubtasks:\n  - id: a\n    manual: {p: 1.5, cost: 1}\n"
-                                      "graph:\n  start: S\n  goal: G\n  nodes:\n    - {id: S, next: [{to: n}]}\n"
-                                      "    - {id: n, subtask: a, next: [{to: G}]}\n    - {id: G}\n");
+  const std::string path =
+      write_file("bad-task.yaml",
+                 "format: vap-task/1\nname: x\nsubtasks:\n  - id: a\n    manual: {p: 1.5, cost: 1}\n"
+                 "graph:\n  start: S\n  goal: G\n  nodes:\n    - {id: S, next: [{to: n}]}\n"
+                 "    - {id: n, subtask: a, next: [{to: G}]}\n    - {id: G}\n");
   std::string out;
   EXPECT_EQ(run_command(kStation + " --task " + path, &out), 2) << out;
   EXPECT_NE(out.find(path + ":5:"), std::string::npos) << out;

@@ -1,12 +1,13 @@
 // Subtask bindings (issue 6, deliverable 5): what the station does for each
 // behaviour name of a task file.
+#include "station/subtask_bindings.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <stdexcept>
 
 #include "planner/task_loader.hpp"
-#include "station/subtask_bindings.hpp"
 
 namespace {
 

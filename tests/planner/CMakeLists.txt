@@ -11,6 +11,7 @@ add_executable(planner_tests
   analysis_test.cpp
   evaluator_test.cpp
   executive_test.cpp
+  session_stats_test.cpp
   property_test.cpp
   task_loader_test.cpp
   malformed_corpus_test.cpp
@@ -18,13 +19,16 @@ add_executable(planner_tests
   vap_plan_cli_test.cpp
   examples_test.cpp
 )
-target_link_libraries(planner_tests PRIVATE vap_planner_test_support GTest::gtest_main vap::warnings)
+find_package(nlohmann_json 3 REQUIRED)  # session_stats_test reads vap-stats --json in key order
+target_link_libraries(planner_tests PRIVATE vap_planner_test_support GTest::gtest_main nlohmann_json::nlohmann_json
+                                            vap::warnings)
 target_compile_definitions(planner_tests PRIVATE
   VAP_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
   VAP_TASKS_DIR="${PROJECT_SOURCE_DIR}/resources/tasks"
-  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>")
-# The corpus and CLI tests run the real vap-plan.
-add_dependencies(planner_tests vap-plan)
+  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>"
+  VAP_STATS_EXE="$<TARGET_FILE:vap-stats>")
+# The corpus and CLI tests run the real vap-plan and vap-stats.
+add_dependencies(planner_tests vap-plan vap-stats)
 gtest_discover_tests(planner_tests DISCOVERY_TIMEOUT 60)
 
 # The libFuzzer entry point, built here as a plain program that replays a

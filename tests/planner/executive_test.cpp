@@ -927,3 +927,23 @@ TEST(ExecutiveRandom, RandomOutcomeSequencesKeepTheInvariants) {
     EXPECT_GE(ended_trials, 10);
   }
 }
+
+TEST(ExecutiveOutcomes, StopTrialEndsItAsAFailureWithTheReason) {
+  const Task task = parse(chain_yaml(kSubtasksAB, {{"a"}, {"b", "{cost: 2}"}}));
+  Executive x(task);
+  expect_state_error([&] { x.stop_trial("why"); }, "stop_trial", "idle");
+  x.set_plan(all_manual_plan(task), {0, "fixed"});
+  x.start_trial();
+  x.success();  // a done, b running
+  x.take_events();
+  x.stop_trial("stopped by the experimenter");
+  EXPECT_EQ(x.state().phase, Phase::Ended);
+  EXPECT_EQ(x.state().outcome, TrialOutcome::Failure);
+  EXPECT_EQ(x.state().reason, "stopped by the experimenter");
+  const std::vector<ExecutiveEvent> events = x.take_events();
+  ASSERT_EQ(events.size(), 1u);  // no module_end for the running module
+  const auto* end = std::get_if<TrialEndEvent>(&events[0]);
+  ASSERT_NE(end, nullptr);
+  EXPECT_EQ(end->outcome, TrialOutcome::Failure);
+  expect_state_error([&] { x.stop_trial("again"); }, "stop_trial", "ended");
+}

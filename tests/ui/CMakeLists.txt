@@ -6,6 +6,7 @@ add_executable(ui_tests
   image_convert_test.cpp
   camera_hud_test.cpp
   plan_panels_test.cpp
+  experimenter_panel_test.cpp
 )
 target_link_libraries(ui_tests PRIVATE vap::ui Qt6::Test GTest::gtest vap::warnings)
 target_compile_definitions(ui_tests PRIVATE

@@ -5,11 +5,13 @@
 #include <QPushButton>
 #include <QShortcut>
 #include <QSplitter>
+#include <QTabWidget>
 #include <QVBoxLayout>
 #include <functional>
 
 #include "ui/autonomy_panel.hpp"
 #include "ui/camera_hud.hpp"
+#include "ui/experimenter_panel.hpp"
 #include "ui/plan_view.hpp"
 #include "ui/status_panel.hpp"
 #include "ui/task_strip.hpp"
@@ -33,12 +35,19 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   autonomy_ = new AutonomyPanel;
   plan_ = new PlanView;
   status_ = new StatusPanel;
+  experimenter_ = new ExperimenterPanel;
   strip_ = new TaskStrip;
 
   auto* right = new QSplitter(Qt::Vertical);
   right->addWidget(boxed(tr("Autonomy level (VAP)"), autonomy_));
   right->addWidget(boxed(tr("Plan (VAP+)"), plan_));
-  right->addWidget(boxed(tr("Status"), status_));
+  // Status and the experimenter's panel share the bottom: an operator
+  // watches the first, an experimenter works in the second.
+  bottom_tabs_ = new QTabWidget;
+  bottom_tabs_->addTab(status_, tr("Status"));
+  bottom_tabs_->addTab(experimenter_, tr("Experiment"));
+  bottom_tabs_->setFocusPolicy(Qt::NoFocus);
+  right->addWidget(bottom_tabs_);
   right->setStretchFactor(0, 2);
   right->setStretchFactor(1, 4);
   right->setStretchFactor(2, 1);

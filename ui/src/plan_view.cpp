@@ -13,6 +13,7 @@
 #include <QLineSeries>
 #include <QPainter>
 #include <QPen>
+#include <QPushButton>
 #include <QRadioButton>
 #include <QResizeEvent>
 #include <QScatterSeries>
@@ -236,6 +237,21 @@ PlanView::PlanView(QWidget* parent) : QWidget(parent) {
   level_spin_->setToolTip(tr("The VAP+ level to run (number of autonomous subtasks)"));
   buttons_row->addWidget(level_spin_);
   buttons_row->addStretch(1);
+  // From the experimenter's session to the plan (issue 7): the estimates go
+  // into the live task in memory; the task file changes only when saved.
+  load_estimates_ = new QPushButton(tr("Use session estimates"), choice_box);
+  load_estimates_->setToolTip(
+      tr("Replace p and cost by the current session's estimates and re-plan (the file is untouched)"));
+  load_estimates_->setEnabled(false);
+  load_estimates_->setFocusPolicy(Qt::NoFocus);
+  save_task_ = new QPushButton(tr("Save task"), choice_box);
+  save_task_->setToolTip(tr("Write the task with the estimates into the session folder"));
+  save_task_->setEnabled(false);
+  save_task_->setFocusPolicy(Qt::NoFocus);
+  buttons_row->addWidget(load_estimates_);
+  buttons_row->addWidget(save_task_);
+  connect(load_estimates_, &QPushButton::clicked, this, &PlanView::load_estimates_requested);
+  connect(save_task_, &QPushButton::clicked, this, &PlanView::save_task_requested);
   choice_layout->addLayout(buttons_row);
   summary_ = new QLabel(choice_box);
   summary_->setObjectName(QStringLiteral("planSummary"));
@@ -302,6 +318,11 @@ void PlanView::set_task(const planner::Task& task) {
   emit analysis_changed();
   const PlanChoice after = choice();
   if (had_task && after != before) emit choice_changed(after);
+}
+
+void PlanView::set_estimates_available(bool available, bool unsaved) {
+  load_estimates_->setEnabled(available);
+  save_task_->setEnabled(unsaved);
 }
 
 void PlanView::set_error(const QString& message) {

@@ -55,18 +55,21 @@ void StatusPanel::set_health(const StationHealth& h) {
   health_ = h;
   set_badge(link_, h.link_up, h.link_up ? tr("UP") : tr("DOWN: %1").arg(h.link_text));
   const bool camera_ok = h.image_age_s >= 0.0 && h.camera_fps > 0.0;
-  QString camera = h.image_age_s < 0.0 ? tr("no image yet")
-                                       : tr("%1 fps, age %2 ms").arg(h.camera_fps, 0, 'f', 1).arg(h.image_age_s * 1000.0, 0, 'f', 0);
+  QString camera = h.image_age_s < 0.0
+                       ? tr("no image yet")
+                       : tr("%1 fps, age %2 ms").arg(h.camera_fps, 0, 'f', 1).arg(h.image_age_s * 1000.0, 0, 'f', 0);
   if (h.dropped_frames > 0) camera += tr(", %1 bad dropped").arg(h.dropped_frames);
   set_badge(camera_, camera_ok, camera);
   vision_->setText(tr("%1 ms per frame, stamp to result p99 %2 ms")
                        .arg(h.vision_ms, 0, 'f', 1)
                        .arg(h.vision_latency_p99_ms, 0, 'f', 0));
   set_badge(joystick_, h.joystick_connected, h.joystick_connected ? h.joystick_name : tr("not connected"));
-  loop_->setText(h.loop_rate_hz > 0.0
-                     ? tr("%1 Hz, wake-up p99 late %2 ms").arg(h.loop_rate_hz, 0, 'f', 1).arg(h.loop_late_p99_ms, 0, 'f', 2)
-                     : tr("measuring..."));
-  set_badge(zeroed_, h.zero_reasons.isEmpty(), h.zero_reasons.isEmpty() ? tr("passing") : tr("zeroed: %1").arg(h.zero_reasons));
+  loop_->setText(
+      h.loop_rate_hz > 0.0
+          ? tr("%1 Hz, wake-up p99 late %2 ms").arg(h.loop_rate_hz, 0, 'f', 1).arg(h.loop_late_p99_ms, 0, 'f', 2)
+          : tr("measuring..."));
+  set_badge(zeroed_, h.zero_reasons.isEmpty(),
+            h.zero_reasons.isEmpty() ? tr("passing") : tr("zeroed: %1").arg(h.zero_reasons));
   set_badge(estop_, !h.estop, h.estop ? tr("ENGAGED") : tr("released"));
   reset_button_->setEnabled(h.estop);
 }

@@ -210,6 +210,10 @@ class Executive {
   // Applies the group's failure transition for the mode that ran: pays its
   // cost, then continues at its `goto`, or ends the trial `failure` without one.
   void hard_fault();
+  // Ends the trial `failure` (Running or Branch): the experimenter stopped a
+  // trial that will not reach the goal. Unlike an abort it counts in the
+  // statistics; like an abort the running module gets no module_end.
+  void stop_trial(const std::string& reason);
   // Ends the trial `aborted` (Running or Branch). A running module gets no
   // module_end: its outcome is unknown, and sessions.md has no outcome for it;
   // the trial_end closes it.

@@ -27,11 +27,21 @@ struct Module {
   double cost = 0.0;  // cost per execution, >= 0
 };
 
+// Where a module's `p` and `cost` values were written in the task file: the
+// first character of each scalar (1-based line; column in bytes, as yaml-cpp
+// counts them). Lets `vap-stats --into` replace the numbers in the text while
+// keeping the file's comments and layout. {0, 0} for tasks not read from text.
+struct ModuleLocation {
+  SourceLocation p;
+  SourceLocation cost;
+};
+
 struct Subtask {
   std::string id;
   std::string name;      // display name; the id when the file gives none
   std::string behavior;  // station behaviour binding; ignored by the planner
   std::array<std::optional<Module>, 2> modules;  // indexed by Mode
+  std::array<ModuleLocation, 2> module_locations;  // indexed by Mode; see ModuleLocation
   SourceLocation location;
 
   const std::optional<Module>& module(Mode mode) const { return modules[index_of(mode)]; }

@@ -1,6 +1,7 @@
 // The station's main window (issue 6): the camera HUD in the centre; on the
 // right the autonomy panel (VAP slider and ranking), the plan view (VAP+
-// table and cost curves) and the status panel; the task strip below. It owns
+// table and cost curves) and, in tabs, the status panel and the
+// experimenter panel (issue 7); the task strip below. It owns
 // no station logic: the composition root (app/station/) feeds the widgets and
 // connects their signals.
 //
@@ -17,12 +18,15 @@
 #pragma once
 
 #include <QMainWindow>
+
+class QTabWidget;
 #include <functional>
 
 namespace vap::ui {
 
 class AutonomyPanel;
 class CameraHud;
+class ExperimenterPanel;
 class PlanView;
 class StatusPanel;
 class TaskStrip;
@@ -36,6 +40,8 @@ class MainWindow : public QMainWindow {
   AutonomyPanel* autonomy() const { return autonomy_; }
   PlanView* plan() const { return plan_; }
   StatusPanel* status() const { return status_; }
+  ExperimenterPanel* experimenter() const { return experimenter_; }
+  QTabWidget* bottom_tabs() const { return bottom_tabs_; }
   TaskStrip* strip() const { return strip_; }
 
  signals:
@@ -52,6 +58,8 @@ class MainWindow : public QMainWindow {
   AutonomyPanel* autonomy_ = nullptr;
   PlanView* plan_ = nullptr;
   StatusPanel* status_ = nullptr;
+  ExperimenterPanel* experimenter_ = nullptr;
+  QTabWidget* bottom_tabs_ = nullptr;
   TaskStrip* strip_ = nullptr;
 };
 

@@ -17,6 +17,7 @@
 #include "planner/task.hpp"
 
 class QButtonGroup;
+class QPushButton;
 class QChartView;
 class QLabel;
 class QRadioButton;
@@ -118,6 +119,11 @@ class PlanView : public QWidget {
   QString summary_text() const;     // the "Runs: ..." line under the switch
   QString error_text() const;       // the message given to set_error(), empty without an error
   QString chart_note_text() const;  // infeasible levels, exact optimum skipped
+  QPushButton* load_estimates_button() const { return load_estimates_; }
+  QPushButton* save_task_button() const { return save_task_; }
+  // "Use session estimates" is enabled while a session has estimates,
+  // "Save task" while the live task holds estimates not saved yet.
+  void set_estimates_available(bool available, bool unsaved);
 
  public slots:
   // The operator's VAP slider level (connect AutonomyPanel::level_changed).
@@ -128,6 +134,8 @@ class PlanView : public QWidget {
   void choice_changed(vap::ui::PlanChoice choice);
   // After set_task() recomputed the analysis.
   void analysis_changed();
+  void load_estimates_requested();
+  void save_task_requested();
 
  protected:
   void resizeEvent(QResizeEvent* event) override;
@@ -155,6 +163,8 @@ class PlanView : public QWidget {
   QSplitter* splitter_ = nullptr;
   QLabel* title_ = nullptr;
   QLabel* error_label_ = nullptr;
+  QPushButton* load_estimates_ = nullptr;
+  QPushButton* save_task_ = nullptr;
   QTableWidget* table_ = nullptr;
   QLabel* table_note_ = nullptr;
   QChartView* chart_view_ = nullptr;

@@ -16,15 +16,15 @@ struct StationHealth {
   bool link_up = false;
   QString link_text;  // e.g. "UP" or the down reason
   double camera_fps = 0.0;
-  double image_age_s = -1.0;        // < 0: no image yet
+  double image_age_s = -1.0;              // < 0: no image yet
   unsigned long long dropped_frames = 0;  // bad images dropped by the link
-  double vision_ms = 0.0;           // processing time of the newest frame
+  double vision_ms = 0.0;                 // processing time of the newest frame
   double vision_latency_p99_ms = 0.0;
   bool joystick_connected = false;
   QString joystick_name;
-  double loop_rate_hz = 0.0;        // control loop ticks per second, measured; 0: not yet
+  double loop_rate_hz = 0.0;  // control loop ticks per second, measured; 0: not yet
   double loop_late_p99_ms = 0.0;
-  QString zero_reasons;             // why the last command was zeroed, "" when it was not
+  QString zero_reasons;  // why the last command was zeroed, "" when it was not
   bool estop = false;
 };
 

@@ -25,7 +25,7 @@ struct ModuleChip {
 };
 
 struct TrialProgress {
-  int trial = 0;                  // 0: none yet
+  int trial = 0;  // 0: none yet
   bool running = false;
   QString outcome;                // of the last trial when not running: "success", "failure", "aborted"
   std::vector<ModuleChip> chips;  // this trial, in order

@@ -1,0 +1,294 @@
+#include "planner/vap_stats_cli.hpp"
+
+#include <cstdio>
+#include <exception>
+#include <fstream>
+#include <optional>
+#include <sstream>
+
+#include "planner/session_stats.hpp"
+#include "planner/task_loader.hpp"
+
+namespace vap::planner {
+
+namespace {
+
+constexpr const char* kUsage =
+    R"(Usage: vap-stats FILES... [--by subject|trial|condition] [--blame all|last] [--json]
+                 [--strict] [--task TASK.yaml] [--into OUT.yaml]
+
+Estimates module success probabilities and costs from recorded sessions
+(docs/sessions.md). Each of FILES is a session folder (its events.jsonl and
+session.json) or an events.jsonl file.
+
+For each subtask and mode, over the finished, non-aborted trials:
+  n         number of module_end events
+  failures  its soft errors + its hard faults (+ with --blame all, its
+            successes in a trial that later had a hard fault)
+  p         1 - failures/n, with a 95% Wilson score interval [low, high]
+  cost      mean duration, with the sample standard deviation (n - 1)
+Then per autonomy level (the level of each trial's trial_start): the number
+of trials, mean and sample variance of the trial duration, the failure rate
+failures / (successes + failures), and the favoured level: least failure
+rate, then least mean duration, then the higher level.
+
+Malformed lines (bad JSON, truncated, wrong types, unknown events, missing
+fields, lines over 1 MiB, invalid UTF-8) and events that do not fit their
+trial are reported on stderr as FILE:LINE: warning: WHAT and skipped. Trials
+without a trial_end (a cut session) are ignored as unfinished.
+
+Options:
+  --by KEY           also estimate per group: subject, trial (the trial index
+                     within each subject: 1 = its first counted trial, in the
+                     order FILES are given) or condition
+  --blame RULE       all (default, the thesis's rule) or last (only the module
+                     that faulted is blamed)
+  --json             print one JSON object (format vap-stats/1) instead of the
+                     tables; an undefined SD or variance (fewer than two
+                     values) is null; "trials" counts the finished,
+                     non-aborted trials
+  --strict           exit 2, printing no tables, if any line is malformed or
+                     does not fit its trial
+  --task TASK.yaml   the task file: orders the modules by its subtasks and
+                     labels costs with its cost_unit (default: the task file
+                     named in the first session.json, if readable)
+  --into OUT.yaml    write a copy of the task file with the p and cost of
+                     every module replaced by the estimates (only those
+                     numbers change: comments and layout are kept, a comment
+                     line is added at the top); modules without data keep
+                     their values and are listed on stderr. Needs --task or a
+                     session.json naming a readable task file
+  -h, --help         show this help
+
+Exit codes: 0 success, 2 bad arguments, unreadable files, an invalid task
+file or (with --strict) a bad line, 1 anything else (e.g. OUT.yaml cannot be
+written).
+)";
+
+struct Options {
+  std::vector<std::string> files;
+  StatsOptions stats;
+  bool json = false;
+  bool strict = false;
+  std::optional<std::string> task;
+  std::optional<std::string> into;
+};
+
+struct UsageError {
+  std::string message;
+};
+
+Options parse_arguments(const std::vector<std::string>& args, bool& help) {
+  Options o;
+  bool by_given = false, blame_given = false;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    std::string a = args[i];
+    std::optional<std::string> inline_value;
+    if (a.rfind("--", 0) == 0 && a.find('=') != std::string::npos) {
+      inline_value = a.substr(a.find('=') + 1);
+      a = a.substr(0, a.find('='));
+    }
+    auto value = [&](const char* name) {
+      if (inline_value) return *inline_value;
+      if (i + 1 >= args.size()) throw UsageError{std::string(name) + " needs a value"};
+      return args[++i];
+    };
+    auto flag = [&](const char* name) {
+      if (inline_value) throw UsageError{std::string(name) + " takes no value"};
+    };
+    if (a == "-h" || a == "--help") {
+      flag("--help");
+      help = true;
+    } else if (a == "--json") {
+      flag("--json");
+      o.json = true;
+    } else if (a == "--strict") {
+      flag("--strict");
+      o.strict = true;
+    } else if (a == "--by") {
+      if (by_given) throw UsageError{"--by given twice"};
+      by_given = true;
+      const std::string v = value("--by");
+      if (v == "subject") {
+        o.stats.by = GroupBy::Subject;
+      } else if (v == "trial") {
+        o.stats.by = GroupBy::Trial;
+      } else if (v == "condition") {
+        o.stats.by = GroupBy::Condition;
+      } else {
+        throw UsageError{"--by must be subject, trial or condition, got '" + v + "'"};
+      }
+    } else if (a == "--blame") {
+      if (blame_given) throw UsageError{"--blame given twice"};
+      blame_given = true;
+      const std::string v = value("--blame");
+      if (v == "all") {
+        o.stats.blame = Blame::All;
+      } else if (v == "last") {
+        o.stats.blame = Blame::Last;
+      } else {
+        throw UsageError{"--blame must be all or last, got '" + v + "'"};
+      }
+    } else if (a == "--task") {
+      if (o.task) throw UsageError{"--task given twice"};
+      o.task = value("--task");
+      if (o.task->empty()) throw UsageError{"--task needs a file name"};
+    } else if (a == "--into") {
+      if (o.into) throw UsageError{"--into given twice"};
+      o.into = value("--into");
+      if (o.into->empty()) throw UsageError{"--into needs a file name"};
+    } else if (!a.empty() && a[0] == '-' && a != "-") {
+      throw UsageError{"unknown option '" + args[i] + "'"};
+    } else {
+      o.files.push_back(args[i]);
+    }
+  }
+  if (!help && o.files.empty()) throw UsageError{"no session folders or events files given"};
+  return o;
+}
+
+// The text of a task file (at most kMaxTaskFileBytes); TaskError when unreadable.
+std::string read_task_text(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw TaskError(path, {1, 1}, "cannot open the file");
+  std::string text;
+  char buffer[65536];
+  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
+    text.append(buffer, static_cast<std::size_t>(in.gcount()));
+    if (text.size() > kMaxTaskFileBytes) {
+      throw TaskError(path, {1, 1}, "file is over the limit of " + std::to_string(kMaxTaskFileBytes) + " bytes");
+    }
+  }
+  if (in.bad()) throw TaskError(path, {1, 1}, "cannot read the file");
+  return text;
+}
+
+std::string module_name(const std::pair<std::string, Mode>& m) { return "'" + m.first + "' " + to_string(m.second); }
+
+// Writes `text` to `path` through a temporary file in the same folder.
+void write_file(const std::string& path, const std::string& text) {
+  const std::string temporary = path + ".vap-stats-tmp";
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(path + ": cannot write the file");
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.flush();
+    if (!out) {
+      std::remove(temporary.c_str());
+      throw std::runtime_error(path + ": cannot write the file");
+    }
+  }
+  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
+    std::remove(temporary.c_str());
+    throw std::runtime_error(path + ": cannot write the file");
+  }
+}
+
+}  // namespace
+
+int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
+  try {
+    bool help = false;
+    const Options o = parse_arguments(args, help);
+    if (help) {
+      out << kUsage;
+      return kExitOk;
+    }
+    // The task given on the command line is read first: a bad one is an argument error.
+    std::optional<Task> task;
+    std::string task_text, task_path;
+    if (o.task) {
+      task_path = *o.task;
+      task_text = read_task_text(task_path);
+      task = parse_task(task_text, task_path);
+    }
+
+    const SessionData data = read_sessions(o.files);
+    for (const SessionWarning& w : data.warnings) err << w.text() << "\n";
+    if (data.warning_count > data.warnings.size()) {
+      err << "vap-stats: warning: " << data.warning_count - data.warnings.size() << " more warnings not shown\n";
+    }
+    if (o.strict && data.bad_lines() > 0) {
+      err << "vap-stats: error: --strict: " << data.bad_lines() << " malformed or inconsistent line"
+          << (data.bad_lines() == 1 ? "" : "s") << "\n";
+      return kExitInvalid;
+    }
+
+    if (!task) {
+      for (const SessionFile& f : data.files) {
+        if (!f.task_path) continue;
+        try {
+          task_text = read_task_text(*f.task_path);
+          task = parse_task(task_text, *f.task_path);
+          task_path = *f.task_path;
+        } catch (const TaskError& e) {
+          err << e.what() << "\n"
+              << "vap-stats: warning: the task file named in the session cannot be used\n";
+        }
+        break;
+      }
+    }
+    if (o.into && !task) {
+      err << "vap-stats: error: --into needs a task file: give --task TASK.yaml (no session.json names a readable "
+             "one)\n";
+      return kExitInvalid;
+    }
+
+    const StatsReport report = compute_stats(data, o.stats, task ? &*task : nullptr);
+    if (task) {
+      for (const ModuleEstimate& m : report.all.modules) {
+        if (task->subtask_index(m.subtask) < 0) {
+          err << "vap-stats: warning: subtask '" << m.subtask << "' of the sessions is not in " << task_path << "\n";
+        }
+      }
+    }
+
+    std::optional<IntoResult> into;
+    if (o.into) {
+      std::ostringstream header;
+      header << "vap-stats --into: p and cost estimated from " << report.all.trials << " trials (blame "
+             << to_string(o.stats.blame) << ") of " << data.files.size()
+             << (data.files.size() == 1 ? " session" : " sessions") << "; task file " << task_path;
+      std::string comment = header.str();
+      for (char& c : comment) {
+        if (c == '\n' || c == '\r') c = ' ';
+      }
+      into = write_estimates_into(task_text, *task, report.all.modules, comment);
+      write_file(*o.into, into->text);
+      for (const auto& m : into->kept) {
+        const Module& module = *task->subtasks[task->subtask_index(m.first)].module(m.second);
+        err << "vap-stats: no data for " << module_name(m) << ": " << *o.into << " keeps p " << module.p << ", cost "
+            << module.cost << "\n";
+      }
+      for (const auto& m : into->unknown) {
+        err << "vap-stats: warning: " << task_path << " has no " << module_name(m) << " module: its estimate is not"
+            << " written\n";
+      }
+    }
+
+    if (o.json) {
+      write_stats_json(out, report);
+    } else {
+      write_stats_text(out, report, data, task ? task->cost_unit : "");
+      if (into) {
+        out << "\nWrote " << *o.into << ": " << into->replaced.size() << " modules estimated, " << into->kept.size()
+            << " kept\n";
+      }
+    }
+    return kExitOk;
+  } catch (const UsageError& e) {
+    err << "vap-stats: error: " << e.message << "\n(try vap-stats --help)\n";
+    return kExitInvalid;
+  } catch (const TaskError& e) {
+    err << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const SessionInputError& e) {
+    err << "vap-stats: error: " << e.what() << "\n";
+    return kExitInvalid;
+  } catch (const std::exception& e) {
+    err << "vap-stats: error: " << e.what() << "\n";
+    return kExitFailure;
+  }
+}
+
+}  // namespace vap::planner
