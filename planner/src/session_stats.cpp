@@ -1,5 +1,7 @@
 #include "planner/session_stats.hpp"
 
+#include "utf8.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -97,22 +99,8 @@ std::size_t invalid_utf8(const std::string& text) {
       ++i;
       continue;
     }
-    std::size_t length = 0;
-    unsigned code = 0, least = 0;
-    if (c >= 0xC2 && c <= 0xDF) {
-      length = 2, code = c & 0x1Fu, least = 0x80;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-      length = 3, code = c & 0x0Fu, least = 0x800;
-    } else if (c >= 0xF0 && c <= 0xF4) {
-      length = 4, code = c & 0x07u, least = 0x10000;
-    }
-    bool valid = length > 0 && i + length <= size;
-    for (std::size_t k = 1; valid && k < length; ++k) {
-      valid = (b[i + k] & 0xC0u) == 0x80u;
-      code = (code << 6) | (b[i + k] & 0x3Fu);
-    }
-    valid = valid && code >= least && code <= 0x10FFFF && !(code >= 0xD800 && code <= 0xDFFF);
-    if (!valid) return i;
+    const std::size_t length = detail::utf8_sequence_length(b, i, size);
+    if (length == 0) return i;
     i += length;
   }
   return std::string::npos;

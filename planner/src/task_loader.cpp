@@ -1,5 +1,7 @@
 #include "planner/task_loader.hpp"
 
+#include "utf8.hpp"
+
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
@@ -550,23 +552,8 @@ void check_text(const std::string& text, const std::string& file) {
       ++i;
       continue;
     }
-    // Length and smallest code point of a well-formed sequence (RFC 3629).
-    std::size_t length = 0;
-    unsigned code = 0, least = 0;
-    if (c >= 0xC2 && c <= 0xDF) {
-      length = 2, code = c & 0x1Fu, least = 0x80;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-      length = 3, code = c & 0x0Fu, least = 0x800;
-    } else if (c >= 0xF0 && c <= 0xF4) {
-      length = 4, code = c & 0x07u, least = 0x10000;
-    }
-    bool valid = length > 0 && i + length <= size;
-    for (std::size_t k = 1; valid && k < length; ++k) {
-      valid = (bytes[i + k] & 0xC0u) == 0x80u;
-      code = (code << 6) | (bytes[i + k] & 0x3Fu);
-    }
-    valid = valid && code >= least && code <= 0x10FFFF && !(code >= 0xD800 && code <= 0xDFFF);
-    if (!valid) {
+    const std::size_t length = detail::utf8_sequence_length(bytes, i, size);
+    if (length == 0) {
       char hex[8];
       std::snprintf(hex, sizeof hex, "0x%02X", c);
       throw TaskError(file, where(), std::string("invalid UTF-8 (byte ") + hex + "): task files are UTF-8 text");
