@@ -39,25 +39,12 @@ using vap::app::BagRecorderState;
 using vap::app::BagRecorderStatus;
 using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
+using vap::test_support::rostopic_pub;
 using vap::test_support::run_command;
+using vap::test_support::wait_for;
 namespace fs = std::filesystem;
 
 namespace {
-
-bool wait_for(const std::function<bool()>& done, std::chrono::milliseconds limit) {
-  const auto deadline = std::chrono::steady_clock::now() + limit;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(20ms);
-  }
-  return true;
-}
-
-std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::string& type, const std::string& yaml,
-                                    const std::string& rate) {
-  return std::make_unique<Child>(std::vector<std::string>{"/usr/bin/rostopic", "pub", "-r", rate, topic, type, yaml},
-                                 "/tmp/vap-ros-test-logs/bag_rostopic_pub.log");
-}
 
 const char* const kTwist = "{linear: {x: 0.1, y: 0.0, z: 0.0}, angular: {x: 0.0, y: 0.0, z: 0.5}}";
 

@@ -14,6 +14,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -143,6 +144,24 @@ inline bool topic_listed(const std::string& topic, int limit_s) {
     std::this_thread::sleep_for(std::chrono::milliseconds(500));
   }
   return false;
+}
+
+// Polls `done` every 20 ms until it holds or `limit` passes; never asserts a timing.
+inline bool wait_for(const std::function<bool()>& done, std::chrono::milliseconds limit) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return true;
+}
+
+// `rostopic pub -s -r RATE TOPIC TYPE YAML` as a child ('now' stamps each message).
+inline std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::string& type, const std::string& yaml,
+                                           const std::string& rate = "10",
+                                           const std::string& log = "/tmp/vap-ros-test-logs/rostopic_pub.log") {
+  return std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/rostopic", "pub", "-s", "-r", rate, topic, type, yaml}, log);
 }
 
 }  // namespace vap::test_support

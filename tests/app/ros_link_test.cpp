@@ -36,26 +36,11 @@ using vap::teleop::ControlMode;
 using vap::teleop::test_support::VirtualStick;
 using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
+using vap::test_support::rostopic_pub;
 using vap::test_support::run_command;
+using vap::test_support::wait_for;
 
 namespace {
-
-bool wait_for(const std::function<bool()>& done, std::chrono::milliseconds limit) {
-  const auto deadline = std::chrono::steady_clock::now() + limit;
-  while (!done()) {
-    if (std::chrono::steady_clock::now() > deadline) return false;
-    std::this_thread::sleep_for(20ms);
-  }
-  return true;
-}
-
-// `rostopic pub -s -r RATE TOPIC TYPE YAML` as a child ('now' stamps per message).
-std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::string& type, const std::string& yaml,
-                                    const std::string& rate = "10") {
-  return std::make_unique<Child>(
-      std::vector<std::string>{"/usr/bin/rostopic", "pub", "-s", "-r", rate, topic, type, yaml},
-      "/tmp/vap-ros-test-logs/rostopic_pub.log");
-}
 
 const char* const kGoodColor =
     "{header: {stamp: now}, height: 2, width: 2, encoding: bgr8, step: 6, data: [1,2,3,4,5,6,7,8,9,10,11,12]}";
