@@ -7,6 +7,7 @@ add_library(vap_teleop STATIC
   src/control_loop.cpp
   src/controllers.cpp
   src/joystick.cpp
+  src/keyboard_input.cpp
   src/mapping.cpp
   src/modes.cpp
   src/safety.cpp

@@ -52,19 +52,54 @@ SafetyMonitor::SafetyMonitor(SafetyConfig config) : config_((config.validate(), 
 
 bool SafetyMonitor::reset_estop(const JoystickState& joystick) {
   if (joystick.connected && joystick.estop) return false;
+  if (estop_) rearm(true);
   estop_ = false;
   return true;
 }
 
-MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in) {
+bool SafetyMonitor::resume() {
+  if (estop_) return false;
+  awaiting_resume_ = false;
+  return true;
+}
+
+void SafetyMonitor::rearm(bool needs_resume) {
+  centre_after_stop_ = true;
+  if (needs_resume) awaiting_resume_ = true;
+}
+
+bool SafetyMonitor::centred(const JoystickState& js) const {
+  return std::abs(js.x) <= config_.centre_tolerance && std::abs(js.y) <= config_.centre_tolerance &&
+         std::abs(js.twist) <= config_.centre_tolerance;
+}
+
+// The ends of stop causes (re-arm), then the centre rule's observations.
+void SafetyMonitor::observe(const SafetyInputs& in) {
   const JoystickState& js = in.joystick;
   if (js.connected && js.estop) estop_ = true;  // a held e-stop button latches even if its event was missed
 
-  // Centre rule: a connection counts as centred once its stick is seen at rest.
-  if (js.connected && js.connection != centred_connection_ && std::abs(js.x) <= config_.centre_tolerance &&
-      std::abs(js.y) <= config_.centre_tolerance && std::abs(js.twist) <= config_.centre_tolerance) {
-    centred_connection_ = js.connection;
+  if (in.link_up && !link_was_up_ && link_ever_up_) rearm(true);
+  link_ever_up_ = link_ever_up_ || in.link_up;
+  link_was_up_ = in.link_up;
+
+  if (!js.connected && stick_was_connected_) stick_lost_ = true;
+  if (js.connected && stick_lost_) {
+    stick_lost_ = false;
+    rearm(config_.joystick_required_for_autonomy);
   }
+  stick_was_connected_ = js.connected;
+
+  // With no stick connected nothing can be held over: the centre rule after a
+  // stop is met (a stick connected later meets the connection's own rule).
+  if (!js.connected) centre_after_stop_ = false;
+  if (js.connected && centred(js)) {
+    centred_connection_ = js.connection;
+    centre_after_stop_ = false;
+  }
+}
+
+std::uint32_t SafetyMonitor::reasons_for(const MotionCommand& command, const SafetyInputs& in) const {
+  const JoystickState& js = in.joystick;
   const bool joystick_fresh = js.connected && seconds_between(js.stamp, in.now) <= config_.joystick_max_age_s;
   const bool manual = command.source == CommandSource::kManual;
   const bool autonomous = command.source == CommandSource::kAutonomous;
@@ -75,14 +110,24 @@ MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in
   if (config_.require_deadman && !(js.connected && js.deadman)) reasons |= kZeroDeadman;
   if (needs_joystick && !js.connected) reasons |= kZeroJoystickLost;
   if (needs_joystick && js.connected && !joystick_fresh) reasons |= kZeroJoystickStale;
-  if (manual && js.connected && js.connection != centred_connection_) reasons |= kZeroAwaitingCentre;
+  if (needs_joystick && js.connected && !js.focused) reasons |= kZeroNoFocus;
+  if ((manual && js.connected && js.connection != centred_connection_) ||
+      ((manual || autonomous) && centre_after_stop_)) {
+    reasons |= kZeroAwaitingCentre;
+  }
+  if (autonomous && awaiting_resume_) reasons |= kZeroAwaitingResume;
   if (autonomous && (!in.vision_stamp || seconds_between(*in.vision_stamp, in.now) > in.vision_max_age_s ||
                      !std::isfinite(in.vision_max_age_s))) {
     reasons |= kZeroVisionStale;
   }
   if (!in.link_up) reasons |= kZeroLinkDown;
   if (!finite(command.arm) || !finite(command.base)) reasons |= kZeroInvalid;
+  return reasons;
+}
 
+MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in) {
+  observe(in);
+  const std::uint32_t reasons = reasons_for(command, in);
   if (reasons != kZeroNone) {
     command.arm = Twist{};
     command.base = Twist{};
@@ -95,8 +140,9 @@ MotionCommand SafetyMonitor::apply(MotionCommand command, const SafetyInputs& in
 }
 
 std::string zero_reason_names(std::uint32_t reasons) {
-  static constexpr const char* kNames[] = {"estop",        "deadman",   "joystick_lost",   "joystick_stale",
-                                           "vision_stale", "link_down", "awaiting_centre", "invalid"};
+  static constexpr const char* kNames[] = {"estop",           "deadman",   "joystick_lost",   "joystick_stale",
+                                           "vision_stale",    "link_down", "awaiting_centre", "invalid",
+                                           "awaiting_resume", "shutdown",  "no_focus"};
   std::string out;
   for (std::uint32_t bit = 0; bit < 32; ++bit) {
     if ((reasons & (1u << bit)) == 0) continue;
@@ -108,6 +154,34 @@ std::string zero_reason_names(std::uint32_t reasons) {
       std::snprintf(hex, sizeof hex, "0x%x", 1u << bit);
       out += hex;
     }
+  }
+  return out;
+}
+
+std::string zero_reason_text(std::uint32_t reasons) {
+  // Most important first: what stops everything, then what the operator's
+  // device needs, then what the operator must do, then the automatic checks.
+  static constexpr struct {
+    std::uint32_t bit;
+    const char* words;
+  } kTexts[] = {
+      {kZeroShutdown, "Station stopped: robot halted"},
+      {kZeroEstop, "E-STOP engaged: Ctrl+R resets"},
+      {kZeroLinkDown, "Robot link down"},
+      {kZeroJoystickLost, "Joystick lost: reconnect it"},
+      {kZeroJoystickStale, "Joystick not responding"},
+      {kZeroNoFocus, "Station window not focused"},
+      {kZeroDeadman, "Hold the dead-man button"},
+      {kZeroAwaitingCentre, "Release the stick to centre"},
+      {kZeroAwaitingResume, "Press R to resume the robot"},
+      {kZeroVisionStale, "Camera view too old: waiting for vision"},
+      {kZeroInvalid, "Invalid command rejected"},
+  };
+  std::string out;
+  for (const auto& t : kTexts) {
+    if ((reasons & t.bit) == 0) continue;
+    if (!out.empty()) out += "; ";
+    out += t.words;
   }
   return out;
 }

@@ -4,6 +4,7 @@ add_executable(teleop_tests
   controllers_test.cpp
   joystick_loop_test.cpp
   joystick_test.cpp
+  keyboard_input_test.cpp
   mapping_test.cpp
   modes_test.cpp
   safety_test.cpp

@@ -9,6 +9,7 @@
 #include <memory>
 #include <vector>
 
+#include "loop_doubles.hpp"
 #include "teleop/control_loop.hpp"
 #include "teleop/joystick.hpp"
 #include "virtual_stick.hpp"
@@ -19,11 +20,7 @@ using test_support::wait_until;
 
 namespace {
 
-class RecordingSink : public CommandSink {
- public:
-  void send(const MotionCommand& c) override { commands.push_back(c); }
-  std::vector<MotionCommand> commands;
-};
+using test_support::RecordingSink;
 
 struct JoystickLoopTest : ::testing::Test {
   void SetUp() override {
@@ -64,13 +61,13 @@ TEST_F(JoystickLoopTest, DetachInMidMotionZeroesWithinOneTickAndReattachWaitsFor
   stick->axis(mapping.x.index, 32767);
   ASSERT_TRUE(wait_until([&] { return service.state().x == 1.0; }));
   loop.step(Clock::now());
-  ASSERT_GT(sink.commands.back().arm.vx, 0.0);  // moving
+  ASSERT_GT(sink.last().arm.vx, 0.0);  // moving
 
   // Detach in mid-motion: the next tick after the service saw it is zero.
   stick.reset();
   ASSERT_TRUE(wait_until([&] { return !service.state().connected; }));
   loop.step(Clock::now());
-  const MotionCommand stopped = sink.commands.back();
+  const MotionCommand stopped = sink.last();
   EXPECT_TRUE(stopped.arm.is_zero());
   EXPECT_TRUE(stopped.zero_reasons & kZeroJoystickLost);
 
@@ -81,17 +78,17 @@ TEST_F(JoystickLoopTest, DetachInMidMotionZeroesWithinOneTickAndReattachWaitsFor
   EXPECT_EQ(service.state().connection, 2u);
   for (int tick = 0; tick < 5; ++tick) {
     loop.step(Clock::now());
-    EXPECT_TRUE(sink.commands.back().arm.is_zero()) << "tick " << tick;
-    EXPECT_TRUE(sink.commands.back().zero_reasons & kZeroAwaitingCentre);
+    EXPECT_TRUE(sink.last().arm.is_zero()) << "tick " << tick;
+    EXPECT_TRUE(sink.last().zero_reasons & kZeroAwaitingCentre);
   }
   stick->axis(mapping.x.index, 0);
   ASSERT_TRUE(wait_until([&] { return service.state().x == 0.0; }));
   loop.step(Clock::now());
-  EXPECT_EQ(sink.commands.back().zero_reasons, kZeroNone);
+  EXPECT_EQ(sink.last().zero_reasons, kZeroNone);
   stick->axis(mapping.x.index, 32767);
   ASSERT_TRUE(wait_until([&] { return service.state().x == 1.0; }));
   loop.step(Clock::now());
-  EXPECT_GT(sink.commands.back().arm.vx, 0.0);  // resumed
+  EXPECT_GT(sink.last().arm.vx, 0.0);  // resumed
 }
 
 // The e-stop button latches through the real service; releasing the button
@@ -114,9 +111,9 @@ TEST_F(JoystickLoopTest, EstopButtonLatchesUntilReset) {
   ASSERT_TRUE(wait_until([&] { return !service.state().estop; }));
   for (int tick = 0; tick < 3; ++tick) {
     loop.step(Clock::now());
-    EXPECT_TRUE(sink.commands.back().zero_reasons & kZeroEstop);
+    EXPECT_TRUE(sink.last().zero_reasons & kZeroEstop);
   }
   EXPECT_TRUE(loop.reset_estop());
   loop.step(Clock::now());
-  EXPECT_FALSE(sink.commands.back().zero_reasons & kZeroEstop);
+  EXPECT_FALSE(sink.last().zero_reasons & kZeroEstop);
 }

@@ -7,6 +7,7 @@
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 using namespace vap::teleop;
 using namespace std::chrono_literals;
@@ -144,7 +145,7 @@ TEST(Safety, AfterAReconnectionManualMotionWaitsForTheStickAtCentre) {
   SafetyMonitor s;
   SafetyInputs in = fresh_inputs(kT0);
   EXPECT_EQ(s.apply(manual(0.1, 0, 0), in).zero_reasons, kZeroNone);  // connection 1, centred
-  in.joystick.connection = 2;  // came back with the stick held over
+  in.joystick.connection = 2;                                         // came back with the stick held over
   in.joystick.x = 0.8;
   for (int i = 0; i < 3; ++i) EXPECT_TRUE(s.apply(manual(0.1, 0, 0), in).zero_reasons & kZeroAwaitingCentre);
   in.joystick.x = 0.0;
@@ -176,8 +177,9 @@ TEST(Safety, ConfigValidationNamesTheKey) {
   rejected(c, "centre_tolerance");
 }
 
-// Issue 4: over 10,000 seeded random event sequences, never above the limits;
-// after an e-stop nothing but zero until reset; stale inputs always give zero.
+// Over 10,000 seeded random event sequences, never above the limits; after an
+// e-stop nothing but zero until reset, and no autonomous motion after the
+// reset until resume(); stale inputs always give zero.
 TEST(SafetyProperties, RandomSequencesNeverBreakTheRules) {
   std::mt19937_64 rng(20261214);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -197,6 +199,7 @@ TEST(SafetyProperties, RandomSequencesNeverBreakTheRules) {
     config.require_deadman = pick(rng) < 30;
     SafetyMonitor s(config);
     bool latched = false;
+    bool reset_not_resumed = false;
     Clock::time_point now = kT0;
     std::uint64_t connection = 1;
     for (int step = 0; step < 40; ++step) {
@@ -225,8 +228,14 @@ TEST(SafetyProperties, RandomSequencesNeverBreakTheRules) {
       if (action < 3) {
         s.engage_estop();
         latched = true;
-      } else if (action < 6 && s.reset_estop(in.joystick)) {
-        latched = false;
+      } else if (action < 6) {
+        const bool was = s.estopped();
+        if (s.reset_estop(in.joystick)) {
+          latched = false;
+          reset_not_resumed = reset_not_resumed || was;
+        }
+      } else if (action < 9 && s.resume()) {
+        reset_not_resumed = false;
       }
       if (in.joystick.connected && in.joystick.estop) latched = true;
 
@@ -241,6 +250,10 @@ TEST(SafetyProperties, RandomSequencesNeverBreakTheRules) {
       if (latched) {
         ++zeros_after_estop;
         ASSERT_TRUE(out.arm.is_zero() && out.base.is_zero());
+      }
+      if (reset_not_resumed && c.source == CommandSource::kAutonomous) {
+        ASSERT_TRUE(out.arm.is_zero() && out.base.is_zero()) << "sequence " << sequence << " step " << step;
+        ASSERT_TRUE(out.zero_reasons & kZeroAwaitingResume);
       }
       const bool joystick_stale = !in.joystick.connected || seconds_between(in.joystick.stamp, now) > 0.25;
       const bool vision_stale = !in.vision_stamp || seconds_between(*in.vision_stamp, now) > 0.2;
@@ -260,5 +273,131 @@ TEST(Safety, ZeroReasonNamesListEveryFlagInBitOrder) {
   EXPECT_EQ(zero_reason_names(kZeroInvalid | kZeroEstop | kZeroLinkDown), "estop,link_down,invalid");
   EXPECT_EQ(zero_reason_names(kZeroDeadman | kZeroJoystickStale | kZeroVisionStale | kZeroAwaitingCentre),
             "deadman,joystick_stale,vision_stale,awaiting_centre");
+  EXPECT_EQ(zero_reason_names(kZeroAwaitingResume | kZeroShutdown | kZeroNoFocus), "awaiting_resume,shutdown,no_focus");
   EXPECT_EQ(zero_reason_names(1u << 31), "0x80000000");
+}
+
+TEST(Safety, ZeroReasonTextPutsTheMostImportantFirst) {
+  EXPECT_EQ(zero_reason_text(kZeroNone), "");
+  EXPECT_EQ(zero_reason_text(kZeroEstop), "E-STOP engaged: Ctrl+R resets");
+  EXPECT_EQ(zero_reason_text(kZeroAwaitingResume | kZeroLinkDown | kZeroEstop),
+            "E-STOP engaged: Ctrl+R resets; Robot link down; Press R to resume the robot");
+  EXPECT_EQ(zero_reason_text(kZeroAwaitingResume | kZeroAwaitingCentre),
+            "Release the stick to centre; Press R to resume the robot");
+  EXPECT_EQ(zero_reason_text(kZeroNoFocus), "Station window not focused");
+  EXPECT_EQ(zero_reason_text(1u << 31), "");  // no words for an unknown bit
+  // Every known reason has words of its own.
+  for (std::uint32_t bit = 0; bit <= 10; ++bit) EXPECT_FALSE(zero_reason_text(1u << bit).empty()) << bit;
+}
+
+namespace {
+
+MotionCommand autonomous_base(double vx) {
+  MotionCommand c;
+  c.source = CommandSource::kAutonomous;
+  c.base.vx = vx;
+  return c;
+}
+
+SafetyInputs with_vision(SafetyInputs in) {
+  in.vision_stamp = in.now;
+  return in;
+}
+
+}  // namespace
+
+// After the reset, a stick held over moves nothing (manual or autonomous)
+// until it is seen centred, and autonomous motion also waits for resume(),
+// which is refused while the e-stop is latched.
+TEST(SafetyRearm, ResetWaitsForTheCentreAndAutonomyForResume) {
+  SafetyMonitor s;
+  SafetyInputs in = with_vision(fresh_inputs(kT0));
+  s.apply(manual(0.1, 0, 0), in);
+  s.engage_estop();
+  EXPECT_FALSE(s.resume());
+  in.joystick.x = 0.9;
+  ASSERT_TRUE(s.reset_estop(in.joystick));
+  EXPECT_TRUE(s.awaiting_resume());
+  EXPECT_EQ(s.apply(manual(0.1, 0, 0), in).zero_reasons, kZeroAwaitingCentre);
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroAwaitingCentre | kZeroAwaitingResume);
+  EXPECT_TRUE(s.resume());
+  EXPECT_FALSE(s.awaiting_resume());
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroAwaitingCentre);
+  in.joystick.x = 0.0;
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroNone);
+  in.joystick.x = 0.9;
+  EXPECT_EQ(s.apply(manual(0.1, 0, 0), in).zero_reasons, kZeroNone);
+}
+
+TEST(SafetyRearm, LinkBackNeedsResumeButTheFirstLinkUpDoesNot) {
+  SafetyMonitor s;
+  SafetyInputs in = with_vision(fresh_inputs(kT0));
+  in.link_up = false;
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroLinkDown);
+  in.link_up = true;
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroNone);  // first link-up
+  in.link_up = false;
+  s.apply(autonomous_base(0.1), in);
+  EXPECT_TRUE(s.resume());  // nothing waits while the link is still down
+  in.link_up = true;
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroAwaitingResume);
+  EXPECT_EQ(s.apply(manual(0.1, 0, 0), in).zero_reasons, kZeroNone);  // manual needs the centre only
+  EXPECT_TRUE(s.resume());
+  EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, kZeroNone);
+}
+
+TEST(SafetyRearm, LostJoystickBackNeedsResumeOnlyWhenAutonomyNeedsIt) {
+  for (const bool required : {true, false}) {
+    SafetyConfig config;
+    config.joystick_required_for_autonomy = required;
+    SafetyMonitor s(config);
+    SafetyInputs in = with_vision(fresh_inputs(kT0));
+    s.apply(autonomous_base(0.1), in);
+    in.joystick.connected = false;
+    s.apply(autonomous_base(0.1), in);
+    in.joystick.connected = true;
+    in.joystick.connection = 2;
+    EXPECT_EQ(s.apply(autonomous_base(0.1), in).zero_reasons, required ? kZeroAwaitingResume : kZeroNone)
+        << "required " << required;
+  }
+}
+
+// Freshness checks are transient: the first good input moves again, with no
+// resume and no centring.
+TEST(SafetyRearm, TransientChecksDoNotLatch) {
+  SafetyConfig config;
+  config.require_deadman = true;
+  SafetyMonitor s(config);
+  SafetyInputs good = with_vision(fresh_inputs(kT0));
+  good.joystick.deadman = true;
+  good.joystick.x = 0.9;  // held: a re-arm would show as awaiting_centre
+  ASSERT_EQ(s.apply(autonomous_base(0.1), good).zero_reasons, kZeroNone);
+  std::vector<SafetyInputs> bad(5, good);
+  bad[0].vision_stamp = kT0 - 1s;
+  bad[1].joystick.stamp = kT0 - 1s;
+  bad[2].joystick.deadman = false;
+  bad[3].joystick.focused = false;
+  for (std::size_t i = 0; i + 1 < bad.size(); ++i) {
+    EXPECT_NE(s.apply(autonomous_base(0.1), bad[i]).zero_reasons, kZeroNone) << i;
+    EXPECT_EQ(s.apply(autonomous_base(0.1), good).zero_reasons, kZeroNone) << i;
+  }
+  EXPECT_EQ(s.apply(autonomous_base(std::nan("")), bad[4]).zero_reasons, kZeroInvalid);
+  EXPECT_EQ(s.apply(autonomous_base(0.1), good).zero_reasons, kZeroNone);
+  EXPECT_FALSE(s.awaiting_resume());
+}
+
+// The keyboard device without focus zeroes manual commands, and autonomous
+// ones while the operator's device is required for autonomy.
+TEST(Safety, NoFocusZeroesLikeADeadman) {
+  SafetyInputs in = with_vision(fresh_inputs(kT0));
+  in.joystick.focused = false;
+  SafetyMonitor s;
+  EXPECT_EQ(s.apply(manual(0.1, 0, 0), in).zero_reasons, kZeroNoFocus);
+  const MotionCommand a = s.apply(autonomous_base(0.1), in);
+  EXPECT_EQ(a.zero_reasons, kZeroNoFocus);
+  EXPECT_TRUE(a.base.is_zero());
+  SafetyConfig keyboard_only;
+  keyboard_only.joystick_required_for_autonomy = false;
+  SafetyMonitor k(keyboard_only);
+  EXPECT_EQ(k.apply(autonomous_base(0.1), in).zero_reasons, kZeroNone);
 }

@@ -37,14 +37,17 @@ enum class CommandSource { kHold, kManual, kAutonomous };
 // Why safety replaced a command with zero motion (bit flags; 0 = it passed).
 enum ZeroReason : std::uint32_t {
   kZeroNone = 0,
-  kZeroEstop = 1u << 0,             // e-stop latched
-  kZeroDeadman = 1u << 1,           // dead-man button required and not held
-  kZeroJoystickLost = 1u << 2,      // no joystick connected (manual command, or autonomous while it is required)
-  kZeroJoystickStale = 1u << 3,     // joystick state too old (same cases)
-  kZeroVisionStale = 1u << 4,       // autonomous command, its vision input too old
-  kZeroLinkDown = 1u << 5,          // robot link down
-  kZeroAwaitingCentre = 1u << 6,    // joystick (re)connected, stick not yet back at centre
-  kZeroInvalid = 1u << 7,           // a non-finite value in the command
+  kZeroEstop = 1u << 0,           // e-stop latched
+  kZeroDeadman = 1u << 1,         // dead-man button required and not held
+  kZeroJoystickLost = 1u << 2,    // no joystick connected (manual command, or autonomous while it is required)
+  kZeroJoystickStale = 1u << 3,   // joystick state too old (same cases)
+  kZeroVisionStale = 1u << 4,     // autonomous command, its vision input too old
+  kZeroLinkDown = 1u << 5,        // robot link down
+  kZeroAwaitingCentre = 1u << 6,  // stick not yet seen back at centre after a (re)connection or a stop
+  kZeroInvalid = 1u << 7,         // a non-finite value in the command
+  kZeroAwaitingResume = 1u << 8,  // autonomous command after a stop, until the operator resumes
+  kZeroShutdown = 1u << 9,        // the final command sent when the control loop stops
+  kZeroNoFocus = 1u << 10,        // keyboard device: the station window does not have focus
 };
 
 struct MotionCommand {

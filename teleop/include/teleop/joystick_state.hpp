@@ -29,6 +29,10 @@ struct JoystickState {
   double x = 0.0, y = 0.0, twist = 0.0;
   // Held now (all false while disconnected; deadman false when not mapped).
   bool trigger = false, mode_cycle = false, gripper_toggle = false, estop = false, deadman = false;
+  // false only for the keyboard device (keyboard_input.hpp) while the station
+  // window does not have focus: safety then zeroes motion like a released
+  // dead-man (kZeroNoFocus), without latching. A joystick is always "focused".
+  bool focused = true;
   // Refreshed by the service thread at every loop iteration while it runs
   // (about every 10 ms, even with no events), so a stale stamp means the
   // service stopped, not an idle stick.
