@@ -1,4 +1,4 @@
-<!-- The simulated robot vap-sim-robot (issue 5, deliverable 3).
+<!-- The simulated robot vap-sim-robot.
      Needs ROS_PACKAGE_PATH to include <build>/ros (package vap_station, made by
      the build; see package.xml beside this file). Example:
        ROS_PACKAGE_PATH=build/ros roslaunch resources/launch/sim_robot.launch seed:=7 cluttered:=true

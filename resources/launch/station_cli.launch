@@ -1,4 +1,4 @@
-<!-- The headless station core vap-station-cli (issue 5, deliverable 5) on a
+<!-- The headless station core vap-station-cli on a
      running robot or simulator. Needs ROS_PACKAGE_PATH to include <build>/ros
      (package vap_station, made by the build; see package.xml beside this file):
        ROS_PACKAGE_PATH=build/ros roslaunch resources/launch/station_cli.launch

@@ -7,11 +7,17 @@ root=$1
 build=$2
 export PATH=/usr/bin:$PATH
 port=$(/usr/bin/python3 -c 'import socket; s = socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+unset ROS_HOSTNAME ROS_IPV6
 export ROS_MASTER_URI=http://127.0.0.1:$port ROS_IP=127.0.0.1 ROS_PACKAGE_PATH=$build/ros
-log=$(mktemp)
-setsid roscore -p "$port" >/dev/null 2>&1 &
+tmp=$(mktemp -d)
+log=$tmp/roslaunch.log
+export ROS_LOG_DIR=$tmp/ros-logs
+# roscore's own children run in sessions of their own: SIGINT (not ignored, as
+# it would be in a background command) lets roscore stop them.
+setsid env --default-signal=INT roscore -p "$port" >"$tmp/roscore.log" 2>&1 &
 master=$!
-trap 'kill -INT -- -$master 2>/dev/null; sleep 1; kill -KILL -- -$master 2>/dev/null; rm -f "$log"' EXIT
+trap 'kill -INT "$master" 2>/dev/null; for _ in $(seq 50); do kill -0 "$master" 2>/dev/null || break; sleep 0.1; done
+      kill -KILL -- "-$master" 2>/dev/null; rm -rf "$tmp"' EXIT
 for _ in $(seq 100); do timeout 5 rostopic list >/dev/null 2>&1 && break; sleep 0.2; done
 timeout 90 roslaunch "$root/resources/launch/sim_session.launch" duration:=5 seed:=2 >"$log" 2>&1
 status=$?
