@@ -11,6 +11,7 @@ add_library(vap_ui STATIC
   include/ui/task_strip.hpp src/task_strip.cpp
   include/ui/experimenter_panel.hpp src/experimenter_panel.cpp
   include/ui/main_window.hpp src/main_window.cpp
+  include/ui/key_filter.hpp src/key_filter.cpp
 )
 add_library(vap::ui ALIAS vap_ui)
 set_target_properties(vap_ui PROPERTIES AUTOMOC ON)

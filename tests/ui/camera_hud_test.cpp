@@ -1,24 +1,20 @@
 // CameraHud (ui/camera_hud.hpp): rendered offscreen with grab(), checked at
 // known pixels, screenshots saved under VAP_UI_SCREENSHOT_DIR; click-to-target
-// with QTest::mouseClick and QSignalSpy; a paint benchmark that prints (never
-// asserts) the mean paint time.
+// with QTest::mouseClick and QSignalSpy. The paint benchmark is ui_bench.
 #include "ui/camera_hud.hpp"
 
 #include <gtest/gtest.h>
 
 #include <QDir>
-#include <QElapsedTimer>
 #include <QImage>
 #include <QKeyEvent>
 #include <QSignalSpy>
 #include <QTest>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <iostream>
 #include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
+#include "hud_fixtures.hpp"
 #include "ui/image_convert.hpp"
 #include "vision/pipeline.hpp"
 
@@ -28,61 +24,13 @@ using vap::ui::CameraHud;
 using vap::ui::HudObject;
 using vap::ui::HudState;
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr QRgb kFrameGrey = qRgb(128, 128, 128);
-constexpr QRgb kFrameBlock = qRgb(30, 90, 200);  // the coloured rectangle (RGB)
-
-// 640x480 solid grey "table" with a blue block at x 80..239, y 300..419.
-QImage synthetic_frame() {
-  cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-  cv::rectangle(bgr, cv::Rect(80, 300, 160, 120), cv::Scalar(200, 90, 30), cv::FILLED);  // BGR
-  return vap::ui::to_qimage(bgr);
-}
-
-HudObject box_object(int id, QPointF centre, double w, double h, double rot_deg, double grasp_deg) {
-  HudObject o;
-  o.id = id;
-  o.centroid_px = centre;
-  const double a = rot_deg * kPi / 180.0;
-  const QPointF u(std::cos(a) * w / 2, -std::sin(a) * w / 2);
-  const QPointF v(std::sin(a) * h / 2, std::cos(a) * h / 2);
-  o.corners_px = {centre - u - v, centre + u - v, centre + u + v, centre - u + v};
-  o.grasp_angle_deg = grasp_deg;
-  return o;
-}
-
-// The block as object 1, a rotated bar as object 2 (also the target), and a
-// small object 3.
-HudState manual_state() {
-  HudState s;
-  s.autonomous = false;
-  s.mode_text = QStringLiteral("ARM XY");
-  s.centre_m = 0.423;
-  s.left_m = 0.401;
-  s.right_m = 0.385;
-  s.speed_mps = 0.12;
-  s.roll_rad = 0.35;
-  s.objects = {box_object(1, {159.5, 359.5}, 160, 120, 0, 90), box_object(2, {470, 330}, 110, 40, 35, 125),
-               box_object(3, {430, 120}, 16, 14, 0, 0)};
-  s.target = s.objects[1];
-  s.fps = 29.8;
-  s.image_age_s = 0.045;
-  s.link_up = true;
-  s.link_text = QStringLiteral("12 ms");
-  s.joystick_connected = true;
-  s.joystick_text = QStringLiteral("Extreme 3D");
-  s.prompt = QStringLiteral("Move over the object, then pull the trigger");
-  return s;
-}
-
-HudState auto_state() {
-  HudState s = manual_state();
-  s.autonomous = true;
-  s.mode_text = QStringLiteral("AUTO: DESCEND");
-  s.prompt.clear();
-  s.speed_mps = 0.38;
-  return s;
-}
+using vap::ui::testing::auto_state;
+using vap::ui::testing::box_object;
+using vap::ui::testing::kFrameBlock;
+using vap::ui::testing::kFrameGrey;
+using vap::ui::testing::kPi;
+using vap::ui::testing::manual_state;
+using vap::ui::testing::synthetic_frame;
 
 QImage render(CameraHud& hud) { return hud.grab().toImage().convertToFormat(QImage::Format_RGB32); }
 
@@ -467,58 +415,93 @@ TEST_F(CameraHudTest, ToHudObjectTakesTheGraspBox) {
   EXPECT_NEAR(maxx, 55, 1e-4);
 }
 
-TEST_F(CameraHudTest, ScreenshotAt1280x720) {
+// At 1280x720 (the station's usual view) the 640x480 frame fills the middle
+// 960x720 with bars beside it, the indicators sit on the frame, and the
+// joystick badge turns from kOkColour to kBadColour when it is lost.
+TEST_F(CameraHudTest, At1280x720TheFrameIsLetterboxedAndTheBadgesFollowTheJoystick) {
   hud.resize(1280, 720);
   hud.set_state(manual_state());
-  save(render(hud), "hud_manual_1280x720");
+  const QImage manual = render(hud);
+  save(manual, "hud_manual_1280x720");
+  ASSERT_EQ(hud.image_rect(), QRectF(160, 0, 960, 720));
+  for (const QPoint p : {QPoint(0, 0), QPoint(159, 360), QPoint(1120, 360), QPoint(1279, 719)})
+    EXPECT_RGB(manual.pixel(p), CameraHud::kLetterboxColour) << p.x() << "," << p.y();
+  EXPECT_RGB(at(manual, hud.image_to_widget({250, 100})), kFrameGrey);
+  EXPECT_RGB(at(manual, hud.image_to_widget({100, 400})), kFrameBlock);
+  EXPECT_RGB(manual.pixel(640, 360), CameraHud::kReticleColour);
+  // MANUAL indicator 12 * 1.2 px in from the frame's corner, not on the bar.
+  EXPECT_RGB(manual.pixel(160 + 22, 40), CameraHud::kManualColour);
+  EXPECT_RGB(manual.pixel(150, 40), CameraHud::kLetterboxColour);
+
+  // The badges' column at the top right of the frame: joystick OK (green)
+  // below the link badge, then missing (red).
+  auto count = [](const QImage& img, QRgb colour) {
+    int n = 0;
+    for (int y = 50; y < 85; ++y)
+      for (int x = 960; x < 1110; ++x)
+        if ((img.pixel(x, y) & 0xffffff) == (colour & 0xffffff)) ++n;
+    return n;
+  };
+  EXPECT_GT(count(manual, CameraHud::kOkColour), 800);
+  EXPECT_EQ(count(manual, CameraHud::kBadColour), 0);
   HudState s = auto_state();
   s.joystick_connected = false;
   s.joystick_text.clear();
   s.centre_m.reset();
   hud.set_state(s);
-  save(render(hud), "hud_auto_1280x720_no_joystick");
+  const QImage lost = render(hud);
+  save(lost, "hud_auto_1280x720_no_joystick");
+  EXPECT_GT(count(lost, CameraHud::kBadColour), 800);
+  EXPECT_EQ(count(lost, CameraHud::kOkColour), 0);
+  EXPECT_RGB(lost.pixel(160 + 22, 40), CameraHud::kAutoColour);
 }
 
-// Benchmark (prints, never asserts): mean paint time of a 640x480 frame into a
-// 1280x720 widget with the full HUD, via grab().
-TEST(CameraHudBenchmark, MeanPaintTime) {
-  CameraHud hud;
-  hud.resize(1280, 720);
-  hud.set_frame(synthetic_frame());
+// The reason motion is zeroed: a band of kMotionNoteColour with dark text
+// across the lower middle of the frame, only while a note is set; it stays
+// apart from the e-stop band, and shows without a frame too.
+TEST_F(CameraHudTest, MotionNoteIsALargeBandInTheLowerMiddle) {
   hud.set_state(manual_state());
+  const QRectF band = hud.motion_note_rect();
+  // 800x600: 54 px high (9%), centred at 72% of the height: rows 405..458.
+  EXPECT_EQ(band, QRectF(0, 405, 800, 54));
+  const QImage without = render(hud);
+  for (const int x : {5, 400, 795}) EXPECT_NE(hex(without.pixel(x, 410)), hex(CameraHud::kMotionNoteColour));
+
   HudState s = manual_state();
-  s.yaw_selection_rad = 0.5;
+  s.motion_note = QStringLiteral("Station window not focused");
   hud.set_state(s);
-  for (int i = 0; i < 5; ++i) (void)hud.grab();
-  constexpr int kRuns = 60;
-  QElapsedTimer timer;
-  double min_ms = 1e9;
-  double total_ms = 0;
-  for (int i = 0; i < kRuns; ++i) {
-    timer.restart();
-    (void)hud.grab();
-    const double ms = static_cast<double>(timer.nsecsElapsed()) / 1e6;
-    min_ms = std::min(min_ms, ms);
-    total_ms += ms;
+  const QImage img = render(hud);
+  save(img, "hud_motion_note");
+  for (int x = 0; x < 800; x += 7) {  // the ends of the band, clear of the text
+    EXPECT_RGB(img.pixel(x, 408), CameraHud::kMotionNoteColour) << "x " << x;
+    EXPECT_RGB(img.pixel(x, 454), CameraHud::kMotionNoteColour) << "x " << x;
   }
-  const double grab_ms = total_ms / kRuns;
+  // Large dark text in the middle of the band (half its height).
+  int dark = 0;
+  int dark_rows_top = 1000, dark_rows_bottom = -1;
+  for (int y = 409; y < 454; ++y)
+    for (int x = 150; x < 650; ++x)
+      if (qGray(img.pixel(x, y)) < 60) {
+        ++dark;
+        dark_rows_top = std::min(dark_rows_top, y);
+        dark_rows_bottom = std::max(dark_rows_bottom, y);
+      }
+  EXPECT_GT(dark, 800);
+  EXPECT_GE(dark_rows_bottom - dark_rows_top, 18);  // letters at least 19 px high
+  // The reticle and the prompt are still drawn.
+  EXPECT_RGB(img.pixel(400, 300), CameraHud::kReticleColour);
 
-  // The frame path too: BGR Mat -> to_qimage -> set_frame -> paint.
-  cv::Mat bgr(480, 640, CV_8UC3, cv::Scalar(128, 128, 128));
-  timer.restart();
-  for (int i = 0; i < kRuns; ++i) {
-    hud.set_frame(vap::ui::to_qimage(bgr));
-    (void)hud.grab();
-  }
-  const double frame_ms = static_cast<double>(timer.nsecsElapsed()) / 1e6 / kRuns;
-  timer.restart();
-  for (int i = 0; i < kRuns; ++i) (void)vap::ui::to_qimage(bgr);
-  const double convert_ms = static_cast<double>(timer.nsecsElapsed()) / 1e6 / kRuns;
+  // With the e-stop: both bands, the e-stop's (rows 246..353) untouched.
+  s.estop = true;
+  hud.set_state(s);
+  const QImage stopped = render(hud);
+  EXPECT_RGB(stopped.pixel(30, 250), CameraHud::kEstopColour);
+  EXPECT_RGB(stopped.pixel(30, 408), CameraHud::kMotionNoteColour);
 
-  std::cout << "[ bench    ] CameraHud 640x480 frame into 1280x720, full HUD: grab() mean " << grab_ms << " ms (min "
-            << min_ms << " ms); to_qimage + set_frame + grab() mean " << frame_ms << " ms; to_qimage(640x480 BGR) mean "
-            << convert_ms << " ms (" << kRuns << " runs)\n";
-  RecordProperty("grab_ms", std::to_string(grab_ms));
+  // Without a frame: across the widget, at the same height.
+  hud.clear_frame();
+  const QImage no_camera = render(hud);
+  EXPECT_RGB(no_camera.pixel(30, 408), CameraHud::kMotionNoteColour);
 }
 
 }  // namespace

@@ -1,13 +1,18 @@
-// The experimenter panel (issue 7, deliverable 1): what it emits and shows.
+// The experimenter panel (issue 7, deliverable 1): what it emits and shows,
+// and the guards on the data (a confirmation before closing mid-trial, going
+// on without recording only when the experimenter says so).
+#include "ui/experimenter_panel.hpp"
+
 #include <gtest/gtest.h>
 
+#include <QApplication>
 #include <QLineEdit>
+#include <QMessageBox>
 #include <QPushButton>
 #include <QSignalSpy>
 #include <QTableWidget>
 #include <QTest>
-
-#include "ui/experimenter_panel.hpp"
+#include <QTimer>
 
 using vap::ui::ExperimenterPanel;
 
@@ -69,4 +74,78 @@ TEST(ExperimenterPanel, TrialControlsFollowTheClockAndTheSummaryShowsEstimates) 
   ASSERT_EQ(panel.estimates_table()->rowCount(), 1);
   EXPECT_EQ(panel.estimates_table()->item(0, 3)->text(), "0.80 [0.38, 0.96]");
   EXPECT_EQ(panel.estimates_table()->item(0, 4)->text(), "0.88 ± 0.50");
+}
+
+namespace {
+
+// Answers the next modal question with `answer` from a timer while its exec()
+// runs; returns whether one was asked and whether No was its default.
+struct QuestionAnswerer {
+  bool asked = false;
+  bool default_no = false;
+  explicit QuestionAnswerer(QMessageBox::StandardButton answer) {
+    QTimer::singleShot(0, [this, answer] {
+      auto* box = qobject_cast<QMessageBox*>(QApplication::activeModalWidget());
+      if (box == nullptr) return;
+      asked = true;
+      default_no = box->defaultButton() == box->button(QMessageBox::No);
+      box->button(answer)->click();
+    });
+  }
+};
+
+vap::ui::SessionSummary recording_summary() {
+  vap::ui::SessionSummary s;
+  s.recording = true;
+  s.status = "recording to /tmp/s07";
+  return s;
+}
+
+}  // namespace
+
+TEST(ExperimenterPanel, CloseDuringATrialAsksFirstAndNoKeepsTheSession) {
+  ExperimenterPanel panel;
+  panel.show();
+  panel.set_summary(recording_summary());
+  QSignalSpy close(&panel, &ExperimenterPanel::close_session_requested);
+
+  panel.set_trial_running(true);
+  {
+    QuestionAnswerer no(QMessageBox::No);
+    QTest::mouseClick(panel.close_button(), Qt::LeftButton);
+    EXPECT_TRUE(no.asked);
+    EXPECT_TRUE(no.default_no);
+  }
+  EXPECT_EQ(close.count(), 0);
+  {
+    QuestionAnswerer yes(QMessageBox::Yes);
+    QTest::mouseClick(panel.close_button(), Qt::LeftButton);
+    EXPECT_TRUE(yes.asked);
+  }
+  EXPECT_EQ(close.count(), 1);
+
+  // Between trials: no question.
+  panel.set_trial_running(false);
+  QTest::mouseClick(panel.close_button(), Qt::LeftButton);
+  EXPECT_EQ(close.count(), 2);
+  EXPECT_EQ(QApplication::activeModalWidget(), nullptr);
+}
+
+TEST(ExperimenterPanel, ContinueWithoutRecordingOnlyWhenRecordingFailed) {
+  ExperimenterPanel panel;
+  panel.show();
+  QSignalSpy go_on(&panel, &ExperimenterPanel::continue_without_recording_requested);
+  panel.set_summary(recording_summary());
+  EXPECT_FALSE(panel.continue_without_recording_button()->isVisible());
+
+  vap::ui::SessionSummary failed;
+  failed.failed = true;
+  failed.status = "recording stopped: no space left on device";
+  panel.set_summary(failed);
+  ASSERT_TRUE(panel.continue_without_recording_button()->isVisible());
+  QTest::mouseClick(panel.continue_without_recording_button(), Qt::LeftButton);
+  EXPECT_EQ(go_on.count(), 1);
+
+  panel.set_summary(recording_summary());  // recording works again
+  EXPECT_FALSE(panel.continue_without_recording_button()->isVisible());
 }

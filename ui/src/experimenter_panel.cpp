@@ -6,6 +6,7 @@
 #include <QHeaderView>
 #include <QLabel>
 #include <QLineEdit>
+#include <QMessageBox>
 #include <QPushButton>
 #include <QTableWidget>
 #include <QVBoxLayout>
@@ -33,6 +34,8 @@ ExperimenterPanel::ExperimenterPanel(QWidget* parent) : QWidget(parent) {
   open_ = button(tr("Open session"));
   close_ = button(tr("Close session"));
   note_button_ = button(tr("Add note"));
+  continue_ = button(tr("Continue without recording"));
+  continue_->setToolTip(tr("Run trials although nothing is recorded"));
 
   auto* fields = new QFormLayout;
   fields->addRow(tr("Subject"), subject_);
@@ -76,12 +79,20 @@ ExperimenterPanel::ExperimenterPanel(QWidget* parent) : QWidget(parent) {
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(fields);
   layout->addWidget(status_);
+  layout->addWidget(continue_, 0, Qt::AlignLeft);
   layout->addLayout(trial_row);
   layout->addWidget(summary_label_);
   layout->addWidget(table_, 1);
 
+  connect_controls();
+  set_summary(summary_);
+  set_clock(clock_);
+}
+
+void ExperimenterPanel::connect_controls() {
   connect(open_, &QPushButton::clicked, this, [this] { emit open_session_requested(form()); });
-  connect(close_, &QPushButton::clicked, this, &ExperimenterPanel::close_session_requested);
+  connect(close_, &QPushButton::clicked, this, &ExperimenterPanel::on_close_clicked);
+  connect(continue_, &QPushButton::clicked, this, &ExperimenterPanel::continue_without_recording_requested);
   auto add_note = [this] {
     const QString text = note_->text().trimmed();
     if (text.isEmpty()) return;
@@ -95,8 +106,16 @@ ExperimenterPanel::ExperimenterPanel(QWidget* parent) : QWidget(parent) {
   connect(abort_, &QPushButton::clicked, this, &ExperimenterPanel::abort_trial_requested);
   connect(soft_, &QPushButton::clicked, this, &ExperimenterPanel::soft_error_requested);
   connect(hard_, &QPushButton::clicked, this, &ExperimenterPanel::hard_fault_requested);
-  set_summary(summary_);
-  set_clock(clock_);
+}
+
+void ExperimenterPanel::set_trial_running(bool running) { trial_running_ = running; }
+
+void ExperimenterPanel::on_close_clicked() {
+  if (trial_running_ &&
+      QMessageBox::question(this, tr("Close session"), tr("A trial is running. Close the session anyway?"),
+                            QMessageBox::Yes | QMessageBox::No, QMessageBox::No) != QMessageBox::Yes)
+    return;
+  emit close_session_requested();
 }
 
 SessionForm ExperimenterPanel::form() const {
@@ -120,6 +139,7 @@ void ExperimenterPanel::set_summary(const SessionSummary& s) {
     w->setEnabled(!s.recording);
   }
   close_->setEnabled(s.recording);
+  continue_->setVisible(s.failed);
   note_button_->setEnabled(s.recording);
   summary_label_->setText(summary_text());
   table_->setRowCount(static_cast<int>(s.estimates.size()));

@@ -1,5 +1,6 @@
 #include "ui/main_window.hpp"
 
+#include <QApplication>
 #include <QGroupBox>
 #include <QHBoxLayout>
 #include <QPushButton>
@@ -12,6 +13,7 @@
 #include "ui/autonomy_panel.hpp"
 #include "ui/camera_hud.hpp"
 #include "ui/experimenter_panel.hpp"
+#include "ui/key_filter.hpp"
 #include "ui/plan_view.hpp"
 #include "ui/status_panel.hpp"
 #include "ui/task_strip.hpp"
@@ -69,10 +71,17 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   connect(status_, &StatusPanel::estop_requested, this, &MainWindow::estop_requested);
   connect(status_, &StatusPanel::estop_reset_requested, this, &MainWindow::estop_reset_requested);
 
-  add_shortcut(Qt::Key_Space, [this] { emit estop_requested(); });
+  connect(strip_, &TaskStrip::resume_requested, this, &MainWindow::resume_requested);
+
+  keys_ = new KeyFilter(this);
+  qApp->installEventFilter(keys_);
+  connect(keys_, &KeyFilter::estop_pressed, this, &MainWindow::estop_requested);
+  connect(keys_, &KeyFilter::start_pressed, this, [this] { strip_->start_button()->click(); });
+  connect(keys_, &KeyFilter::resume_pressed, this, &MainWindow::resume_requested);
+  connect(keys_, &KeyFilter::drive_key, this, &MainWindow::drive_key);
+  connect(keys_, &KeyFilter::window_focus_changed, this, &MainWindow::window_focus_changed);
+
   add_shortcut(QKeySequence(Qt::CTRL | Qt::Key_R), [this] { emit estop_reset_requested(); });
-  add_shortcut(Qt::Key_Return, [this] { strip_->start_button()->click(); });
-  add_shortcut(Qt::Key_Enter, [this] { strip_->start_button()->click(); });
   add_shortcut(Qt::Key_Escape, [this] { strip_->abort_button()->click(); });
   add_shortcut(Qt::Key_S, [this] { strip_->success_button()->click(); });
   add_shortcut(Qt::Key_E, [this] { strip_->soft_error_button()->click(); });
@@ -85,6 +94,10 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   add_shortcut(Qt::Key_2, [this] { plan_->set_choice({PlanSource::kVapPlusOptimal, plan_->choice().level}); });
   add_shortcut(Qt::Key_3, [this] { plan_->set_choice({PlanSource::kVapPlusChosenLevel, plan_->choice().level}); });
 }
+
+MainWindow::~MainWindow() { qApp->removeEventFilter(keys_); }
+
+bool MainWindow::station_focused() const { return keys_->focused(); }
 
 void MainWindow::add_shortcut(const QKeySequence& keys, const std::function<void()>& action) {
   auto* shortcut = new QShortcut(keys, this);

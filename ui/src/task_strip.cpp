@@ -43,19 +43,19 @@ TaskStrip::TaskStrip(QWidget* parent) : QWidget(parent) {
 
   prompt_ = new QLabel;
   prompt_->setWordWrap(true);
-  prompt_->setStyleSheet("font-size: 13pt;");
   branch_box_ = new QComboBox;
   branch_box_->setFocusPolicy(Qt::NoFocus);
   branch_box_->setToolTip(tr("Branch to take after this module (B cycles)"));
   start_ = button(tr("Start trial (Enter)"), this);
   success_ = button(tr("Success (S)"), this);
   soft_ = button(tr("Soft error: retry (E)"), this);
-  hard_ = button(tr("Hard fault (F)"), this);
+  hard_ = button(QString(), this);  // its text says what F does now (set_progress)
   abort_ = button(tr("Abort trial (Esc)"), this);
+  resume_ = button(tr("Resume (R)"), this);
   auto* controls = new QHBoxLayout;
   controls->addWidget(prompt_, 1);
   controls->addWidget(branch_box_);
-  for (QPushButton* b : {start_, success_, soft_, hard_, abort_}) controls->addWidget(b);
+  for (QPushButton* b : {start_, resume_, success_, soft_, hard_, abort_}) controls->addWidget(b);
 
   auto* layout = new QVBoxLayout(this);
   layout->addLayout(top);
@@ -66,6 +66,7 @@ TaskStrip::TaskStrip(QWidget* parent) : QWidget(parent) {
   connect(soft_, &QPushButton::clicked, this, &TaskStrip::soft_error_requested);
   connect(hard_, &QPushButton::clicked, this, &TaskStrip::hard_fault_requested);
   connect(abort_, &QPushButton::clicked, this, &TaskStrip::abort_requested);
+  connect(resume_, &QPushButton::clicked, this, &TaskStrip::resume_requested);
   connect(branch_box_, qOverload<int>(&QComboBox::activated), this, &TaskStrip::branch_requested);
   set_progress(progress_);
 }
@@ -89,7 +90,15 @@ void TaskStrip::set_progress(const TrialProgress& p) {
     chips_->addWidget(chip);
   }
   chips_->addStretch(1);
-  prompt_->setText(p.prompt);
+  const bool paused = p.running && p.paused;
+  if (paused) {
+    prompt_->setText(tr("PAUSED: %1. Resume (R), mark the module failed (F) or abort the trial (Esc)?")
+                         .arg(p.pause_reason.isEmpty() ? tr("the module is stopped") : p.pause_reason));
+    prompt_->setStyleSheet("font-size: 13pt; font-weight: bold; color: #b71c1c;");
+  } else {
+    prompt_->setText(p.prompt);
+    prompt_->setStyleSheet("font-size: 13pt;");
+  }
   {
     const QSignalBlocker block(branch_box_);
     branch_box_->clear();
@@ -98,7 +107,11 @@ void TaskStrip::set_progress(const TrialProgress& p) {
   }
   branch_box_->setVisible(p.branches.size() > 1);
   start_->setEnabled(!p.running);
-  for (QPushButton* b : {success_, soft_, hard_}) b->setEnabled(p.running && p.can_report);
+  resume_->setVisible(paused);
+  resume_->setEnabled(paused);
+  for (QPushButton* b : {success_, soft_}) b->setEnabled(p.running && p.can_report && !paused);
+  hard_->setText(paused ? tr("Mark failed (F)") : tr("Hard fault (F)"));
+  hard_->setEnabled(paused || (p.running && p.can_report));
   abort_->setEnabled(p.running);
 }
 

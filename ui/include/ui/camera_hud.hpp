@@ -21,6 +21,10 @@
 //    them, speed bar and roll dial bottom left, the control-mode indicator
 //    (manual axis set or autonomous phase) bottom right, the executive's
 //    prompt bottom centre;
+//  - when motion is zeroed (HudState::motion_note not empty): the reason in
+//    large dark text on a kMotionNoteColour band across the lower middle of
+//    the view (motion_note_rect()), where the operator looks, clear of the
+//    e-stop band;
 //  - when estop: a full-width kEstopColour band across the middle with
 //    "E-STOP", and a red frame round the widget, over everything.
 //
@@ -47,6 +51,7 @@
 #include <QColor>
 #include <QImage>
 #include <QPointF>
+#include <QPolygonF>
 #include <QRectF>
 #include <QString>
 #include <QWidget>
@@ -58,7 +63,11 @@ namespace vap::vision {
 struct DetectedObject;
 }
 
+class QPainter;
+
 namespace vap::ui {
+
+struct HudLayout;  // one paint's layout (camera_hud.cpp)
 
 // A detected object as the HUD draws it; all in image pixels.
 struct HudObject {
@@ -101,6 +110,9 @@ struct HudState {
   QString joystick_text;  // e.g. "Logitech Extreme 3D"; empty: "OK" / "NONE"
   bool estop = false;
   QString prompt;  // the executive's prompt for a manual module; empty: none
+  // Why motion is zeroed, in the operator's words (e.g. "Robot link down",
+  // "Press R to resume the robot"); empty: motion is not zeroed, nothing shown.
+  QString motion_note;
 };
 
 class CameraHud : public QWidget {
@@ -108,18 +120,19 @@ class CameraHud : public QWidget {
 
  public:
   // Definite colours, public so that tests can check pixels.
-  static constexpr QRgb kAutoColour = qRgb(0x1f, 0xa8, 0x4f);       // AUTO fill (green)
-  static constexpr QRgb kManualColour = qRgb(0xff, 0xa0, 0x00);     // MANUAL fill (amber)
-  static constexpr QRgb kReticleColour = qRgb(0x00, 0xe5, 0xff);    // reticle (cyan)
-  static constexpr QRgb kObjectColour = qRgb(0xff, 0xf1, 0x76);     // detected objects (pale yellow)
-  static constexpr QRgb kTargetColour = qRgb(0xff, 0x40, 0xc0);     // tracked target box (magenta)
-  static constexpr QRgb kGraspColour = qRgb(0xc6, 0xff, 0x00);      // grasp line (lime)
-  static constexpr QRgb kYawColour = qRgb(0xb3, 0x88, 0xff);        // yaw-selection line (violet)
-  static constexpr QRgb kOkColour = qRgb(0x2e, 0x9e, 0x44);         // badge: link up / joystick
-  static constexpr QRgb kBadColour = qRgb(0xd6, 0x2b, 0x2b);        // badge: down / missing
-  static constexpr QRgb kEstopColour = qRgb(0xd0, 0x00, 0x00);      // e-stop band
-  static constexpr QRgb kNoCameraColour = qRgb(0x17, 0x19, 0x1e);   // "NO CAMERA" background
-  static constexpr QRgb kLetterboxColour = qRgb(0x0a, 0x0b, 0x0d);  // bars beside the frame
+  static constexpr QRgb kAutoColour = qRgb(0x1f, 0xa8, 0x4f);        // AUTO fill (green)
+  static constexpr QRgb kManualColour = qRgb(0xff, 0xa0, 0x00);      // MANUAL fill (amber)
+  static constexpr QRgb kReticleColour = qRgb(0x00, 0xe5, 0xff);     // reticle (cyan)
+  static constexpr QRgb kObjectColour = qRgb(0xff, 0xf1, 0x76);      // detected objects (pale yellow)
+  static constexpr QRgb kTargetColour = qRgb(0xff, 0x40, 0xc0);      // tracked target box (magenta)
+  static constexpr QRgb kGraspColour = qRgb(0xc6, 0xff, 0x00);       // grasp line (lime)
+  static constexpr QRgb kYawColour = qRgb(0xb3, 0x88, 0xff);         // yaw-selection line (violet)
+  static constexpr QRgb kOkColour = qRgb(0x2e, 0x9e, 0x44);          // badge: link up / joystick
+  static constexpr QRgb kBadColour = qRgb(0xd6, 0x2b, 0x2b);         // badge: down / missing
+  static constexpr QRgb kEstopColour = qRgb(0xd0, 0x00, 0x00);       // e-stop band
+  static constexpr QRgb kMotionNoteColour = qRgb(0xff, 0xe0, 0x1a);  // "motion zeroed" band (yellow)
+  static constexpr QRgb kNoCameraColour = qRgb(0x17, 0x19, 0x1e);    // "NO CAMERA" background
+  static constexpr QRgb kLetterboxColour = qRgb(0x0a, 0x0b, 0x0d);   // bars beside the frame
   // A click within this many image pixels of an object's centroid selects it.
   static constexpr double kSnapRadiusPx = 12.0;
 
@@ -145,6 +158,9 @@ class CameraHud : public QWidget {
 
   // Where the frame is drawn (widget coordinates); empty without a frame.
   QRectF image_rect() const;
+  // Where the motion note's band is drawn (widget coordinates): the width of
+  // the frame (of the widget without one), centred at 72% of its height.
+  QRectF motion_note_rect() const;
   // Image pixels <-> widget coordinates (see the header comment). Without a
   // frame both return their argument unchanged.
   QPointF widget_to_image(QPointF widget_pt) const;
@@ -167,6 +183,21 @@ class CameraHud : public QWidget {
   void mousePressEvent(QMouseEvent* event) override;
 
  private:
+  // The drawing steps of paintEvent, in painting order (camera_hud.cpp).
+  void draw_no_camera(QPainter& p, const HudLayout& l) const;
+  void draw_objects(QPainter& p, const HudLayout& l) const;
+  void draw_target(QPainter& p, const HudLayout& l) const;
+  void draw_yaw_selection(QPainter& p, const HudLayout& l) const;
+  void draw_reticle_and_distances(QPainter& p, const HudLayout& l) const;
+  void draw_mode_indicator(QPainter& p, const HudLayout& l) const;
+  void draw_badges(QPainter& p, const HudLayout& l) const;
+  QRectF draw_speed_and_roll(QPainter& p, const HudLayout& l) const;
+  QRectF draw_control_mode(QPainter& p, const HudLayout& l) const;
+  void draw_prompt(QPainter& p, const HudLayout& l, const QRectF& bottom_left, const QRectF& bottom_right) const;
+  void draw_motion_note(QPainter& p, const HudLayout& l) const;
+  void draw_estop(QPainter& p, const HudLayout& l) const;
+  QPolygonF box_of(const HudObject& o) const;  // in widget coordinates
+
   QImage frame_;
   QString no_camera_reason_;
   HudState state_;

@@ -3,6 +3,12 @@
 // (start, stop, abort, mark a soft error or a hard fault), the trial counter
 // and elapsed time, and the session summary with the current estimates.
 // Plain data in, signals out: the composition root records and estimates.
+//
+// Guarding the data: while a trial runs (set_trial_running), Close session
+// first asks for confirmation (a modal question, No by default) and emits
+// close_session_requested only on Yes. When the summary says recording
+// failed, a "Continue without recording" button appears: the station refuses
+// new trials until recording works again or the experimenter presses it.
 #pragma once
 
 #include <QMetaType>
@@ -57,6 +63,9 @@ class ExperimenterPanel : public QWidget {
   void set_summary(const SessionSummary& summary);
   void set_clock(const TrialClock& clock);
   const SessionSummary& summary() const { return summary_; }
+  // A trial is running: closing the session needs a confirmation.
+  void set_trial_running(bool running);
+  bool trial_running() const { return trial_running_; }
 
   QLineEdit* subject_edit() const { return subject_; }
   QLineEdit* condition_edit() const { return condition_; }
@@ -64,6 +73,7 @@ class ExperimenterPanel : public QWidget {
   QLineEdit* note_edit() const { return note_; }
   QPushButton* open_button() const { return open_; }
   QPushButton* close_button() const { return close_; }
+  QPushButton* continue_without_recording_button() const { return continue_; }
   QPushButton* start_button() const { return start_; }
   QPushButton* stop_button() const { return stop_; }
   QPushButton* abort_button() const { return abort_; }
@@ -76,6 +86,8 @@ class ExperimenterPanel : public QWidget {
  signals:
   void open_session_requested(const vap::ui::SessionForm& form);
   void close_session_requested();
+  // Recording failed and the experimenter goes on without it.
+  void continue_without_recording_requested();
   void note_requested(const QString& text);
   void start_trial_requested();
   void stop_trial_requested();   // ends the trial as a failure (it counts)
@@ -84,14 +96,19 @@ class ExperimenterPanel : public QWidget {
   void hard_fault_requested();
 
  private:
+  void connect_controls();
+  void on_close_clicked();
+
   SessionSummary summary_;
   TrialClock clock_;
+  bool trial_running_ = false;
   QLineEdit* subject_ = nullptr;
   QLineEdit* condition_ = nullptr;
   QLineEdit* folder_ = nullptr;
   QLineEdit* note_ = nullptr;
   QPushButton* open_ = nullptr;
   QPushButton* close_ = nullptr;
+  QPushButton* continue_ = nullptr;
   QPushButton* note_button_ = nullptr;
   QPushButton* start_ = nullptr;
   QPushButton* stop_ = nullptr;

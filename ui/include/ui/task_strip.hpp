@@ -3,7 +3,10 @@
 // highlighted with its mode — the trial number and outcome, the executive's
 // prompt, and the operator's controls: start a trial, report the running
 // module's outcome (success, soft error = retry, hard fault), abort, and pick
-// another enabled branch at a node with several. Plain data in, signals out.
+// another enabled branch at a node with several. When the running module is
+// paused (an e-stop stopped it), the strip says why and offers the operator's
+// three choices: Resume (R), Mark failed (F: a hard fault) or Abort (Esc);
+// nothing else applies until one is taken. Plain data in, signals out.
 #pragma once
 
 #include <QString>
@@ -33,6 +36,8 @@ struct TrialProgress {
   QStringList branches;           // enabled groups at the current node (labels); empty or one: no choice
   int branch = -1;                // index into branches of the group the outcome will follow
   bool can_report = false;        // a module runs: the outcome buttons apply
+  bool paused = false;            // the running module waits for the operator's choice
+  QString pause_reason;           // why, e.g. "E-STOP during Lift"
 };
 
 class TaskStrip : public QWidget {
@@ -47,6 +52,7 @@ class TaskStrip : public QWidget {
   QPushButton* soft_error_button() const { return soft_; }
   QPushButton* hard_fault_button() const { return hard_; }
   QPushButton* abort_button() const { return abort_; }
+  QPushButton* resume_button() const { return resume_; }
   QComboBox* branch_box() const { return branch_box_; }
 
  signals:
@@ -55,6 +61,7 @@ class TaskStrip : public QWidget {
   void soft_error_requested();
   void hard_fault_requested();
   void abort_requested();
+  void resume_requested();           // the paused module goes on
   void branch_requested(int index);  // index into TrialProgress::branches
 
  private:
@@ -68,6 +75,7 @@ class TaskStrip : public QWidget {
   QPushButton* soft_ = nullptr;
   QPushButton* hard_ = nullptr;
   QPushButton* abort_ = nullptr;
+  QPushButton* resume_ = nullptr;
 };
 
 }  // namespace vap::ui
