@@ -1,13 +1,18 @@
 // What the station's command-line programs (vap-station, vap-station-cli)
 // share: argument reading with clear usage errors, the stop signals, the
-// argv that goes to ros::init. Header-only; app/ only.
+// e-stop signal, the argv that goes to ros::init. Header-only; app/ only.
 #pragma once
 
 #include <signal.h>
+#include <time.h>
 
+#include <atomic>
 #include <cstdlib>
+#include <functional>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 namespace vap::app::cli {
@@ -65,6 +70,49 @@ inline volatile sig_atomic_t& install_stop_signals() {
   sigaction(SIGTERM, &sa, nullptr);
   return stop;
 }
+
+// Blocks `signo` in the calling thread and so in every thread it starts
+// later (call it in main before anything starts a thread); a SignalThread then
+// takes it. A signal that arrives meanwhile stays pending until then.
+inline void block_signal(int signo) {
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, signo);
+  pthread_sigmask(SIG_BLOCK, &set, nullptr);
+}
+
+// Waits for a blocked signal (block_signal) on a thread of its own and calls
+// `on_signal` there for each one: unlike a signal handler, the callback may
+// take locks (e.g. ControlLoop::engage_estop), and it runs at once, not at a
+// main loop's next poll.
+class SignalThread {
+ public:
+  SignalThread(int signo, std::function<void()> on_signal) : signo_(signo), on_signal_(std::move(on_signal)) {
+    thread_ = std::thread([this] { run(); });
+  }
+  ~SignalThread() {
+    stop_.store(true);
+    thread_.join();
+  }
+  SignalThread(const SignalThread&) = delete;
+  SignalThread& operator=(const SignalThread&) = delete;
+
+ private:
+  void run() {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, signo_);
+    const timespec poll{0, 100 * 1000 * 1000};  // to see stop_
+    while (!stop_.load()) {
+      if (sigtimedwait(&set, nullptr, &poll) == signo_) on_signal_();
+    }
+  }
+
+  int signo_;
+  std::function<void()> on_signal_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
 
 // A NULL-terminated argv over `args` (which must outlive it), for ros::init.
 inline std::vector<char*> c_argv(std::vector<std::string>& args) {

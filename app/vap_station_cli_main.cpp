@@ -1,6 +1,12 @@
-// vap-station-cli: the headless station core (issue 5, deliverable 5). The
-// same ROS link, vision pipeline, joystick service and control loop as the GUI
-// will use, without widgets; logs once per second.
+// vap-station-cli: the headless station core. The same ROS link, vision
+// pipeline, joystick service and control loop as the GUI, without widgets;
+// logs once per second. SIGUSR1 engages the e-stop (as station/estop does);
+// every way out (SIGINT, SIGTERM, --duration, --pick's end, an error) stops
+// the control loop, whose final zero motion reaches the robot before the ROS
+// node shuts down (StationCore's and RosLink's destructors).
+
+#include <signal.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <chrono>
@@ -17,7 +23,8 @@
 
 #include "behaviors/pick_runner.hpp"
 #include "cli_support.hpp"
-#include "link/station_core.hpp"
+#include "core/station_core.hpp"
+#include "link/ros_link.hpp"
 #include "teleop/mapping.hpp"
 #include "teleop/modes.hpp"
 #include "teleop/teleop_config.hpp"
@@ -67,8 +74,14 @@ Options:
                           vap-sim-robot)
   -h, --help              show this help and exit
 
+E-stop: the joystick's e-stop button; `rostopic pub -1 station/estop
+std_msgs/Bool true` (any node; false does nothing); SIGUSR1 (kill -USR1 PID).
+Only the operator at the station resets it. station/estop_state (std_msgs/Bool,
+latched) tells whether it is engaged. Without a joystick the topic and the
+signal are the only e-stops.
+
 Topic names, rates and limits are ROS private parameters (~color_stale_s,
-~topics/color_image, ...; see app/link/link_config.hpp); topics remap as
+~topics/color_image, ...; see docs/ros-interface.md); topics remap as
 usual (arm/cmd_vel:=/robot/arm/cmd_vel).
 
 Exit codes: 0 clean stop (duration elapsed, SIGINT or SIGTERM; with --pick:
@@ -129,121 +142,184 @@ std::string log_line(const vap::app::StationStatus& s) {
   return os.str();
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+struct Options {
   vap::app::StationCoreConfig config;
   double duration_s = 0.0;
   std::string mapping_file;
   std::string teleop_file;
   bool pick = false;
   double camera_offset_m = vap::behaviors::PickBehaviorConfig{}.camera_offset_m;
-  std::vector<std::string> ros_args = {argc > 0 ? argv[0] : "vap-station-cli"};
-  try {
-    cli::Args args(argc, argv);
-    std::string a;
-    while (args.next(a)) {
-      auto value = [&]() -> const std::string& { return args.value(a); };
-      if (a == "-h" || a == "--help") {
-        std::cout << kUsage;
-        return kExitOk;
-      } else if (a == "--mapping") {
-        mapping_file = value();
-      } else if (a == "--duration") {
-        duration_s = cli::parse_number(a, value(), 0.0, 1e9);
-      } else if (a == "--teleop-config") {
-        teleop_file = value();
-      } else if (a == "--pick") {
-        pick = true;
-      } else if (a == "--camera-offset") {
-        camera_offset_m = cli::parse_number(a, value(), 0.0, 2.0);
-      } else if (a == "--allowed-modes") {
-        config.allowed_modes = parse_modes(value());
-      } else if (a.find(":=") != std::string::npos) {
-        ros_args.push_back(a);  // ROS remapping or parameter
-      } else {
-        throw cli::UsageError{"unknown argument '" + a + "'"};
+  std::vector<std::string> ros_args;
+};
+
+// The options into `o`; throws cli::UsageError. false: --help was shown.
+bool parse_args(int argc, char** argv, Options& o) {
+  o.ros_args = {argc > 0 ? argv[0] : "vap-station-cli"};
+  cli::Args args(argc, argv);
+  std::string a;
+  while (args.next(a)) {
+    auto value = [&]() -> const std::string& { return args.value(a); };
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return false;
+    } else if (a == "--mapping") {
+      o.mapping_file = value();
+    } else if (a == "--duration") {
+      o.duration_s = cli::parse_number(a, value(), 0.0, 1e9);
+    } else if (a == "--teleop-config") {
+      o.teleop_file = value();
+    } else if (a == "--pick") {
+      o.pick = true;
+    } else if (a == "--camera-offset") {
+      o.camera_offset_m = cli::parse_number(a, value(), 0.0, 2.0);
+    } else if (a == "--allowed-modes") {
+      o.config.allowed_modes = parse_modes(value());
+    } else if (a.find(":=") != std::string::npos) {
+      o.ros_args.push_back(a);  // ROS remapping or parameter
+    } else {
+      throw cli::UsageError{"unknown argument '" + a + "'"};
+    }
+  }
+  return true;
+}
+
+// --pick: one PickRunner, started once camera info and the link are there.
+class PickSession {
+ public:
+  PickSession(vap::app::StationCore& core, vap::teleop::ArmControllerConfig controller, double camera_offset_m)
+      : core_(core), controller_(controller), camera_offset_m_(camera_offset_m) {}
+  ~PickSession() { core_.set_vision_listener(nullptr); }
+  PickSession(const PickSession&) = delete;
+  PickSession& operator=(const PickSession&) = delete;
+
+  // Once per main-loop pass; an exit code when the run is over.
+  std::optional<int> poll(std::chrono::steady_clock::time_point now) {
+    if (!runner_) {
+      start_when_ready();
+      return std::nullopt;
+    }
+    const vap::behaviors::PickRunnerStatus ps = runner_->status();
+    if (ps.phase != logged_phase_) {
+      std::cout << "pick: " << vap::behaviors::to_string(ps.phase)
+                << (ps.failure.empty() ? "" : " (" + ps.failure + ")") << std::endl;
+      logged_phase_ = ps.phase;
+    }
+    if (ps.finished() && !ended_) ended_ = now;
+    if (!ended_) return std::nullopt;
+    if (ps.phase == vap::behaviors::PickPhase::kFailed) return kExitPickFailed;
+    // The robot's report of what is held follows the close by a few messages.
+    const int held = core_.link().status().robot.held_object;
+    if (held >= 0) {
+      std::cout << "pick: the robot reports object " << held << " held" << std::endl;
+      return kExitOk;
+    }
+    if (now - *ended_ > std::chrono::seconds(2)) {
+      std::cout << "pick: the robot reports nothing held" << std::endl;
+      return kExitPickFailed;
+    }
+    return std::nullopt;
+  }
+  bool ended() const { return ended_.has_value(); }
+
+ private:
+  void start_when_ready() {
+    const vap::app::LinkStatus link = core_.link().status();
+    if (!link.camera || !link.link_up) return;
+    vap::behaviors::PickBehaviorConfig pc;
+    pc.intrinsics = *link.camera;
+    pc.camera_offset_m = camera_offset_m_;
+    pc.controller = controller_;
+    runner_ = std::make_unique<vap::behaviors::PickRunner>(pc, core_.control());
+    vap::behaviors::PickRunner* r = runner_.get();
+    core_.set_vision_listener(
+        [r](const vap::app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
+    std::cout << "pick: started (camera " << pc.intrinsics.width << "x" << pc.intrinsics.height << ", fx "
+              << fmt(pc.intrinsics.fx, 1) << ")" << std::endl;
+  }
+
+  vap::app::StationCore& core_;
+  vap::teleop::ArmControllerConfig controller_;
+  double camera_offset_m_;
+  std::unique_ptr<vap::behaviors::PickRunner> runner_;
+  std::optional<vap::behaviors::PickPhase> logged_phase_;
+  std::optional<std::chrono::steady_clock::time_point> ended_;
+};
+
+// What stops the robot from here, said once at start: with no joystick
+// connected its e-stop button is not at hand.
+void log_estops(vap::app::StationCore& core) {
+  const vap::app::Topics topics;
+  if (core.joystick().state().connected) {
+    std::cout << "vap-station-cli: e-stop: the joystick's e-stop button, " << topics.estop << " (std_msgs/Bool true)"
+              << " or SIGUSR1 (kill -USR1 " << ::getpid() << ")" << std::endl;
+    return;
+  }
+  std::cout << "vap-station-cli: no joystick connected: the ONLY e-stops are the topic " << topics.estop
+            << " (rostopic pub -1 " << topics.estop << " std_msgs/Bool true) and SIGUSR1 (kill -USR1 " << ::getpid()
+            << ")" << std::endl;
+}
+
+// Runs until a stop signal, the duration or the pick's end; the exit code.
+int run(Options o, volatile sig_atomic_t& stop) {
+  if (!o.mapping_file.empty()) o.config.mapping = vap::teleop::load_mapping(o.mapping_file);
+  vap::teleop::TeleopConfig teleop;
+  if (!o.teleop_file.empty()) teleop = vap::teleop::load_teleop_config(o.teleop_file);
+  o.config.loop = teleop.loop;
+  std::vector<char*> ros_argv = cli::c_argv(o.ros_args);
+  vap::app::StationCore core(
+      std::move(o.config),
+      vap::app::ros_link_factory(vap::app::LinkConfig{}, static_cast<int>(o.ros_args.size()), ros_argv.data()));
+  const cli::SignalThread estop_signal(SIGUSR1, [&core] {
+    core.control().engage_estop(vap::teleop::EstopSource::kSignal);
+    std::cout << "vap-station-cli: SIGUSR1: e-stop engaged (reset it at the station)" << std::endl;
+  });
+  std::cout << "vap-station-cli: running" << (o.duration_s > 0.0 ? " for " + fmt(o.duration_s, 1) + " s" : "")
+            << "; Ctrl-C stops" << std::endl;
+  log_estops(core);
+  std::optional<PickSession> pick;
+  if (o.pick) pick.emplace(core, teleop.arm, o.camera_offset_m);
+  const auto start = std::chrono::steady_clock::now();
+  auto next_log = start + std::chrono::seconds(1);
+  int exit_code = kExitOk;
+  while (stop == 0) {
+    const auto now = std::chrono::steady_clock::now();
+    if (o.duration_s > 0.0 && std::chrono::duration<double>(now - start).count() >= o.duration_s) break;
+    if (pick) {
+      if (const std::optional<int> done = pick->poll(now)) {
+        exit_code = *done;
+        break;
       }
     }
+    if (now >= next_log) {
+      std::cout << log_line(core.status()) << std::endl;
+      next_log += std::chrono::seconds(1);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  if (pick && !pick->ended()) exit_code = kExitPickFailed;
+  std::cout << "vap-station-cli: stopping" << (stop != 0 ? " (signal)" : "") << "; zero motion goes out first"
+            << std::endl;
+  return exit_code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Before any thread starts, so that only the SignalThread takes it.
+  cli::block_signal(SIGUSR1);
+  Options options;
+  try {
+    if (!parse_args(argc, argv, options)) return kExitOk;
   } catch (const cli::UsageError& e) {
     std::cerr << "vap-station-cli: error: " << e.message << "\n(try vap-station-cli --help)\n";
     return kExitUsage;
   }
-
-  int exit_code = kExitOk;
-  volatile sig_atomic_t& g_stop = cli::install_stop_signals();
-
+  volatile sig_atomic_t& stop = cli::install_stop_signals();
   try {
-    if (!mapping_file.empty()) config.mapping = vap::teleop::load_mapping(mapping_file);
-    vap::teleop::TeleopConfig teleop;
-    if (!teleop_file.empty()) teleop = vap::teleop::load_teleop_config(teleop_file);
-    config.loop = teleop.loop;
-    std::vector<char*> ros_argv = cli::c_argv(ros_args);
-    vap::app::StationCore core(std::move(config), static_cast<int>(ros_args.size()), ros_argv.data());
-    std::cout << "vap-station-cli: running" << (duration_s > 0.0 ? " for " + fmt(duration_s, 1) + " s" : "")
-              << "; Ctrl-C stops" << std::endl;
-    const auto start = std::chrono::steady_clock::now();
-    auto next_log = start + std::chrono::seconds(1);
-    std::unique_ptr<vap::behaviors::PickRunner> runner;
-    std::optional<vap::behaviors::PickPhase> logged_phase;
-    std::optional<std::chrono::steady_clock::time_point> pick_ended;
-    while (g_stop == 0) {
-      const auto now = std::chrono::steady_clock::now();
-      if (duration_s > 0.0 && std::chrono::duration<double>(now - start).count() >= duration_s) break;
-      if (pick && !runner) {
-        const vap::app::LinkStatus link = core.link().status();
-        if (link.camera && link.link_up) {
-          vap::behaviors::PickBehaviorConfig pc;
-          pc.intrinsics = *link.camera;
-          pc.camera_offset_m = camera_offset_m;
-          pc.controller = teleop.arm;
-          runner = std::make_unique<vap::behaviors::PickRunner>(pc, core.control());
-          vap::behaviors::PickRunner* r = runner.get();
-          core.set_vision_listener(
-              [r](const vap::app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
-          std::cout << "pick: started (camera " << pc.intrinsics.width << "x" << pc.intrinsics.height << ", fx "
-                    << fmt(pc.intrinsics.fx, 1) << ")" << std::endl;
-        }
-      }
-      if (runner) {
-        const vap::behaviors::PickRunnerStatus ps = runner->status();
-        if (ps.phase != logged_phase) {
-          std::cout << "pick: " << vap::behaviors::to_string(ps.phase)
-                    << (ps.failure.empty() ? "" : " (" + ps.failure + ")") << std::endl;
-          logged_phase = ps.phase;
-        }
-        if (ps.finished() && !pick_ended) pick_ended = now;
-        // The robot's report of what is held follows the close by a few messages.
-        if (pick_ended) {
-          const int held = core.link().status().robot.held_object;
-          if (ps.phase == vap::behaviors::PickPhase::kFailed) {
-            exit_code = kExitPickFailed;
-            break;
-          }
-          if (held >= 0) {
-            std::cout << "pick: the robot reports object " << held << " held" << std::endl;
-            break;
-          }
-          if (now - *pick_ended > std::chrono::seconds(2)) {
-            std::cout << "pick: the robot reports nothing held" << std::endl;
-            exit_code = kExitPickFailed;
-            break;
-          }
-        }
-      }
-      if (now >= next_log) {
-        std::cout << log_line(core.status()) << std::endl;
-        next_log += std::chrono::seconds(1);
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-    }
-    if (pick && !pick_ended) exit_code = kExitPickFailed;
-    core.set_vision_listener(nullptr);
-    runner.reset();
-    std::cout << "vap-station-cli: stopping" << (g_stop != 0 ? " (signal)" : "") << std::endl;
+    return run(std::move(options), stop);
   } catch (const std::exception& e) {
+    // The core (if it was made) is gone by now: its final zero went out.
     std::cerr << "vap-station-cli: error: " << e.what() << "\n";
     return kExitFailure;
   }
-  return exit_code;
 }

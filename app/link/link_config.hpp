@@ -26,6 +26,15 @@ struct LinkConfig {
   double depth_match_tolerance_s = 0.02;  // depth paired with the colour frame of the nearest stamp within this (>= 0)
   double depth_expected_s = 1.0;          // no depth for this long: colour frames go out without depth (> 0)
   int size_change_frames = 10;  // without camera info: this many consecutive frames of a new size adopt it (>= 1)
+  // Larger images (and camera info announcing them) are dropped before
+  // conversion: a frame is untrusted input ([1, 65535]).
+  int max_image_width = 4096;
+  int max_image_height = 4096;
+
+  // Faults: robot/faults statuses count only at ERROR level and only from
+  // this node (resolved like a topic name: relative to the station's
+  // namespace). The default is vap-sim-robot's node name.
+  std::string robot_node = "vap_sim_robot";
 
   // Commands.
   double command_max_age_s = 0.2;  // a command older than this when sent is published as zero motion (> 0)

@@ -29,6 +29,7 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -41,35 +42,12 @@ namespace {
 
 using teleop::Clock;
 
-std::string json_escape(const std::string& s) {
-  std::string out;
-  out.reserve(s.size() + 2);
-  for (const char c : s) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof buf, "\\u%04x", static_cast<unsigned>(static_cast<unsigned char>(c)));
-          out += buf;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out;
-}
+// How long the destructor leaves roscpp to write the last commands (the
+// control loop's final zero) to the robot's connections before the topics are
+// shut down: roscpp writes from its own thread and drops what is still queued
+// when a publisher shuts down, and offers no way to ask whether its queue is
+// empty.
+constexpr std::chrono::milliseconds kFinalCommandLinger{150};
 
 diagnostic_msgs::KeyValue kv(const std::string& key, const std::string& value) {
   diagnostic_msgs::KeyValue k;
@@ -131,12 +109,17 @@ struct RosLink::Impl {
   std::vector<ros::Subscriber> subscribers_;
   std::map<std::string, std::string> subscribed_types_;  // resolved topic -> datatype
   std::mutex pub_mutex_;                                 // guards the publishers against setup/teardown
-  ros::Publisher arm_pub_, base_pub_, gripper_pub_, state_pub_, diag_pub_;
+  ros::Publisher arm_pub_, base_pub_, gripper_pub_, state_pub_, diag_pub_, estop_state_pub_;
   std::atomic<bool> started_{false};
+  std::string robot_node_;  // config_.robot_node resolved (start_ros)
 
   // Command state (the control thread only, under pub_mutex_).
   std::optional<teleop::Gripper> last_gripper_sent_;
   Clock::time_point last_gripper_time_{};
+  // The e-stop as the commands say (kZeroEstop), and what station/estop_state
+  // last published.
+  bool estop_engaged_ = false;
+  std::optional<bool> estop_published_;
 
   // Everything below under mutex_.
   mutable std::mutex mutex_;
@@ -163,6 +146,7 @@ struct RosLink::Impl {
   std::function<void(bool)> link_listener_;
   std::function<StationStateReport()> state_provider_;
   std::function<void()> frame_listener_;
+  std::function<void()> estop_listener_;
 
   std::mutex stop_mutex_;
   std::condition_variable stop_cv_;
@@ -184,6 +168,9 @@ struct RosLink::Impl {
     d("depth_match_tolerance_s", c.depth_match_tolerance_s);
     d("depth_expected_s", c.depth_expected_s);
     i("size_change_frames", c.size_change_frames);
+    i("max_image_width", c.max_image_width);
+    i("max_image_height", c.max_image_height);
+    pnh.param("robot_node", c.robot_node, c.robot_node);
     d("command_max_age_s", c.command_max_age_s);
     d("gripper_repeat_hz", c.gripper_repeat_hz);
     i("command_queue_size", c.command_queue_size);
@@ -201,6 +188,8 @@ struct RosLink::Impl {
     s("gripper_command", c.topics.gripper_command);
     s("station_state", c.topics.station_state);
     s("diagnostics", c.topics.diagnostics);
+    s("estop", c.topics.estop);
+    s("estop_state", c.topics.estop_state);
     try {
       c.validate();
       std::lock_guard<std::mutex> lock(mutex_);
@@ -214,7 +203,16 @@ struct RosLink::Impl {
   void subscribe(const std::string& topic, uint32_t queue, F&& callback, bool nodelay) {
     ros::TransportHints hints;
     if (nodelay) hints = hints.tcpNoDelay();
-    ros::Subscriber sub = nh_->subscribe<M>(topic, queue, std::forward<F>(callback), ros::VoidConstPtr(), hints);
+    keep<M>(nh_->subscribe<M>(topic, queue, std::forward<F>(callback), ros::VoidConstPtr(), hints));
+  }
+  template <typename M>
+  void subscribe_event(const std::string& topic, uint32_t queue,
+                       boost::function<void(const ros::MessageEvent<M const>&)> callback) {
+    keep<M>(nh_->subscribe<M, const ros::MessageEvent<M const>&>(topic, queue, callback));
+  }
+  // Kept for reregister(), which needs every subscription's type.
+  template <typename M>
+  void keep(const ros::Subscriber& sub) {
     subscribed_types_[sub.getTopic()] = ros::message_traits::datatype<M>();
     subscribers_.push_back(sub);
   }
@@ -228,16 +226,37 @@ struct RosLink::Impl {
     subscribers_.clear();
     subscribed_types_.clear();
     read_params();
+    robot_node_ = ros::names::resolve(config_.robot_node);
+    advertise_all();
+    subscribe_all();
+    if (!spinner_) {
+      spinner_ = std::make_unique<ros::AsyncSpinner>(2);
+      spinner_->start();
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      status_.ros_started = true;
+    }
+    started_.store(true, std::memory_order_release);
+  }
+
+  void advertise_all() {
     const LinkConfig& c = config_;
     const auto q = static_cast<uint32_t>(c.command_queue_size);
-    {
-      std::lock_guard<std::mutex> lock(pub_mutex_);
-      arm_pub_ = nh_->advertise<geometry_msgs::Twist>(c.topics.arm_cmd_vel, q);
-      base_pub_ = nh_->advertise<geometry_msgs::Twist>(c.topics.base_cmd_vel, q);
-      gripper_pub_ = nh_->advertise<std_msgs::Bool>(c.topics.gripper_command, q, /*latch=*/true);
-      state_pub_ = nh_->advertise<std_msgs::String>(c.topics.station_state, 1, /*latch=*/true);
-      diag_pub_ = nh_->advertise<diagnostic_msgs::DiagnosticArray>(c.topics.diagnostics, 10);
-    }
+    std::lock_guard<std::mutex> lock(pub_mutex_);
+    arm_pub_ = nh_->advertise<geometry_msgs::Twist>(c.topics.arm_cmd_vel, q);
+    base_pub_ = nh_->advertise<geometry_msgs::Twist>(c.topics.base_cmd_vel, q);
+    gripper_pub_ = nh_->advertise<std_msgs::Bool>(c.topics.gripper_command, q, /*latch=*/true);
+    state_pub_ = nh_->advertise<std_msgs::String>(c.topics.station_state, 1, /*latch=*/true);
+    diag_pub_ = nh_->advertise<diagnostic_msgs::DiagnosticArray>(c.topics.diagnostics, 10);
+    estop_state_pub_ = nh_->advertise<std_msgs::Bool>(c.topics.estop_state, 1, /*latch=*/true);
+    // Once at start (the state the commands have shown so far), then on change.
+    estop_published_.reset();
+    publish_estop_state_locked();
+  }
+
+  void subscribe_all() {
+    const LinkConfig& c = config_;
     const auto iq = static_cast<uint32_t>(c.image_queue_size);
     subscribe<sensor_msgs::Image>(
         c.topics.color_image, iq, [this](const sensor_msgs::ImageConstPtr& m) { on_color(*m); }, c.tcp_nodelay);
@@ -262,17 +281,12 @@ struct RosLink::Impl {
           status_.robot.held_object = m->data;
         },
         false);
-    subscribe<diagnostic_msgs::DiagnosticArray>(
-        c.topics.faults, 10, [this](const diagnostic_msgs::DiagnosticArrayConstPtr& m) { on_faults(*m); }, false);
-    if (!spinner_) {
-      spinner_ = std::make_unique<ros::AsyncSpinner>(2);
-      spinner_->start();
-    }
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      status_.ros_started = true;
-    }
-    started_.store(true, std::memory_order_release);
+    // These two need the publisher's node name (MessageEvent).
+    using FaultsEvent = ros::MessageEvent<diagnostic_msgs::DiagnosticArray const>;
+    using EstopEvent = ros::MessageEvent<std_msgs::Bool const>;
+    subscribe_event<diagnostic_msgs::DiagnosticArray>(c.topics.faults, 10,
+                                                      [this](const FaultsEvent& e) { on_faults(e); });
+    subscribe_event<std_msgs::Bool>(c.topics.estop, 10, [this](const EstopEvent& e) { on_estop(e); });
   }
 
   void stop_ros() {
@@ -283,7 +297,9 @@ struct RosLink::Impl {
     subscribers_.clear();
     {
       std::lock_guard<std::mutex> lock(pub_mutex_);
-      for (ros::Publisher* p : {&arm_pub_, &base_pub_, &gripper_pub_, &state_pub_, &diag_pub_}) p->shutdown();
+      for (ros::Publisher* p : {&arm_pub_, &base_pub_, &gripper_pub_, &state_pub_, &diag_pub_, &estop_state_pub_}) {
+        p->shutdown();
+      }
     }
     nh_.reset();
   }
@@ -295,6 +311,10 @@ struct RosLink::Impl {
     const int bpp = bytes_per_pixel(m.encoding, depth);
     if (bpp == 0) return &d.unsupported_encoding;
     if (m.width == 0 || m.height == 0 || m.data.empty()) return &d.empty_data;
+    if (m.width > static_cast<std::uint32_t>(config_.max_image_width) ||
+        m.height > static_cast<std::uint32_t>(config_.max_image_height)) {
+      return &d.too_large;
+    }
     if (static_cast<std::uint64_t>(m.step) < static_cast<std::uint64_t>(m.width) * static_cast<std::uint64_t>(bpp) ||
         static_cast<std::uint64_t>(m.data.size()) !=
             static_cast<std::uint64_t>(m.step) * static_cast<std::uint64_t>(m.height)) {
@@ -450,25 +470,44 @@ struct RosLink::Impl {
     if (posted) notify_frame();
   }
 
+  // Why a camera info cannot be used ("" when it can): K = [fx 0 cx; 0 fy
+  // cy; 0 0 1], row major, must give finite positive focal lengths and a
+  // principal point inside an image of at most the maximum size.
+  std::string camera_info_problem(const sensor_msgs::CameraInfo& m) const {
+    const double fx = m.K[0], fy = m.K[4], cx = m.K[2], cy = m.K[5];
+    if (m.width == 0 || m.height == 0) return "no image size";
+    if (m.width > static_cast<std::uint32_t>(config_.max_image_width) ||
+        m.height > static_cast<std::uint32_t>(config_.max_image_height)) {
+      return "image size " + std::to_string(m.width) + "x" + std::to_string(m.height) + " above the maximum";
+    }
+    if (!(std::isfinite(fx) && fx > 0.0 && std::isfinite(fy) && fy > 0.0)) return "fx and fy must be finite and > 0";
+    if (!(std::isfinite(cx) && cx >= 0.0 && cx <= m.width && std::isfinite(cy) && cy >= 0.0 && cy <= m.height)) {
+      return "cx and cy must be finite and inside the image";
+    }
+    return {};
+  }
+
   void on_info(const sensor_msgs::CameraInfo& m) {
     std::lock_guard<std::mutex> lock(mutex_);
+    const std::string problem = camera_info_problem(m);
+    if (!problem.empty()) {
+      ++status_.rejected_camera_info;
+      ROS_WARN_THROTTLE(10.0, "vap station: camera info on %s ignored: %s", config_.topics.camera_info.c_str(),
+                        problem.c_str());
+      return;
+    }
     info_width_ = static_cast<int>(m.width);
     info_height_ = static_cast<int>(m.height);
-    if (info_width_ > 0) {
-      ref_width_ = info_width_;
-      ref_height_ = info_height_;
-    }
-    // K = [fx 0 cx; 0 fy cy; 0 0 1], row major.
-    if (m.K[0] > 0.0 && m.K[4] > 0.0 && info_width_ > 0 && info_height_ > 0) {
-      vision::CameraIntrinsics k;
-      k.width = info_width_;
-      k.height = info_height_;
-      k.fx = m.K[0];
-      k.fy = m.K[4];
-      k.cx = m.K[2];
-      k.cy = m.K[5];
-      status_.camera = k;
-    }
+    ref_width_ = info_width_;
+    ref_height_ = info_height_;
+    vision::CameraIntrinsics k;
+    k.width = info_width_;
+    k.height = info_height_;
+    k.fx = m.K[0];
+    k.fy = m.K[4];
+    k.cx = m.K[2];
+    k.cy = m.K[5];
+    status_.camera = k;
   }
 
   void on_pose(const geometry_msgs::PoseStamped& m) {
@@ -482,13 +521,32 @@ struct RosLink::Impl {
     r.roll = std::atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z));
   }
 
-  void on_faults(const diagnostic_msgs::DiagnosticArray& m) {
+  // A fault is an ERROR from the robot's own node: WARN is advice (e.g. the
+  // simulator's clamped commands) and any other node may publish here.
+  void on_faults(const ros::MessageEvent<diagnostic_msgs::DiagnosticArray const>& event) {
+    const bool from_robot = event.getPublisherName() == robot_node_;
     std::lock_guard<std::mutex> lock(mutex_);
-    for (const auto& s : m.status) {
+    for (const auto& s : event.getMessage()->status) {
       if (s.level == diagnostic_msgs::DiagnosticStatus::OK) continue;
+      if (!from_robot || s.level != diagnostic_msgs::DiagnosticStatus::ERROR) {
+        ++status_.robot.ignored_fault_reports;
+        continue;
+      }
       ++status_.robot.faults;
       status_.robot.last_fault = s.name + ": " + s.message;
     }
+  }
+
+  void on_estop(const ros::MessageEvent<std_msgs::Bool const>& event) {
+    if (!event.getMessage()->data) return;  // false does nothing: only the operator resets
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      ++status_.estop_requests;
+    }
+    ROS_WARN("vap station: e-stop requested on %s by %s", config_.topics.estop.c_str(),
+             event.getPublisherName().c_str());
+    std::lock_guard<std::mutex> lock(listeners_mutex_);
+    if (estop_listener_) estop_listener_();
   }
 
   // --- commands -----------------------------------------------------------
@@ -519,12 +577,26 @@ struct RosLink::Impl {
         last_gripper_sent_ = c.gripper;
         last_gripper_time_ = now;
       }
+      // The final command at shutdown says nothing about the e-stop.
+      if ((command.zero_reasons & teleop::kZeroShutdown) == 0) {
+        estop_engaged_ = (command.zero_reasons & teleop::kZeroEstop) != 0;
+        publish_estop_state_locked();
+      }
     }
     std::lock_guard<std::mutex> lock(mutex_);
     ++status_.commands_sent;
     if (stale) ++status_.stale_commands;
     if (!verdict_ok && !command.arm.is_zero()) ++status_.zeroed_by_link;
     status_.last_command = c;
+  }
+
+  // station/estop_state on change (pub_mutex_ held).
+  void publish_estop_state_locked() {
+    if (estop_published_ == estop_engaged_) return;
+    std_msgs::Bool m;
+    m.data = estop_engaged_;
+    estop_state_pub_.publish(m);
+    estop_published_ = estop_engaged_;
   }
 
   // --- supervision --------------------------------------------------------
@@ -647,46 +719,60 @@ struct RosLink::Impl {
         }
       }
     }
-    bool up = false;
+    bool robot_listens = false;
     {
-      std::lock_guard<std::mutex> lock(mutex_);
-      const Clock::time_point now = Clock::now();
-      master_was_up_ = master_up;
-      status_.master_up = master_up;
-      const double since = last_color_steady_ ? teleop::seconds_between(*last_color_steady_, now) : -1.0;
-      status_.since_last_color_s = since;
-      const bool fresh = since >= 0.0 && since <= config_.color_stale_s;
-      up = master_up && started_.load() && fresh;
-      status_.link_up = up;
-      verdict_up_ = up;
-      verdict_time_ = now;
-      if (up) {
-        status_.down_reason.clear();
-      } else if (!master_up) {
-        status_.down_reason = "ROS master unreachable (" + ros::master::getURI() + ")";
-      } else if (since < 0.0) {
-        status_.down_reason = "no colour frame received on " + config_.topics.color_image;
-      } else {
-        std::ostringstream os;
-        os.precision(2);
-        os << std::fixed << "no colour frame for " << since << " s (limit " << config_.color_stale_s << " s)";
-        status_.down_reason = os.str();
-      }
-      const double window = teleop::seconds_between(fps_window_start_, now);
-      if (window >= 1.0) {
-        status_.camera_fps = static_cast<double>(fps_window_frames_) / window;
-        fps_window_frames_ = 0;
-        fps_window_start_ = now;
-      } else if (since < 0.0 || since > config_.color_stale_s) {
-        status_.camera_fps = 0.0;
-      } else if (status_.camera_fps == 0.0 && window > 0.2) {
-        status_.camera_fps = static_cast<double>(fps_window_frames_) / window;  // first, partial window
-      }
-      const ros::Time rnow = (started_.load() && ros::Time::isValid()) ? ros::Time::now() : ros::Time();
-      status_.image_age_s = (last_color_stamp_ > 0.0 && !rnow.isZero()) ? rnow.toSec() - last_color_stamp_ : -1.0;
+      std::lock_guard<std::mutex> lock(pub_mutex_);
+      robot_listens = started_.load() && arm_pub_.getNumSubscribers() > 0;
     }
+    const bool up = update_verdict(master_up, robot_listens);
     std::lock_guard<std::mutex> lock(listeners_mutex_);
     if (link_listener_) link_listener_(up);
+  }
+
+  // The link verdict, its reason and the camera figures; returns the verdict.
+  bool update_verdict(bool master_up, bool robot_listens) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const Clock::time_point now = Clock::now();
+    master_was_up_ = master_up;
+    status_.master_up = master_up;
+    const double since = last_color_steady_ ? teleop::seconds_between(*last_color_steady_, now) : -1.0;
+    status_.since_last_color_s = since;
+    const bool fresh = since >= 0.0 && since <= config_.color_stale_s;
+    const bool up = master_up && started_.load() && fresh && robot_listens;
+    status_.link_up = up;
+    verdict_up_ = up;
+    verdict_time_ = now;
+    if (up) {
+      status_.down_reason.clear();
+    } else if (!master_up) {
+      status_.down_reason = "ROS master unreachable (" + ros::master::getURI() + ")";
+    } else if (since < 0.0) {
+      status_.down_reason = "no colour frame received on " + config_.topics.color_image;
+    } else if (!fresh) {
+      std::ostringstream os;
+      os.precision(2);
+      os << std::fixed << "no colour frame for " << since << " s (limit " << config_.color_stale_s << " s)";
+      status_.down_reason = os.str();
+    } else {
+      status_.down_reason = "no robot subscribed to " + config_.topics.arm_cmd_vel;
+    }
+    update_camera_rate_locked(now, since);
+    return up;
+  }
+
+  void update_camera_rate_locked(Clock::time_point now, double since) {
+    const double window = teleop::seconds_between(fps_window_start_, now);
+    if (window >= 1.0) {
+      status_.camera_fps = static_cast<double>(fps_window_frames_) / window;
+      fps_window_frames_ = 0;
+      fps_window_start_ = now;
+    } else if (since < 0.0 || since > config_.color_stale_s) {
+      status_.camera_fps = 0.0;
+    } else if (status_.camera_fps == 0.0 && window > 0.2) {
+      status_.camera_fps = static_cast<double>(fps_window_frames_) / window;  // first, partial window
+    }
+    const ros::Time rnow = (started_.load() && ros::Time::isValid()) ? ros::Time::now() : ros::Time();
+    status_.image_age_s = (last_color_stamp_ > 0.0 && !rnow.isZero()) ? rnow.toSec() - last_color_stamp_ : -1.0;
   }
 
   void publish_state() {
@@ -697,17 +783,41 @@ struct RosLink::Impl {
       if (state_provider_) report = state_provider_();
     }
     const LinkStatus s = snapshot();
-    std::ostringstream js;
-    js << "{\"node\":\"" << json_escape(report.node) << "\",\"module\":\"" << json_escape(report.module)
-       << "\",\"autonomy_level\":" << report.autonomy_level << ",\"estop\":" << (report.estop ? "true" : "false")
-       << ",\"mode\":\"" << json_escape(report.mode) << "\",\"autonomous\":" << (report.autonomous ? "true" : "false")
-       << ",\"link_up\":" << (s.link_up ? "true" : "false")
-       << ",\"joystick_connected\":" << (report.joystick_connected ? "true" : "false") << "}";
+    const nlohmann::json js = {{"node", report.node},
+                               {"module", report.module},
+                               {"autonomy_level", report.autonomy_level},
+                               {"estop", report.estop},
+                               {"mode", report.mode},
+                               {"autonomous", report.autonomous},
+                               {"link_up", s.link_up},
+                               {"joystick_connected", report.joystick_connected}};
     std_msgs::String state;
-    state.data = js.str();
+    // Invalid UTF-8 in a name is replaced, never thrown on.
+    state.data = js.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+    const diagnostic_msgs::DiagnosticArray diag = diagnostics(report, s);
+    std::lock_guard<std::mutex> lock(pub_mutex_);
+    if (!started_.load()) return;
+    state_pub_.publish(state);
+    diag_pub_.publish(diag);
+  }
 
+  diagnostic_msgs::DiagnosticArray diagnostics(const StationStateReport& report, const LinkStatus& s) const {
     diagnostic_msgs::DiagnosticArray diag;
     diag.header.stamp = ros::Time::now();
+    diag.status = {link_diagnostics(s), camera_diagnostics(s), drop_diagnostics(s)};
+    using DS = diagnostic_msgs::DiagnosticStatus;
+    DS joy;
+    joy.name = "vap_station: joystick";
+    joy.hardware_id = "vap_station";
+    joy.level = report.joystick_connected ? DS::OK : DS::WARN;
+    joy.message = report.joystick_connected ? "connected: " + report.joystick_name : "not connected";
+    joy.values = {kv("connected", report.joystick_connected ? "true" : "false"), kv("name", report.joystick_name),
+                  kv("mode", report.mode), kv("estop", report.estop ? "true" : "false")};
+    diag.status.push_back(joy);
+    return diag;
+  }
+
+  static diagnostic_msgs::DiagnosticStatus link_diagnostics(const LinkStatus& s) {
     using DS = diagnostic_msgs::DiagnosticStatus;
     DS link;
     link.name = "vap_station: link";
@@ -721,23 +831,35 @@ struct RosLink::Impl {
                    kvn("since_last_color_s", s.since_last_color_s),
                    kvn("commands_sent", s.commands_sent),
                    kvn("stale_commands", s.stale_commands),
-                   kvn("zeroed_by_link", s.zeroed_by_link)};
+                   kvn("zeroed_by_link", s.zeroed_by_link),
+                   kvn("estop_requests", s.estop_requests),
+                   kvn("robot_faults", s.robot.faults),
+                   kvn("ignored_fault_reports", s.robot.ignored_fault_reports)};
+    return link;
+  }
+
+  static diagnostic_msgs::DiagnosticStatus camera_diagnostics(const LinkStatus& s) {
+    using DS = diagnostic_msgs::DiagnosticStatus;
     DS cam;
     cam.name = "vap_station: camera";
     cam.hardware_id = "vap_station";
     cam.level = s.camera_fps > 0.0 ? DS::OK : DS::WARN;
-    {
-      std::ostringstream os;
-      os.precision(1);
-      os << std::fixed << s.camera_fps << " fps, image age " << s.image_age_s << " s";
-      cam.message = os.str();
-    }
+    std::ostringstream os;
+    os.precision(1);
+    os << std::fixed << s.camera_fps << " fps, image age " << s.image_age_s << " s";
+    cam.message = os.str();
     cam.values = {kvn("fps", s.camera_fps),
                   kvn("image_age_s", s.image_age_s),
                   kvn("color_frames", s.color_frames),
                   kvn("depth_frames", s.depth_frames),
                   kvn("posted_frames", s.posted_frames),
-                  kvn("posted_with_depth", s.posted_with_depth)};
+                  kvn("posted_with_depth", s.posted_with_depth),
+                  kvn("rejected_camera_info", s.rejected_camera_info)};
+    return cam;
+  }
+
+  diagnostic_msgs::DiagnosticStatus drop_diagnostics(const LinkStatus& s) const {
+    using DS = diagnostic_msgs::DiagnosticStatus;
     DS drops;
     drops.name = "vap_station: dropped frames";
     drops.hardware_id = "vap_station";
@@ -745,25 +867,14 @@ struct RosLink::Impl {
     drops.message = std::to_string(s.drops.total()) + " bad images dropped";
     drops.values = {kvn("unsupported_encoding", s.drops.unsupported_encoding),
                     kvn("empty_data", s.drops.empty_data),
+                    kvn("too_large", s.drops.too_large),
                     kvn("bad_data_size", s.drops.bad_data_size),
                     kvn("wrong_size", s.drops.wrong_size),
                     kvn("stale_stamp", s.drops.stale_stamp),
                     kvn("depth_size_mismatch", s.drops.depth_size_mismatch),
                     kvn("conversion_error", s.drops.conversion_error),
                     kvn("superseded_before_vision", mailbox_.dropped())};
-    DS joy;
-    joy.name = "vap_station: joystick";
-    joy.hardware_id = "vap_station";
-    joy.level = report.joystick_connected ? DS::OK : DS::WARN;
-    joy.message = report.joystick_connected ? "connected: " + report.joystick_name : "not connected";
-    joy.values = {kv("connected", report.joystick_connected ? "true" : "false"), kv("name", report.joystick_name),
-                  kv("mode", report.mode), kv("estop", report.estop ? "true" : "false")};
-    diag.status = {link, cam, drops, joy};
-
-    std::lock_guard<std::mutex> lock(pub_mutex_);
-    if (!started_.load()) return;
-    state_pub_.publish(state);
-    diag_pub_.publish(diag);
+    return drops;
   }
 
   LinkStatus snapshot() const {
@@ -829,6 +940,7 @@ RosLink::~RosLink() {
   }
   impl_->stop_cv_.notify_all();
   if (impl_->supervisor_.joinable()) impl_->supervisor_.join();
+  if (impl_->started_.load()) std::this_thread::sleep_for(kFinalCommandLinger);
   impl_->stop_ros();
 }
 
@@ -847,6 +959,11 @@ void RosLink::set_state_provider(std::function<StationStateReport()> provider) {
 void RosLink::set_frame_listener(std::function<void()> listener) {
   std::lock_guard<std::mutex> lock(impl_->listeners_mutex_);
   impl_->frame_listener_ = std::move(listener);
+}
+
+void RosLink::set_estop_listener(std::function<void()> listener) {
+  std::lock_guard<std::mutex> lock(impl_->listeners_mutex_);
+  impl_->estop_listener_ = std::move(listener);
 }
 
 LinkStatus RosLink::status() const { return impl_->snapshot(); }
@@ -868,6 +985,12 @@ double RosLink::ros_now_s() const {
 LinkConfig RosLink::config() const {
   std::lock_guard<std::mutex> lock(impl_->mutex_);
   return impl_->config_;
+}
+
+RobotLinkFactory ros_link_factory(LinkConfig config, int argc, char** argv) {
+  return [config = std::move(config), argc, argv](vision::FrameMailbox& mailbox) -> std::unique_ptr<RobotLink> {
+    return std::make_unique<RosLink>(config, mailbox, argc, argv);
+  };
 }
 
 }  // namespace vap::app

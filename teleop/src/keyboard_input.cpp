@@ -56,7 +56,7 @@ JoystickState KeyboardInput::state() const {
   const auto axis = [&held](Key minus, Key plus) { return (held(plus) ? 1.0 : 0.0) - (held(minus) ? 1.0 : 0.0); };
   JoystickState s;
   s.connected = true;
-  s.device_name = "keyboard";
+  s.device_name = kDeviceName;
   s.connection = 1;
   s.x = axis(Key::kLeft, Key::kRight);
   s.y = axis(Key::kDown, Key::kUp);

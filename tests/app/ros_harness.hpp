@@ -51,7 +51,8 @@ class Child {
     if (pid_ < 0) throw std::runtime_error("fork() failed");
     if (pid_ == 0) {
       ::setpgid(0, 0);
-      if (std::freopen(log_path.c_str(), "a", stdout) == nullptr || std::freopen(log_path.c_str(), "a", stderr) == nullptr) {
+      if (std::freopen(log_path.c_str(), "a", stdout) == nullptr ||
+          std::freopen(log_path.c_str(), "a", stderr) == nullptr) {
         std::_Exit(126);
       }
       std::vector<char*> args;
@@ -67,6 +68,19 @@ class Child {
   Child& operator=(const Child&) = delete;
 
   pid_t pid() const { return pid_; }
+  // Waits (bounded) for the child to exit by itself; true and its exit status
+  // (-1: killed by a signal) when it did, and then it is reaped.
+  bool wait_exit(std::chrono::milliseconds limit, int* exit_status = nullptr) {
+    const auto deadline = std::chrono::steady_clock::now() + limit;
+    int status = 0;
+    while (pid_ > 0 && ::waitpid(pid_, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    if (exit_status != nullptr) *exit_status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    pid_ = -1;
+    return true;
+  }
   bool running() {
     if (pid_ <= 0) return false;
     int status = 0;
@@ -162,6 +176,15 @@ inline std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::
                                            const std::string& log = "/tmp/vap-ros-test-logs/rostopic_pub.log") {
   return std::make_unique<Child>(
       std::vector<std::string>{"/usr/bin/rostopic", "pub", "-s", "-r", rate, topic, type, yaml}, log);
+}
+
+// `rostopic pub -1 TOPIC TYPE YAML` (one message, latched for 3 s so that
+// every subscriber gets it, then exits), as node `node` when given; its exit
+// status.
+inline int rostopic_pub_once(const std::string& topic, const std::string& type, const std::string& yaml,
+                             const std::string& node = "", std::string* out = nullptr) {
+  const std::string name = node.empty() ? std::string() : " __name:=" + node;
+  return run_command("/usr/bin/rostopic pub -1 " + topic + " " + type + " '" + yaml + "'" + name, out, 30);
 }
 
 }  // namespace vap::test_support

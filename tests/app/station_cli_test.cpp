@@ -1,21 +1,133 @@
-// vap-station-cli as a child process (issue 5, deliverable 5): usage errors
-// exit 2, --help exits 0, and a run against a private roscore logs the link
-// once per second and stops cleanly (exit 0) on its duration and on SIGINT.
+// vap-station-cli as a child process: usage errors exit 2, --help exits 0,
+// and a run against a private roscore logs the link once per second and stops
+// cleanly (exit 0) on its duration and on SIGINT. Mid-motion (a --pick on
+// vap-sim-robot without a joystick), SIGUSR1 engages the e-stop and SIGTERM
+// stops it, each leaving zero motion on the wire, seen by a roscpp subscriber
+// of this test process.
+#include <geometry_msgs/Twist.h>
 #include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <signal.h>
+#include <std_msgs/Bool.h>
 
 #include <chrono>
+#include <fstream>
+#include <iterator>
+#include <memory>
+#include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "ros_harness.hpp"
 
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::run_command;
 using vap::test_support::topic_listed;
+using vap::test_support::wait_for;
+using namespace std::chrono_literals;
 
 namespace {
 const std::string kCli = VAP_STATION_CLI_EXE;
+const std::string kNoJoystick = VAP_RESOURCES_DIR "/teleop/no-joystick.yaml";
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
 }
+
+bool is_zero(const geometry_msgs::Twist& t) {
+  return t.linear.x == 0.0 && t.linear.y == 0.0 && t.linear.z == 0.0 && t.angular.x == 0.0 && t.angular.y == 0.0 &&
+         t.angular.z == 0.0;
+}
+
+// What reaches the robot: arm/cmd_vel, base/cmd_vel and station/estop_state
+// as received by a roscpp node of this process.
+class Wire {
+ public:
+  Wire() {
+    int argc = 1;
+    char name[] = "station_cli_test";
+    char* argv[] = {name, nullptr};
+    ros::init(argc, argv, "station_cli_test", ros::init_options::NoSigintHandler);
+    nh_ = std::make_unique<ros::NodeHandle>();
+    arm_ = nh_->subscribe<geometry_msgs::Twist>("arm/cmd_vel", 100, [this](const geometry_msgs::TwistConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      arm_msgs_.push_back(*m);
+    });
+    base_ = nh_->subscribe<geometry_msgs::Twist>("base/cmd_vel", 100, [this](const geometry_msgs::TwistConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      base_msgs_.push_back(*m);
+    });
+    estop_ = nh_->subscribe<std_msgs::Bool>("station/estop_state", 10, [this](const std_msgs::BoolConstPtr& m) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      estop_state_ = m->data;
+    });
+    spinner_ = std::make_unique<ros::AsyncSpinner>(1);
+    spinner_->start();
+  }
+  ~Wire() {
+    spinner_->stop();
+    arm_.shutdown();
+    base_.shutdown();
+    estop_.shutdown();
+  }
+  std::vector<geometry_msgs::Twist> arm() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return arm_msgs_;
+  }
+  std::vector<geometry_msgs::Twist> base() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return base_msgs_;
+  }
+  std::optional<bool> estop_state() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return estop_state_;
+  }
+  bool moving() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return !arm_msgs_.empty() && !is_zero(arm_msgs_.back());
+  }
+
+ private:
+  std::unique_ptr<ros::NodeHandle> nh_;
+  ros::Subscriber arm_, base_, estop_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+  std::mutex mutex_;
+  std::vector<geometry_msgs::Twist> arm_msgs_, base_msgs_;
+  std::optional<bool> estop_state_;
+};
+
+// The simulator and `vap-station-cli --pick` without a joystick, and the
+// wire, until the pick moves the arm.
+struct MovingPick : ::testing::Test {
+  void SetUp() override {
+    if (ros::isInitialized()) GTEST_SKIP() << "roscpp was already initialised in this process: run each test alone";
+    master_ = std::make_unique<PrivateRosMaster>();
+    sim_ = std::make_unique<vap::test_support::Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=3"},
+                                                      "/tmp/vap-ros-test-logs/cli_moving_sim.log");
+    ASSERT_TRUE(topic_listed("/gripper/held", 20));
+    wire_ = std::make_unique<Wire>();
+    std::remove(log_.c_str());
+    cli_ = std::make_unique<vap::test_support::Child>(
+        std::vector<std::string>{kCli, "--pick", "--duration", "120", "--teleop-config", kNoJoystick}, log_);
+    ASSERT_TRUE(wait_for([&] { return wire_->moving(); }, 60s)) << read_file(log_);
+  }
+  void TearDown() override {
+    cli_.reset();
+    wire_.reset();
+    sim_.reset();
+    master_.reset();
+  }
+
+  const std::string log_ = "/tmp/vap-ros-test-logs/cli_moving_station.log";
+  std::unique_ptr<PrivateRosMaster> master_;
+  std::unique_ptr<vap::test_support::Child> sim_;
+  std::unique_ptr<Wire> wire_;
+  std::unique_ptr<vap::test_support::Child> cli_;
+};
+}  // namespace
 
 TEST(StationCli, HelpExitsZeroWithUsage) {
   std::string out;
@@ -27,9 +139,9 @@ TEST(StationCli, HelpExitsZeroWithUsage) {
 }
 
 TEST(StationCli, BadArgumentsExitTwo) {
-  for (const std::string args : {"--bogus", "--duration", "--duration -1", "--duration abc",
-                                 "--allowed-modes arm_xy,warp", "--allowed-modes ,", "extra",
-                                 "--camera-offset", "--camera-offset -0.1", "--camera-offset 3"}) {
+  for (const std::string args :
+       {"--bogus", "--duration", "--duration -1", "--duration abc", "--allowed-modes arm_xy,warp", "--allowed-modes ,",
+        "extra", "--camera-offset", "--camera-offset -0.1", "--camera-offset 3"}) {
     std::string out;
     EXPECT_EQ(run_command(kCli + " " + args, &out), 2) << args << ": " << out;
     EXPECT_NE(out.find("vap-station-cli: error:"), std::string::npos) << args << ": " << out;
@@ -83,4 +195,44 @@ TEST(StationCli, StartsBeforeTheMaster) {
   master.start();
   EXPECT_TRUE(topic_listed("/arm/cmd_vel", 20));
   EXPECT_TRUE(topic_listed("/station/state", 5));
+}
+
+// Without a joystick (no-joystick.yaml lets autonomy run without one) the log
+// says plainly which e-stops remain.
+TEST(StationCli, NoJoystickLogNamesTheRemainingEstops) {
+  PrivateRosMaster master;
+  std::string out;
+  EXPECT_EQ(run_command(kCli + " --duration 2 --teleop-config " + kNoJoystick, &out, 30), 0) << out;
+  EXPECT_NE(out.find("no joystick connected: the ONLY e-stops are the topic station/estop"), std::string::npos) << out;
+  EXPECT_NE(out.find("SIGUSR1"), std::string::npos) << out;
+}
+
+// SIGUSR1 mid-motion: the e-stop engages (logged, station/estop_state true)
+// and only zero twists go out after it.
+TEST_F(MovingPick, Sigusr1EngagesTheEstop) {
+  ASSERT_EQ(::kill(cli_->pid(), SIGUSR1), 0);
+  ASSERT_TRUE(wait_for([&] { return wire_->estop_state() == std::optional<bool>(true); }, 10s)) << read_file(log_);
+  const std::size_t seen = wire_->arm().size();
+  ASSERT_TRUE(wait_for([&] { return wire_->arm().size() >= seen + 20; }, 10s));
+  const std::vector<geometry_msgs::Twist> arm = wire_->arm();
+  for (std::size_t k = seen; k < arm.size(); ++k) EXPECT_TRUE(is_zero(arm[k])) << "message " << k;
+  EXPECT_TRUE(cli_->running());  // the e-stop stops the robot, not the station
+  EXPECT_NE(read_file(log_).find("SIGUSR1: e-stop engaged"), std::string::npos) << read_file(log_);
+}
+
+// SIGTERM mid-motion: the station exits cleanly and the last twists the robot
+// received are zero (the control loop's final command), not the last motion.
+TEST_F(MovingPick, SigtermLeavesZeroAsTheLastCommand) {
+  ASSERT_EQ(::kill(cli_->pid(), SIGTERM), 0);
+  int status = -2;
+  ASSERT_TRUE(cli_->wait_exit(20s, &status)) << read_file(log_);
+  std::this_thread::sleep_for(500ms);  // anything still in flight arrives
+  const std::vector<geometry_msgs::Twist> arm = wire_->arm();
+  const std::vector<geometry_msgs::Twist> base = wire_->base();
+  ASSERT_FALSE(arm.empty());
+  ASSERT_FALSE(base.empty());
+  EXPECT_TRUE(is_zero(arm.back())) << "last arm twist vx " << arm.back().linear.x << " vy " << arm.back().linear.y
+                                   << " vz " << arm.back().linear.z << " wz " << arm.back().angular.z;
+  EXPECT_TRUE(is_zero(base.back()));
+  EXPECT_NE(read_file(log_).find("stopping (signal)"), std::string::npos) << read_file(log_);
 }

@@ -51,6 +51,7 @@ namespace vap::teleop {
 class KeyboardInput : public JoystickInput {
  public:
   enum class Key { kUp, kDown, kLeft, kRight, kTwistLeft, kTwistRight, kModeCycle, kGripperToggle, kTrigger };
+  static constexpr const char* kDeviceName = "keyboard";  // JoystickState::device_name
 
   // A press of a key already held, or a release of one not held, changes
   // nothing (auto-repeat is harmless). Presses are ignored while not focused.

@@ -49,7 +49,8 @@
 #include <utility>
 #include <vector>
 
-#include "link/station_core.hpp"
+#include "core/station_core.hpp"
+#include "link/ros_link.hpp"
 #include "teleop/modes.hpp"
 #include "virtual_stick.hpp"
 
@@ -289,7 +290,8 @@ int run(const Options& opt) {
   std::vector<char*> ros_argv;
   for (std::string& a : ros_args) ros_argv.push_back(a.data());
   ros_argv.push_back(nullptr);
-  auto core = std::make_unique<vap::app::StationCore>(config, static_cast<int>(ros_args.size()), ros_argv.data());
+  auto core = std::make_unique<vap::app::StationCore>(
+      config, vap::app::ros_link_factory(vap::app::LinkConfig{}, static_cast<int>(ros_args.size()), ros_argv.data()));
 
   std::cerr << "link_bench: waiting for the ROS master at " << master << "\n";
   if (!wait_for([&] { return core->status().link.master_up && core->status().link.ros_started; }, 15s)) {
@@ -313,7 +315,7 @@ int run(const Options& opt) {
   std::cerr << "link_bench: phase 1/2: image -> vision for " << opt.seconds << " s\n";
   std::mutex samples_mutex;
   std::vector<VisionSample> samples;
-  vap::app::RosLink& link = core->link();
+  vap::app::RobotLink& link = core->link();
   const vap::app::LinkStatus link_before = link.status();
   const vap::app::VisionSummary vision_before = core->vision();
   core->set_vision_listener([&](const vap::app::ProcessedFrame& f) {

@@ -1,31 +1,38 @@
-#include "link/station_core.hpp"
+#include "core/station_core.hpp"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <exception>
+#include <stdexcept>
 #include <utility>
 
 namespace vap::app {
 
-StationCore::StationCore(StationCoreConfig config, int argc, char** argv) : config_(std::move(config)) {
-  config_.link.validate();
+StationCore::StationCore(StationCoreConfig config, const RobotLinkFactory& make_link) : config_(std::move(config)) {
   config_.loop.validate();
   config_.vision.validate();
-  link_ = std::make_unique<RosLink>(config_.link, mailbox_, argc, argv);
+  link_ = make_link(mailbox_);
+  if (!link_) throw std::invalid_argument("station core: the link factory made no link");
   joystick_ = std::make_unique<teleop::JoystickService>(config_.mapping);
-  loop_ = std::make_unique<teleop::ControlLoop>(config_.loop, *joystick_, *link_);
+  teleop::JoystickInput* input = joystick_.get();
+  if (config_.keyboard_fallback) {
+    input_ = std::make_unique<teleop::FallbackInput>(*joystick_, keyboard_);
+    input = input_.get();
+  }
+  loop_ = std::make_unique<teleop::ControlLoop>(config_.loop, *input, *link_);
   loop_->set_allowed_modes(config_.allowed_modes);
   loop_->set_link_up(false);
   teleop::ControlLoop* loop = loop_.get();
   link_->set_link_listener([loop](bool up) { loop->set_link_up(up); });
+  link_->set_estop_listener([loop] { loop->engage_estop(teleop::EstopSource::kTopic); });
   link_->set_state_provider([loop] {
     const teleop::ControlStatus s = loop->status();
     StationStateReport r;
     r.estop = s.estop;
     r.mode = teleop::mode_name(s.mode);
     r.autonomous = s.autonomous;
-    r.joystick_connected = s.joystick.connected;
+    r.joystick_connected = s.joystick.connected && s.joystick.device_name != teleop::KeyboardInput::kDeviceName;
     r.joystick_name = s.joystick.device_name;
     return r;
   });
@@ -43,10 +50,11 @@ StationCore::StationCore(StationCoreConfig config, int argc, char** argv) : conf
 StationCore::~StationCore() {
   // Detach the link's callbacks first: they call into the loop and the worker.
   link_->set_link_listener(nullptr);
+  link_->set_estop_listener(nullptr);
   link_->set_state_provider(nullptr);
   link_->set_frame_listener(nullptr);
   set_vision_listener(nullptr);
-  loop_->stop();
+  loop_->stop();  // its final zero goes to the link, which outlives it
   {
     std::lock_guard<std::mutex> lock(wake_mutex_);
     stop_ = true;
@@ -55,6 +63,7 @@ StationCore::~StationCore() {
   if (worker_.joinable()) worker_.join();
   loop_.reset();
   link_.reset();
+  input_.reset();
   joystick_.reset();
 }
 
@@ -70,51 +79,8 @@ void StationCore::vision_worker() {
     }
     std::optional<vision::FrameMailbox::Frame> frame = mailbox_.take();
     if (!frame || !pipeline) continue;
-    const teleop::Clock::time_point taken = teleop::Clock::now();
     try {
-      std::optional<cv::Point> click;
-      std::uint64_t request = 0;
-      {
-        std::lock_guard<std::mutex> lock(vision_mutex_);
-        click.swap(pending_click_);
-        request = click_requests_;
-      }
-      if (click) {
-        SelectionOutcome outcome{request, pipeline->select_target(*click)};
-        std::lock_guard<std::mutex> lock(vision_mutex_);
-        selection_ = outcome;
-      }
-      vision::VisionResult r = pipeline->process(frame->color, frame->depth);
-      const double latency_ms = (link_->ros_now_s() - frame->stamp) * 1000.0;
-      {
-        std::lock_guard<std::mutex> lock(listener_mutex_);
-        if (vision_listener_) vision_listener_(ProcessedFrame{r, frame->depth, frame->stamp, taken});
-      }
-      std::lock_guard<std::mutex> lock(vision_mutex_);
-      VisionSummary& s = summary_;
-      ++s.processed;
-      s.stamp = frame->stamp;
-      s.objects = r.objects.size();
-      s.used_depth = r.used_depth;
-      s.processing_ms = r.timings.total_ms;
-      s.nearest_centroid_px.reset();
-      const cv::Point2d centre(frame->color.cols / 2.0, frame->color.rows / 2.0);
-      double best = 0.0;
-      for (const vision::DetectedObject& o : r.objects) {
-        const double d = std::hypot(o.centroid_px.x - centre.x, o.centroid_px.y - centre.y);
-        if (!s.nearest_centroid_px || d < best) {
-          best = d;
-          s.nearest_centroid_px = o.centroid_px;
-        }
-      }
-      if (latency_ms_.size() < VisionSummary::kLatencyWindow) {
-        latency_ms_.push_back(latency_ms);
-      } else {
-        latency_ms_[latency_next_] = latency_ms;
-        latency_next_ = (latency_next_ + 1) % latency_ms_.size();
-      }
-      result_ = std::move(r);
-      result_color_ = frame->color;
+      process_frame(*pipeline, *frame);
     } catch (const std::exception& e) {
       std::lock_guard<std::mutex> lock(vision_mutex_);
       ++summary_.errors;
@@ -123,6 +89,56 @@ void StationCore::vision_worker() {
   }
 }
 
+void StationCore::process_frame(vision::VisionPipeline& pipeline, const vision::FrameMailbox::Frame& frame) {
+  const teleop::Clock::time_point taken = teleop::Clock::now();
+  std::optional<cv::Point> click;
+  std::uint64_t request = 0;
+  {
+    std::lock_guard<std::mutex> lock(vision_mutex_);
+    click.swap(pending_click_);
+    request = click_requests_;
+  }
+  if (click) {
+    SelectionOutcome outcome{request, pipeline.select_target(*click)};
+    std::lock_guard<std::mutex> lock(vision_mutex_);
+    selection_ = outcome;
+  }
+  vision::VisionResult r = pipeline.process(frame.color, frame.depth);
+  const double latency_ms = (link_->ros_now_s() - frame.stamp) * 1000.0;
+  {
+    std::lock_guard<std::mutex> lock(listener_mutex_);
+    if (vision_listener_) vision_listener_(ProcessedFrame{r, frame.depth, frame.stamp, taken});
+  }
+  record_result(std::move(r), frame, latency_ms);
+}
+
+void StationCore::record_result(vision::VisionResult r, const vision::FrameMailbox::Frame& frame, double latency_ms) {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  VisionSummary& s = summary_;
+  ++s.processed;
+  s.stamp = frame.stamp;
+  s.objects = r.objects.size();
+  s.used_depth = r.used_depth;
+  s.processing_ms = r.timings.total_ms;
+  s.nearest_centroid_px.reset();
+  const cv::Point2d centre(frame.color.cols / 2.0, frame.color.rows / 2.0);
+  double best = 0.0;
+  for (const vision::DetectedObject& o : r.objects) {
+    const double d = std::hypot(o.centroid_px.x - centre.x, o.centroid_px.y - centre.y);
+    if (!s.nearest_centroid_px || d < best) {
+      best = d;
+      s.nearest_centroid_px = o.centroid_px;
+    }
+  }
+  if (latency_ms_.size() < VisionSummary::kLatencyWindow) {
+    latency_ms_.push_back(latency_ms);
+  } else {
+    latency_ms_[latency_next_] = latency_ms;
+    latency_next_ = (latency_next_ + 1) % latency_ms_.size();
+  }
+  result_ = std::move(r);
+  result_color_ = frame.color;
+}
 void StationCore::set_vision_listener(std::function<void(const ProcessedFrame&)> listener) {
   std::lock_guard<std::mutex> lock(listener_mutex_);
   vision_listener_ = std::move(listener);

@@ -1,17 +1,24 @@
-// The headless station core (issue 5, deliverable 5): the ROS link, the
-// vision pipeline on a worker thread, the joystick service and the control
-// loop, composed without widgets. vap-station-cli runs it; the GUI of a later
-// issue reuses it.
+// The headless station core: a robot link, the vision pipeline on a worker
+// thread, the operator's input device and the control loop, composed without
+// widgets and without ROS (the link is a RobotLink, made by the factory the
+// caller passes: app/link's ros_link_factory for the robot, a fake in tests).
+// vap-station-cli and vap-station run it.
 //
-// Threads: RosLink's spinner posts frames to the FrameMailbox and wakes the
-// vision worker, which processes the newest frame only (never blocking the
-// ROS callbacks; frames overwritten meanwhile are counted by the mailbox);
-// the control loop (its own thread, ControlLoopConfig::rate_hz) reads the
-// joystick service and hands every command to RosLink; RosLink's supervisor
-// sets ControlLoop::set_link_up from the link verdict.
+// Threads: the link posts frames to the FrameMailbox and wakes the vision
+// worker, which processes the newest frame only (never blocking the link's
+// callbacks; frames overwritten meanwhile are counted by the mailbox); the
+// control loop (its own thread, ControlLoopConfig::rate_hz) reads the input
+// device and hands every command to the link; the link's supervisor sets
+// ControlLoop::set_link_up from the link verdict, and an e-stop asked from
+// outside (RobotLink::set_estop_listener) engages the loop's e-stop.
 //
-// One per process: the joystick service owns SDL's joystick subsystem and
-// RosLink calls ros::init.
+// The input device: the SDL joystick; with keyboard_fallback, the keyboard
+// while no joystick is connected (teleop::FallbackInput; the GUI feeds
+// keyboard() with its key events and window focus, after the convention of
+// ROS's teleop_twist_keyboard).
+//
+// One per process: the joystick service owns SDL's joystick subsystem (and
+// the ROS link calls ros::init).
 #pragma once
 
 #include <condition_variable>
@@ -24,24 +31,30 @@
 #include <thread>
 #include <vector>
 
-#include "link/link_config.hpp"
-#include "link/ros_link.hpp"
+#include "core/robot_link.hpp"
 #include "teleop/control_loop.hpp"
 #include "teleop/joystick.hpp"
+#include "teleop/keyboard_input.hpp"
 #include "teleop/mapping.hpp"
 #include "teleop/modes.hpp"
 #include "vision/pipeline.hpp"
 
 namespace vap::app {
 
+// Makes the link over the core's mailbox (called once, by the constructor).
+using RobotLinkFactory = std::function<std::unique_ptr<RobotLink>(vision::FrameMailbox& mailbox)>;
+
 struct StationCoreConfig {
-  LinkConfig link;
   teleop::JoystickMapping mapping;  // e.g. teleop::load_mapping("resources/teleop/joystick.yaml")
   teleop::ControlLoopConfig loop;
   std::vector<teleop::ControlMode> allowed_modes = {teleop::ControlMode::kArmXY, teleop::ControlMode::kArmZ,
                                                     teleop::ControlMode::kArmRoll, teleop::ControlMode::kHold};
   vision::VisionPipelineConfig vision;
   bool run_vision = true;
+  // The keyboard stands in for a missing joystick (the windowed station,
+  // which feeds keyboard() from its key events). A headless core has no
+  // keyboard: without a joystick its operator device is simply lost.
+  bool keyboard_fallback = false;
 };
 
 // The vision worker's latest output, condensed.
@@ -65,8 +78,8 @@ struct VisionSummary {
 // thread; the references live for the call only).
 struct ProcessedFrame {
   const vision::VisionResult& result;
-  const cv::Mat& depth;  // the frame's aligned depth as received (16UC1 mm or 32FC1 m); may be empty
-  double stamp;          // the image's stamp (ROS time, s; simulated time under use_sim_time)
+  const cv::Mat& depth;             // the frame's aligned depth as received (16UC1 mm or 32FC1 m); may be empty
+  double stamp;                     // the image's stamp (ROS time, s; simulated time under use_sim_time)
   teleop::Clock::time_point taken;  // when the worker took the frame from the mailbox
 };
 
@@ -86,12 +99,13 @@ struct StationStatus {
 
 class StationCore {
  public:
-  // Builds and starts everything (see the class comment). argc/argv go to
-  // ros::init (remappings, __name, __ns). Throws std::invalid_argument for an
-  // invalid configuration, std::runtime_error / std::logic_error from the
-  // joystick service.
-  explicit StationCore(StationCoreConfig config, int argc = 0, char** argv = nullptr);
-  // Stops the control loop, the vision worker and the link, in that order.
+  // Builds and starts everything (see the class comment). Throws
+  // std::invalid_argument for an invalid configuration, std::runtime_error /
+  // std::logic_error from the joystick service, and whatever make_link
+  // throws.
+  StationCore(StationCoreConfig config, const RobotLinkFactory& make_link);
+  // Stops the control loop (which sends a final zero motion to the link), the
+  // vision worker and the link, in that order.
   ~StationCore();
   StationCore(const StationCore&) = delete;
   StationCore& operator=(const StationCore&) = delete;
@@ -106,7 +120,7 @@ class StationCore {
   // request replaces one not yet served.
   void request_target(cv::Point click);
   struct SelectionOutcome {
-    std::uint64_t request = 0;  // 1, 2, ... per request_target call
+    std::uint64_t request = 0;                         // 1, 2, ... per request_target call
     std::optional<vision::TargetSelection> selection;  // nullopt: nothing selectable there
   };
   SelectionOutcome last_selection() const;
@@ -115,17 +129,23 @@ class StationCore {
   // of the previous listener is running.
   void set_vision_listener(std::function<void(const ProcessedFrame&)> listener);
 
-  RosLink& link() { return *link_; }
+  RobotLink& link() { return *link_; }
   teleop::ControlLoop& control() { return *loop_; }
   teleop::JoystickService& joystick() { return *joystick_; }
+  // The operator's device while no joystick is connected.
+  teleop::KeyboardInput& keyboard() { return keyboard_; }
 
  private:
   void vision_worker();
+  void process_frame(vision::VisionPipeline& pipeline, const vision::FrameMailbox::Frame& frame);
+  void record_result(vision::VisionResult r, const vision::FrameMailbox::Frame& frame, double latency_ms);
 
   StationCoreConfig config_;
   vision::FrameMailbox mailbox_;
-  std::unique_ptr<RosLink> link_;
+  std::unique_ptr<RobotLink> link_;
   std::unique_ptr<teleop::JoystickService> joystick_;
+  teleop::KeyboardInput keyboard_;
+  std::unique_ptr<teleop::FallbackInput> input_;  // joystick_, else keyboard_ (keyboard_fallback only)
   std::unique_ptr<teleop::ControlLoop> loop_;
 
   mutable std::mutex vision_mutex_;  // guards the two below
