@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(vap_planner STATIC
   src/analysis.cpp
+  src/atomic_file.cpp
   src/evaluator.cpp
   src/executive.cpp
   src/report.cpp

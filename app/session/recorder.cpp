@@ -1,11 +1,13 @@
 #include "session/recorder.hpp"
 
 #include <fcntl.h>
+#include <openssl/evp.h>
 #include <sys/file.h>
 #include <sys/stat.h>
 #include <sys/statvfs.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <array>
 #include <cerrno>
 #include <cmath>
@@ -15,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <type_traits>
 #include <variant>
 
@@ -24,101 +27,36 @@ namespace {
 
 using Json = nlohmann::ordered_json;
 
-// ---- SHA-256 (FIPS 180-4), written from the standard ----
+// ---- SHA-256 through OpenSSL's libcrypto ----
 
 class Sha256 {
  public:
-  void update(const unsigned char* data, std::size_t size) {
-    length_ += size;
-    while (size > 0) {
-      const std::size_t take = std::min(size, block_.size() - used_);
-      std::memcpy(block_.data() + used_, data, take);
-      used_ += take;
-      data += take;
-      size -= take;
-      if (used_ == block_.size()) {
-        compress();
-        used_ = 0;
-      }
+  Sha256() : ctx_(EVP_MD_CTX_new(), &EVP_MD_CTX_free) {
+    if (!ctx_ || EVP_DigestInit_ex(ctx_.get(), EVP_sha256(), nullptr) != 1) {
+      throw std::runtime_error("OpenSSL: SHA-256 is not available");
     }
   }
-
+  void update(const void* data, std::size_t size) {
+    if (EVP_DigestUpdate(ctx_.get(), data, size) != 1) throw std::runtime_error("OpenSSL: SHA-256 update failed");
+  }
   std::string hex() {
-    const std::uint64_t bits = length_ * 8u;
-    block_[used_++] = 0x80;
-    if (used_ > 56) {
-      std::fill(block_.begin() + static_cast<std::ptrdiff_t>(used_), block_.end(), 0);
-      compress();
-      used_ = 0;
+    std::array<unsigned char, EVP_MAX_MD_SIZE> digest{};
+    unsigned int size = 0;
+    if (EVP_DigestFinal_ex(ctx_.get(), digest.data(), &size) != 1) {
+      throw std::runtime_error("OpenSSL: SHA-256 final failed");
     }
-    std::fill(block_.begin() + static_cast<std::ptrdiff_t>(used_), block_.begin() + 56, 0);
-    for (int i = 0; i < 8; ++i)
-      block_[56 + static_cast<std::size_t>(i)] = static_cast<unsigned char>(bits >> (56 - 8 * i));
-    compress();
     static const char* digits = "0123456789abcdef";
     std::string out;
-    out.reserve(64);
-    for (std::uint32_t word : h_) {
-      for (int shift = 28; shift >= 0; shift -= 4) out.push_back(digits[(word >> shift) & 0xfu]);
+    out.reserve(2 * size);
+    for (unsigned int i = 0; i < size; ++i) {
+      out.push_back(digits[digest[i] >> 4]);
+      out.push_back(digits[digest[i] & 0xfu]);
     }
     return out;
   }
 
  private:
-  static std::uint32_t rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
-
-  void compress() {
-    static constexpr std::array<std::uint32_t, 64> k = {
-        0x428a2f98, 0x71374491, 0xb5c0fbcf, 0xe9b5dba5, 0x3956c25b, 0x59f111f1, 0x923f82a4, 0xab1c5ed5,
-        0xd807aa98, 0x12835b01, 0x243185be, 0x550c7dc3, 0x72be5d74, 0x80deb1fe, 0x9bdc06a7, 0xc19bf174,
-        0xe49b69c1, 0xefbe4786, 0x0fc19dc6, 0x240ca1cc, 0x2de92c6f, 0x4a7484aa, 0x5cb0a9dc, 0x76f988da,
-        0x983e5152, 0xa831c66d, 0xb00327c8, 0xbf597fc7, 0xc6e00bf3, 0xd5a79147, 0x06ca6351, 0x14292967,
-        0x27b70a85, 0x2e1b2138, 0x4d2c6dfc, 0x53380d13, 0x650a7354, 0x766a0abb, 0x81c2c92e, 0x92722c85,
-        0xa2bfe8a1, 0xa81a664b, 0xc24b8b70, 0xc76c51a3, 0xd192e819, 0xd6990624, 0xf40e3585, 0x106aa070,
-        0x19a4c116, 0x1e376c08, 0x2748774c, 0x34b0bcb5, 0x391c0cb3, 0x4ed8aa4a, 0x5b9cca4f, 0x682e6ff3,
-        0x748f82ee, 0x78a5636f, 0x84c87814, 0x8cc70208, 0x90befffa, 0xa4506ceb, 0xbef9a3f7, 0xc67178f2};
-    std::array<std::uint32_t, 64> w{};
-    for (std::size_t i = 0; i < 16; ++i) {
-      w[i] = (std::uint32_t{block_[4 * i]} << 24) | (std::uint32_t{block_[4 * i + 1]} << 16) |
-             (std::uint32_t{block_[4 * i + 2]} << 8) | std::uint32_t{block_[4 * i + 3]};
-    }
-    for (std::size_t i = 16; i < 64; ++i) {
-      const std::uint32_t s0 = rotr(w[i - 15], 7) ^ rotr(w[i - 15], 18) ^ (w[i - 15] >> 3);
-      const std::uint32_t s1 = rotr(w[i - 2], 17) ^ rotr(w[i - 2], 19) ^ (w[i - 2] >> 10);
-      w[i] = w[i - 16] + s0 + w[i - 7] + s1;
-    }
-    std::uint32_t a = h_[0], b = h_[1], c = h_[2], d = h_[3], e = h_[4], f = h_[5], g = h_[6], h = h_[7];
-    for (std::size_t i = 0; i < 64; ++i) {
-      const std::uint32_t s1 = rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25);
-      const std::uint32_t ch = (e & f) ^ (~e & g);
-      const std::uint32_t t1 = h + s1 + ch + k[i] + w[i];
-      const std::uint32_t s0 = rotr(a, 2) ^ rotr(a, 13) ^ rotr(a, 22);
-      const std::uint32_t maj = (a & b) ^ (a & c) ^ (b & c);
-      const std::uint32_t t2 = s0 + maj;
-      h = g;
-      g = f;
-      f = e;
-      e = d + t1;
-      d = c;
-      c = b;
-      b = a;
-      a = t1 + t2;
-    }
-    h_[0] += a;
-    h_[1] += b;
-    h_[2] += c;
-    h_[3] += d;
-    h_[4] += e;
-    h_[5] += f;
-    h_[6] += g;
-    h_[7] += h;
-  }
-
-  std::array<std::uint32_t, 8> h_ = {0x6a09e667, 0xbb67ae85, 0x3c6ef372, 0xa54ff53a,
-                                     0x510e527f, 0x9b05688c, 0x1f83d9ab, 0x5be0cd19};
-  std::array<unsigned char, 64> block_{};
-  std::size_t used_ = 0;
-  std::uint64_t length_ = 0;
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx_;
 };
 
 // ---- the real system calls ----
@@ -265,6 +203,47 @@ Scan scan_events(const std::string& text) {
   return scan;
 }
 
+// What an existing DIR/session.json says (nothing when there is none).
+struct ExistingSession {
+  bool found = false;
+  std::string subject;
+  std::string start;  // "" when absent
+  std::string error;  // not a session file: open() refuses it
+};
+
+ExistingSession read_existing_session(const std::string& dir) {
+  ExistingSession existing;
+  const std::string path = dir + "/" + kSessionFile;
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return existing;  // a new session (or a new folder)
+  existing.found = true;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    existing.error = "cannot read " + path + ": it is not overwritten";
+    return existing;
+  }
+  const Json j = Json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    existing.error = path + " is not a session file (not a JSON object): it is not overwritten";
+  } else if (!j.contains("subject") || !j["subject"].is_string()) {
+    existing.error = path + " has no \"subject\" string: it is not overwritten";
+  } else {
+    existing.subject = j["subject"].get<std::string>();
+    if (j.contains("start") && j["start"].is_string()) existing.start = j["start"].get<std::string>();
+  }
+  return existing;
+}
+
+bool one_of(const std::string& value, const char* const* begin, const char* const* end) {
+  return std::any_of(begin, end, [&](const char* v) { return value == v; });
+}
+
+std::string joined(const char* const* begin, const char* const* end) {
+  std::string out;
+  for (const char* const* v = begin; v != end; ++v) out += (out.empty() ? "" : ", ") + std::string(*v);
+  return out;
+}
+
 template <class... F>
 struct Overloaded : F... {
   using F::operator()...;
@@ -278,7 +257,7 @@ Overloaded(F...) -> Overloaded<F...>;
 
 std::string sha256_hex(std::string_view data) {
   Sha256 sha;
-  sha.update(reinterpret_cast<const unsigned char*>(data.data()), data.size());
+  sha.update(data.data(), data.size());
   return sha.hex();
 }
 
@@ -290,7 +269,7 @@ std::optional<std::string> sha256_file(const std::string& path) {
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
     const std::streamsize n = in.gcount();
-    if (n > 0) sha.update(reinterpret_cast<const unsigned char*>(buf.data()), static_cast<std::size_t>(n));
+    if (n > 0) sha.update(buf.data(), static_cast<std::size_t>(n));
   }
   if (in.bad()) return std::nullopt;
   return sha.hex();
@@ -444,33 +423,11 @@ bool Recorder::write_session_json_locked(const SessionInfo& info) {
   j["topics"] = info.topics_recorded;
   const std::string text = j.dump(2, ' ', false, Json::error_handler_t::replace) + '\n';
 
-  const std::string final_path = dir_ + "/" + kSessionFile;
-  const std::string tmp_path = dir_ + "/." + kSessionFile + ".tmp-" + std::to_string(::getpid());
-  std::string why;
-  const int fd = ::open(tmp_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    anomaly_locked("session.json not written: " + tmp_path + ": " + errno_text(errno));
-    return false;
-  }
-  std::size_t done = 0;
-  while (done < text.size() && why.empty()) {
-    const std::int64_t n = sys_->write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      why = n < 0 ? errno_text(errno) : "short write";
-    } else {
-      done += static_cast<std::size_t>(n);
-    }
-  }
-  if (why.empty() && sys_->fsync(fd) != 0) why = "fsync: " + errno_text(errno);
-  if (::close(fd) != 0 && why.empty()) why = "close: " + errno_text(errno);
-  if (why.empty() && std::rename(tmp_path.c_str(), final_path.c_str()) != 0) why = "rename: " + errno_text(errno);
+  const std::string why = write_file_atomic(dir_ + "/" + kSessionFile, text);
   if (!why.empty()) {
-    ::unlink(tmp_path.c_str());
     anomaly_locked("session.json not written: " + why);
     return false;
   }
-  fsync_dir(dir_);
   return true;
 }
 
@@ -483,6 +440,7 @@ bool Recorder::open(const std::string& dir, const SessionInfo& info_in) {
     trial_ = 0;
     in_trial_ = false;
     modules_.clear();
+    paused_since_us_.reset();
     size_ = 0;
     dir_ = dir;
     status_.dir = dir;
@@ -494,6 +452,12 @@ bool Recorder::open(const std::string& dir, const SessionInfo& info_in) {
       return false;
     };
 
+    const ExistingSession existing = read_existing_session(dir);
+    if (!existing.error.empty()) return refuse(existing.error);
+    if (existing.found && existing.subject != info_in.subject) {
+      return refuse("session folder " + dir + " belongs to subject '" + existing.subject + "', not '" +
+                    info_in.subject + "': choose another folder for this subject");
+    }
     std::error_code ec;
     std::filesystem::create_directories(dir, ec);
     if (ec) return refuse("cannot create " + dir + ": " + ec.message());
@@ -543,15 +507,7 @@ bool Recorder::open(const std::string& dir, const SessionInfo& info_in) {
     }
     const std::string now_wall = iso8601_utc(options_.wall_clock());
     start_wall_ = now_wall;
-    if (resume_.resumed) {
-      std::ifstream in(dir + "/" + kSessionFile);
-      if (in) {
-        const Json old = Json::parse(in, nullptr, false);
-        if (old.is_object() && old.contains("start") && old["start"].is_string()) {
-          start_wall_ = old["start"].get<std::string>();
-        }
-      }
-    }
+    if (resume_.resumed && !existing.start.empty()) start_wall_ = existing.start;
     if (!write_session_json_locked(info)) {
       return refuse(status_.failed ? status_.error : status_.last_anomaly);
     }
@@ -614,6 +570,7 @@ void Recorder::close_locked() {
   fd_ = -1;
   in_trial_ = false;
   modules_.clear();
+  paused_since_us_.reset();
 }
 
 bool Recorder::update_info(const SessionInfo& info_in) {
@@ -653,6 +610,7 @@ bool Recorder::trial_start(int level, const std::string& planner,
     in_trial_ = true;
     trial_start_us_ = t;
     modules_.clear();
+    paused_since_us_.reset();
     return true;
   } catch (const std::exception& e) {
     anomaly_locked(std::string("trial_start: ") + e.what());
@@ -695,6 +653,7 @@ bool Recorder::module_end(const std::string& node, const std::string& subtask, p
     }
     const std::int64_t t = now_us_locked();
     std::int64_t start = t;
+    std::int64_t paused = 0;
     auto it = modules_.end();
     while (it != modules_.begin()) {
       --it;
@@ -703,6 +662,7 @@ bool Recorder::module_end(const std::string& node, const std::string& subtask, p
     const bool found = !modules_.empty() && it->node == node && it->subtask == subtask;
     if (found) {
       start = it->start_us;
+      paused = paused_us_locked(*it, t);
     } else {
       anomaly_locked("module_end " + node + "/" + subtask + " without its module_start: duration 0");
     }
@@ -712,7 +672,7 @@ bool Recorder::module_end(const std::string& node, const std::string& subtask, p
     j["subtask"] = subtask;
     j["mode"] = planner::to_string(mode);
     j["outcome"] = planner::to_string(outcome);
-    j["duration"] = seconds(t - start);
+    j["duration"] = seconds(t - start - paused);
     if (!write_line_locked(dump_line(j))) return false;
     if (found) modules_.erase(it);
     return true;
@@ -748,6 +708,7 @@ bool Recorder::trial_end_locked(planner::TrialOutcome outcome, const std::string
   j["duration"] = seconds(t - trial_start_us_);
   in_trial_ = false;
   modules_.clear();
+  paused_since_us_.reset();
   const bool written = write_line_locked(dump_line(j));
   return written && sync_locked();
 }
@@ -766,17 +727,64 @@ bool Recorder::level_changed(int level, const std::string& planner) {
   }
 }
 
-bool Recorder::estop(bool engaged) {
+bool Recorder::estop(bool engaged, const std::string& source) {
   std::lock_guard<std::mutex> lock(mutex_);
   try {
     if (fd_ < 0 || status_.failed) return false;
-    Json j = event_json("estop", now_us_locked());
+    if (!one_of(source, std::begin(kEstopSources), std::end(kEstopSources))) {
+      anomaly_locked("estop with source '" + source + "' (not one of " +
+                     joined(std::begin(kEstopSources), std::end(kEstopSources)) + "): not recorded");
+      return false;
+    }
+    const std::int64_t t = now_us_locked();
+    Json j = event_json("estop", t);
     j["engaged"] = engaged;
-    return write_line_locked(dump_line(j));
+    j["source"] = source;
+    if (!write_line_locked(dump_line(j))) return false;
+    if (engaged && in_trial_ && !paused_since_us_) paused_since_us_ = t;
+    return true;
   } catch (const std::exception& e) {
     anomaly_locked(std::string("estop: ") + e.what());
     return false;
   }
+}
+
+bool Recorder::estop_resolved(int /*trial: the caller's numbering, see the header*/, const std::string& choice) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  try {
+    if (fd_ < 0 || status_.failed) return false;
+    if (!one_of(choice, std::begin(kEstopChoices), std::end(kEstopChoices))) {
+      anomaly_locked("estop_resolved with choice '" + choice + "' (not one of " +
+                     joined(std::begin(kEstopChoices), std::end(kEstopChoices)) + "): not recorded");
+      return false;
+    }
+    if (!in_trial_) {
+      anomaly_locked("estop_resolved (" + choice + ") outside a trial: not recorded");
+      return false;
+    }
+    const std::int64_t t = now_us_locked();
+    Json j = event_json("estop_resolved", t);
+    j["trial"] = trial_;
+    j["choice"] = choice;
+    if (!write_line_locked(dump_line(j))) return false;
+    end_pause_locked(t);
+    return true;
+  } catch (const std::exception& e) {
+    anomaly_locked(std::string("estop_resolved: ") + e.what());
+    return false;
+  }
+}
+
+std::int64_t Recorder::paused_us_locked(const OpenModule& module, std::int64_t now_us) const {
+  std::int64_t paused = module.paused_us;
+  if (paused_since_us_) paused += now_us - std::max(*paused_since_us_, module.start_us);
+  return paused;
+}
+
+void Recorder::end_pause_locked(std::int64_t now_us) {
+  if (!paused_since_us_) return;
+  for (OpenModule& m : modules_) m.paused_us = paused_us_locked(m, now_us);
+  paused_since_us_.reset();
 }
 
 bool Recorder::note(const std::string& text) {

@@ -1,6 +1,6 @@
-// The session recorder (issue 7, deliverable 2): writes a session folder
-// exactly as ../shared/docs/sessions.md says, `session.json` and
-// `events.jsonl`, and survives crashes of the station. No ROS, no Qt: the
+// The session recorder: writes a session folder exactly as docs/sessions.md
+// says, `session.json` and `events.jsonl`, and survives crashes of the
+// station. No ROS, no Qt: the
 // station, the headless core and the tests all use it.
 //
 // Files:
@@ -9,16 +9,28 @@
 //                 "task_sha256", "station_version", "start" (wall-clock
 //                 start of the session, ISO 8601 UTC, "2024-05-01T12:34:56.789Z"),
 //                 "topics" (array of strings)}. Always replaced atomically
-//                 (temp file in the folder + fsync + rename + fsync of the
-//                 folder), so a reader sees the old or the new file, never half.
+//                 (write_file_atomic: temp file in the folder + fsync +
+//                 rename + fsync of the folder), so a reader sees the old or
+//                 the new file, never half. A folder belongs to one subject:
+//                 open() refuses a folder whose session.json names another
+//                 subject (or is not a session file), and touches nothing.
 //   events.jsonl  one JSON object per line, keys in this order: "event" (the
-//                 sessions.md event name), "t", then the event's fields as in
-//                 sessions.md's table, e.g.
+//                 docs/sessions.md event name), "t", then the event's fields as in
+//                 docs/sessions.md's table, e.g.
 //     {"event":"module_end","t":12.5,"trial":3,"node":"n_xy","subtask":"xy","mode":"manual","outcome":"success","duration":3.25}
 //
+// E-stops (a module's cost is its execution time, thesis §2.1; time the
+// robot was held by an e-stop is not the module's execution): estop(true)
+// during a trial starts a pause of every open module (and of modules started
+// while it lasts); the pause ends at estop_resolved() (the operator's
+// choice: resume, fail or abort) or at the module's end. A module_end's
+// `duration` is its time minus its paused time, so it is no longer the
+// difference of the two lines' `t` when an e-stop came in between. The reset
+// (estop(false)) does not end the pause: nothing moves until the choice.
+//
 // Time: `t` is seconds since the session started on std::chrono::steady_clock
-// (injectable), kept in whole microseconds, so `duration` is exactly the
-// difference of the two lines' `t`. Reopening a session continues the time
+// (injectable), kept in whole microseconds, so without an e-stop
+// `duration` is exactly the difference of the two lines' `t`. Reopening a session continues the time
 // base: t resumes from the last event's t in the file (the time the station
 // was down is unknown to a monotonic clock and counts as zero), so `t` never
 // goes back within a file.
@@ -60,15 +72,14 @@
 // (status().lines_refused, last_refusal) and the recorder goes on.
 //
 // Threads: every member function locks one mutex, so the GUI, a worker and
-// the e-stop handler may all record.
+// the e-stop handler may all record; but each call can wait for the disk
+// (write, fsync): a GUI records through AsyncRecorder (async_recorder.hpp).
 //
 // Level changes: planner::Executive::set_plan already emits level_changed,
 // so a station that records the executive's events must not also call
 // level_changed() for the same change.
 //
-// The SHA-256 of the task file is computed here (sha256_hex below): no target
-// links a crypto library (OpenSSL's libcrypto is not a dependency), and this
-// small implementation is checked against the FIPS 180-2 vectors.
+// The SHA-256 of the task file comes from OpenSSL's libcrypto (EVP).
 #pragma once
 
 #include <chrono>
@@ -85,6 +96,7 @@
 
 #include "planner/executive.hpp"
 #include "planner/task.hpp"
+#include "session/atomic_file.hpp"
 
 namespace vap::session {
 
@@ -108,6 +120,11 @@ struct SessionInfo {
   std::string station_version;
   std::vector<std::string> topics_recorded;  // ROS topics in record.bag
 };
+
+// The `source` values of an `estop` event and the `choice` values of an
+// `estop_resolved` event (docs/sessions.md).
+inline constexpr const char* kEstopSources[] = {"key", "joystick", "topic", "signal", "api"};
+inline constexpr const char* kEstopChoices[] = {"resume", "fail", "abort"};
 
 // Lower-case hex SHA-256 (FIPS 180-4) of `data`.
 std::string sha256_hex(std::string_view data);
@@ -183,7 +200,10 @@ class Recorder {
   Recorder(const Recorder&) = delete;
   Recorder& operator=(const Recorder&) = delete;
 
-  // Creates `dir` if needed, (re)writes session.json, opens events.jsonl
+  // Refuses (false, status().error names the folder and both subjects) a
+  // folder whose session.json names a subject other than info.subject, and
+  // one whose session.json is not a session file; then nothing is touched.
+  // Otherwise creates `dir` if needed, (re)writes session.json, opens events.jsonl
   // (repairing it when it exists, see the header comment) and appends
   // `session_start`. On reopen, session.json keeps its `start` and takes the
   // other fields from `info`. False (status().error says why) when the folder
@@ -208,11 +228,19 @@ class Recorder {
   bool module_end(const std::string& node, const std::string& subtask, planner::Mode mode,
                   planner::ModuleOutcome outcome);
   // `reason` (why a trial failed, e.g. the executive's "dead end ...") is not
-  // a trial_end field in sessions.md: when not empty it is written as a
+  // a trial_end field in docs/sessions.md: when not empty it is written as a
   // `note` just before the trial_end.
   bool trial_end(planner::TrialOutcome outcome, const std::string& reason = {});
   bool level_changed(int level, const std::string& planner);
-  bool estop(bool engaged);
+  // `source` is one of kEstopSources; another value is refused (an anomaly,
+  // nothing written). See "E-stops" above for what engaged=true pauses.
+  bool estop(bool engaged, const std::string& source);
+  // What the operator chose for the module an e-stop paused: one of
+  // kEstopChoices (another value is refused). Ends the pause. Written with
+  // the recorder's number of the open trial; `trial` (the caller's number,
+  // e.g. the executive's) is not written, as in record(). Outside a trial:
+  // an anomaly, not written.
+  bool estop_resolved(int trial, const std::string& choice);
   bool note(const std::string& text);
   // One of the executive's events, mapped to the calls above (its trial
   // number ignored: see "Trial numbers").
@@ -230,6 +258,7 @@ class Recorder {
     std::string node;
     std::string subtask;
     std::int64_t start_us = 0;
+    std::int64_t paused_us = 0;  // e-stop pauses that ended before now
   };
 
   std::int64_t now_us_locked() const;
@@ -240,6 +269,8 @@ class Recorder {
   bool note_locked(const std::string& text);
   bool trial_end_locked(planner::TrialOutcome outcome, const std::string& reason);
   bool write_session_json_locked(const SessionInfo& info);
+  std::int64_t paused_us_locked(const OpenModule& module, std::int64_t now_us) const;
+  void end_pause_locked(std::int64_t now_us);
   void close_locked();
 
   mutable std::mutex mutex_;
@@ -257,6 +288,7 @@ class Recorder {
   bool in_trial_ = false;
   std::int64_t trial_start_us_ = 0;
   std::vector<OpenModule> modules_;
+  std::optional<std::int64_t> paused_since_us_;  // an e-stop holds the open modules
   ResumeReport resume_;
   RecorderStatus status_;
 };

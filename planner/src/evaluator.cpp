@@ -265,7 +265,7 @@ bool Evaluator::solve_component(int component) {
 
 // A failure loop: min over policies of expected cost to leave the component,
 // a stochastic shortest-path problem. First the members that can leave with
-// probability one (the rest are infeasible: planner.md §2), then policy
+// probability one (the rest are infeasible: docs/task-files.md §3), then policy
 // iteration from the proper policy that construction yields.
 bool Evaluator::solve_loop(const Component& c) {
   const int k = c.member_count;

@@ -87,7 +87,7 @@ void Executive::set_plan(Plan plan, PlanInfo info) {
   if (info.level != autonomous) {
     throw std::invalid_argument("set_plan(): level " + std::to_string(info.level) + " but the plan runs " +
                                 std::to_string(autonomous) +
-                                " switchable subtasks autonomously (the level counts them, planner.md section 3)");
+                                " switchable subtasks autonomously (the level counts them, docs/task-files.md §4-5)");
   }
   if (info.planner != "vap" && info.planner != "vap+" && info.planner != "fixed") {
     throw std::invalid_argument("set_plan(): planner '" + info.planner + "' is not one of vap, vap+, fixed");

@@ -1,44 +1,35 @@
 #include "planner/report.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 #include <vector>
 
 namespace vap::planner {
 
-std::string json_number(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[64];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value);
-  std::string text(buffer, result.ptr);
-  // Keep integral values visibly floating point ("16.0", not "16").
-  if (text.find_first_of(".eE") == std::string::npos) text += ".0";
-  return text;
+namespace {
+
+using Json = nlohmann::ordered_json;
+
+// A number, or null when it is not finite (an infeasible cost).
+Json number(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
+
+Json id_array(const Task& task, const std::vector<int>& subtasks) {
+  Json out = Json::array();
+  for (int s : subtasks) out.push_back(task.subtasks[s].id);
+  return out;
 }
 
-std::string json_string(const std::string& text) {
-  std::string out = "\"";
-  for (unsigned char c : text) {
-    switch (c) {
-      case '"': out += "\\\""; break;
-      case '\\': out += "\\\\"; break;
-      case '\n': out += "\\n"; break;
-      case '\r': out += "\\r"; break;
-      case '\t': out += "\\t"; break;
-      default:
-        if (c < 0x20) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof buffer, "\\u%04x", c);
-          out += buffer;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
+void write_json(std::ostream& out, const Json& j) {
+  // Invalid UTF-8 cannot come from a loaded task (the loader refuses it);
+  // replacing it keeps the output valid JSON whatever happens.
+  out << j.dump(2, ' ', false, Json::error_handler_t::replace) << "\n";
 }
+
+}  // namespace
+
+std::string json_number(double value) { return Json(number(value)).dump(); }
 
 namespace {
 
@@ -62,14 +53,6 @@ std::string id_list(const Task& task, const std::vector<int>& subtasks, const ch
   return out;
 }
 
-std::string json_id_list(const Task& task, const std::vector<int>& subtasks) {
-  std::string out = "[";
-  for (std::size_t i = 0; i < subtasks.size(); ++i) {
-    out += (i ? ", " : "") + json_string(task.subtasks[subtasks[i]].id);
-  }
-  return out + "]";
-}
-
 std::string pad(const std::string& text, std::size_t width, bool right = false) {
   if (text.size() >= width) return text;
   const std::string fill(width - text.size(), ' ');
@@ -80,8 +63,8 @@ std::string pad(const std::string& text, std::size_t width, bool right = false) 
 
 void write_analysis_text(std::ostream& out, const Task& task, const Analysis& a) {
   const int k = static_cast<int>(a.switchable.size());
-  out << "Task: " << (task.name.empty() ? "(unnamed)" : task.name) << "  (" << task.subtasks.size()
-      << " subtasks, " << k << " switchable";
+  out << "Task: " << (task.name.empty() ? "(unnamed)" : task.name) << "  (" << task.subtasks.size() << " subtasks, "
+      << k << " switchable";
   if (!task.cost_unit.empty()) out << ", cost in " << task.cost_unit;
   out << ")\n\n";
 
@@ -157,42 +140,38 @@ void write_analysis_text(std::ostream& out, const Task& task, const Analysis& a)
 }
 
 void write_analysis_json(std::ostream& out, const Task& task, const Analysis& a) {
-  out << "{\n";
-  out << "  \"format\": \"vap-plan/1\",\n";
-  out << "  \"task\": " << json_string(task.name) << ",\n";
-  out << "  \"cost_unit\": " << json_string(task.cost_unit) << ",\n";
-  out << "  \"switchable\": " << json_id_list(task, a.switchable) << ",\n";
-  out << "  \"all_manual\": {\"expected_cost\": " << json_number(a.all_manual) << "},\n";
-  out << "  \"all_autonomous\": {\"expected_cost\": " << json_number(a.all_autonomous) << "},\n";
-  out << "  \"vap\": {\"ranking\": " << json_id_list(task, a.vap_ranking) << ",\n          \"levels\": [";
-  for (std::size_t i = 0; i < a.vap_levels.size(); ++i) {
-    const auto& l = a.vap_levels[i];
-    out << (i ? ",\n                     " : "") << "{\"level\": " << l.level
-        << ", \"autonomous\": " << json_id_list(task, l.autonomous)
-        << ", \"expected_cost\": " << json_number(l.expected_cost) << "}";
+  Json vap_levels = Json::array();
+  for (const auto& l : a.vap_levels) {
+    vap_levels.push_back(
+        {{"level", l.level}, {"autonomous", id_array(task, l.autonomous)}, {"expected_cost", number(l.expected_cost)}});
   }
-  out << "]},\n";
-  out << "  \"vap_plus\": {\"levels\": [";
-  for (std::size_t i = 0; i < a.vap_plus.levels.size(); ++i) {
-    const auto& l = a.vap_plus.levels[i];
-    out << (i ? ",\n                          " : "") << "{\"level\": " << l.level
-        << ", \"autonomous\": " << json_id_list(task, l.autonomous) << ", \"flipped\": "
-        << (l.flipped < 0 ? std::string("null") : json_string(task.subtasks[l.flipped].id))
-        << ", \"expected_cost\": " << json_number(l.expected_cost) << "}";
+  Json plus_levels = Json::array();
+  for (const auto& l : a.vap_plus.levels) {
+    plus_levels.push_back({{"level", l.level},
+                           {"autonomous", id_array(task, l.autonomous)},
+                           {"flipped", l.flipped < 0 ? Json(nullptr) : Json(task.subtasks[l.flipped].id)},
+                           {"expected_cost", number(l.expected_cost)}});
   }
-  out << "],\n               \"optimal_level\": "
-      << (a.vap_plus.optimal_level < 0 ? std::string("null") : std::to_string(a.vap_plus.optimal_level))
-      << ", \"convex\": " << (a.vap_plus.convex ? "true" : "false") << "},\n";
-  out << "  \"exact\": ";
+  Json exact(nullptr);
   if (a.exact) {
-    out << "{\"autonomous\": " << json_id_list(task, a.exact->autonomous)
-        << ", \"expected_cost\": " << json_number(a.exact->expected_cost)
-        << ", \"plans_evaluated\": " << a.exact->plans_evaluated
-        << ", \"greedy_gap\": " << (a.greedy_gap ? json_number(*a.greedy_gap) : std::string("null")) << "}\n";
-  } else {
-    out << "null\n";
+    exact = {{"autonomous", id_array(task, a.exact->autonomous)},
+             {"expected_cost", number(a.exact->expected_cost)},
+             {"plans_evaluated", a.exact->plans_evaluated},
+             {"greedy_gap", a.greedy_gap ? number(*a.greedy_gap) : Json(nullptr)}};
   }
-  out << "}\n";
+  Json j;
+  j["format"] = "vap-plan/1";
+  j["task"] = task.name;
+  j["cost_unit"] = task.cost_unit;
+  j["switchable"] = id_array(task, a.switchable);
+  j["all_manual"] = {{"expected_cost", number(a.all_manual)}};
+  j["all_autonomous"] = {{"expected_cost", number(a.all_autonomous)}};
+  j["vap"] = {{"ranking", id_array(task, a.vap_ranking)}, {"levels", std::move(vap_levels)}};
+  j["vap_plus"] = {{"levels", std::move(plus_levels)},
+                   {"optimal_level", a.vap_plus.optimal_level < 0 ? Json(nullptr) : Json(a.vap_plus.optimal_level)},
+                   {"convex", a.vap_plus.convex}};
+  j["exact"] = std::move(exact);
+  write_json(out, j);
 }
 
 void write_evaluation_text(std::ostream& out, const Task& task, const Plan& plan, const Evaluation& e) {
@@ -213,15 +192,17 @@ void write_evaluation_text(std::ostream& out, const Task& task, const Plan& plan
 }
 
 void write_evaluation_json(std::ostream& out, const Task& task, const Evaluation& e) {
-  out << "{\"expected_cost\": " << json_number(e.expected_cost)
-      << ", \"feasible\": " << (e.feasible() ? "true" : "false") << ", \"nodes\": {";
+  Json nodes = Json::object();
   for (std::size_t n = 0; n < task.nodes.size(); ++n) {
-    const bool finite = std::isfinite(e.node_costs[n]);
-    out << (n ? ", " : "") << json_string(task.nodes[n].id) << ": {\"expected_cost\": " << json_number(e.node_costs[n])
-        << ", \"group\": "
-        << (finite && e.node_groups[n] >= 0 ? std::to_string(e.node_groups[n]) : std::string("null")) << "}";
+    const bool grouped = std::isfinite(e.node_costs[n]) && e.node_groups[n] >= 0;
+    nodes[task.nodes[n].id] = {{"expected_cost", number(e.node_costs[n])},
+                               {"group", grouped ? Json(e.node_groups[n]) : Json(nullptr)}};
   }
-  out << "}}\n";
+  Json j;
+  j["expected_cost"] = number(e.expected_cost);
+  j["feasible"] = e.feasible();
+  j["nodes"] = std::move(nodes);
+  write_json(out, j);
 }
 
 }  // namespace vap::planner

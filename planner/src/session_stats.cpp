@@ -1,7 +1,5 @@
 #include "planner/session_stats.hpp"
 
-#include "utf8.hpp"
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -10,10 +8,12 @@
 #include <iomanip>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "planner/report.hpp"
 #include "planner/task_loader.hpp"
+#include "utf8.hpp"
 
 namespace vap::planner {
 
@@ -180,19 +180,49 @@ class Fields {
   Fields(const Json& j, std::string event) : j_(j), event_(std::move(event)) {}
 
   const Json& get(const char* key) const {
+    read_.insert(key);
     auto it = j_.find(key);
     if (it == j_.end()) throw BadEvent{event_ + " without '" + key + "'"};
     return *it;
+  }
+  // An optional key: null when absent.
+  const Json* find(const char* key) const {
+    read_.insert(key);
+    auto it = j_.find(key);
+    return it == j_.end() ? nullptr : &*it;
+  }
+  // The keys no accessor asked for ("event" aside), in the line's order.
+  std::vector<std::string> unread() const {
+    std::vector<std::string> out;
+    for (auto it = j_.begin(); it != j_.end(); ++it) {
+      if (it.key() != "event" && read_.count(it.key()) == 0) out.push_back(it.key());
+    }
+    return out;
   }
   [[noreturn]] void wrong(const char* key, const char* expected) const {
     throw BadEvent{event_ + " '" + key + "' must be " + expected + ", found " + type_name(get(key))};
   }
   double number(const char* key) const {
+    const double x = real(key);
+    if (x < 0) throw BadEvent{event_ + " '" + key + "' must be a finite number >= 0"};
+    return x;
+  }
+  double real(const char* key) const {
     const Json& v = get(key);
     if (!v.is_number()) wrong(key, "a number");
     const double x = v.get<double>();
-    if (!std::isfinite(x) || x < 0) throw BadEvent{event_ + " '" + key + "' must be a finite number >= 0"};
+    if (!std::isfinite(x)) throw BadEvent{event_ + " '" + key + "' must be a finite number"};
     return x;
+  }
+  // A string that must be one of `values`.
+  const std::string& one_of(const char* key, std::initializer_list<const char*> values) const {
+    const std::string& s = string(key);
+    std::string list;
+    for (const char* v : values) {
+      if (s == v) return s;
+      list += (list.empty() ? "\"" : ", \"") + std::string(v) + "\"";
+    }
+    throw BadEvent{event_ + " '" + key + "' must be one of " + list + ", found " + quoted(s)};
   }
   int integer(const char* key, long long least) const {
     const Json& v = get(key);
@@ -265,6 +295,7 @@ class Fields {
  private:
   const Json& j_;
   std::string event_;
+  mutable std::set<std::string> read_;
 };
 
 // The state of one events file being read.
@@ -327,6 +358,7 @@ class EventsReader {
     if (kind == SessionWarning::Kind::Malformed) ++data_.malformed_lines;
     if (kind == SessionWarning::Kind::Inconsistent) ++data_.inconsistent_lines;
     if (kind == SessionWarning::Kind::Unfinished) ++data_.unfinished_trials;
+    if (kind == SessionWarning::Kind::Unknown) ++data_.unknown;
     if (data_.warnings.size() < options_.max_warnings) {
       data_.warnings.push_back({kind, file_, line ? line : line_, std::move(message)});
     }
@@ -339,12 +371,26 @@ class EventsReader {
     open_.reset();
   }
 
+  // Reads one event; event types and keys it does not know are warned about
+  // and ignored (docs/sessions.md: a newer station may write more).
   void event(const Json& j) {
     auto it = j.find("event");
     if (it == j.end()) throw BadEvent{"an event without 'event'"};
     if (!it->is_string()) throw BadEvent{std::string("'event' must be a string, found ") + type_name(*it)};
     const std::string name = it->get<std::string>();
     const Fields f(j, name);
+    if (!trial_event(f, name) && !side_event(f, name)) {
+      return warn(SessionWarning::Kind::Unknown, "unknown event " + quoted(name) + ": ignored");
+    }
+    const std::vector<std::string> unread = f.unread();
+    if (unread.empty()) return;
+    std::string keys;
+    for (const std::string& k : unread) keys += (keys.empty() ? "" : ", ") + quoted(k);
+    warn(SessionWarning::Kind::Unknown, name + " has keys this reader does not know: " + keys + ": ignored");
+  }
+
+  // The events that make up the trials; false for another name.
+  bool trial_event(const Fields& f, const std::string& name) {
     if (name == "session_start") {
       f.number("t");
       std::string subject = f.string("subject"), condition = f.string("condition");
@@ -375,33 +421,61 @@ class EventsReader {
       run.duration = f.number("duration");
       if (in_trial(trial, "module_end")) open_->runs.push_back(std::move(run));
     } else if (name == "trial_end") {
-      f.number("t");
-      const int trial = f.integer("trial", 1);
-      const TrialOutcome outcome = f.trial_outcome("outcome");
-      const double duration = f.number("duration");
-      if (skipping_ && *skipping_ == trial && !open_) {
-        skipping_.reset();
-        return;
-      }
-      if (!in_trial(trial, "trial_end")) return;
-      open_->outcome = outcome;
-      open_->duration = duration;
-      ended_.emplace(trial, open_->line);
-      data_.trials.push_back(std::move(*open_));
-      open_.reset();
-    } else if (name == "level_changed") {
-      f.number("t");
+      trial_end(f);
+    } else {
+      return false;
+    }
+    return true;
+  }
+
+  // The events the statistics do not use, checked all the same; false for
+  // another name.
+  bool side_event(const Fields& f, const std::string& name) {
+    if (name != "level_changed" && name != "estop" && name != "estop_resolved" && name != "plan_changed" &&
+        name != "note") {
+      return false;
+    }
+    f.number("t");
+    if (name == "level_changed") {
       f.integer("level", 0);
       f.planner("planner");
     } else if (name == "estop") {
-      f.number("t");
       f.boolean("engaged");
-    } else if (name == "note") {
-      f.number("t");
-      f.string("text");
+      // Older recorders wrote no source.
+      if (f.find("source")) f.one_of("source", {"key", "joystick", "topic", "signal", "api"});
+    } else if (name == "estop_resolved") {
+      const int trial = f.integer("trial", 1);
+      f.one_of("choice", {"resume", "fail", "abort"});
+      in_trial(trial, "estop_resolved");
+    } else if (name == "plan_changed") {
+      f.integer("from_level", 0);
+      f.integer("to_level", 0);
+      f.planner("planner");
+      f.plan("plan");
+      f.string("reason");
+      f.real("expected_gain");
+      f.real("p_better");
     } else {
-      throw BadEvent{"unknown event " + quoted(name)};
+      f.string("text");
     }
+    return true;
+  }
+
+  void trial_end(const Fields& f) {
+    f.number("t");
+    const int trial = f.integer("trial", 1);
+    const TrialOutcome outcome = f.trial_outcome("outcome");
+    const double duration = f.number("duration");
+    if (skipping_ && *skipping_ == trial && !open_) {
+      skipping_.reset();
+      return;
+    }
+    if (!in_trial(trial, "trial_end")) return;
+    open_->outcome = outcome;
+    open_->duration = duration;
+    ended_.emplace(trial, open_->line);
+    data_.trials.push_back(std::move(*open_));
+    open_.reset();
   }
 
   void trial_start(const Fields& f) {

@@ -26,7 +26,7 @@ TaskError::TaskError(std::string file, SourceLocation location, const std::strin
 
 namespace {
 
-constexpr double kSumTolerance = 1e-9;  // planner.md §1: shares sum to 1 within 1e-9
+constexpr double kSumTolerance = 1e-9;  // docs/task-files.md §2: shares sum to 1 within 1e-9
 
 SourceLocation location_of(const YAML::Mark& mark) {
   // yaml-cpp counts from 0 and gives -1 for nodes it made up.
@@ -60,7 +60,7 @@ const char* kind_name(const YAML::Node& node) {
 class Loader {
  public:
   // `text_bytes`: the file's size, which bounds how much the loader may read
-  // (planner.md §2: no unbounded work, even through YAML aliases).
+  // (docs/task-files.md §3: no unbounded work, even through YAML aliases).
   Loader(std::string file, std::size_t text_bytes)
       : file_(std::move(file)), nodes_left_(kMaxYamlNodes), bytes_left_(2 * text_bytes + 1024) {}
 
@@ -464,7 +464,7 @@ void Loader::graph(const YAML::Node& node, Task& task) {
   check_success_cycles(task);
 }
 
-// planner.md §2: cycles are allowed only through `goto`. Iterative DFS, so a
+// docs/task-files.md §3: cycles are allowed only through `goto`. Iterative DFS, so a
 // long chain cannot overflow the stack.
 void Loader::check_success_cycles(const Task& task) const {
   const int n = static_cast<int>(task.nodes.size());

@@ -15,7 +15,7 @@ namespace {
 constexpr const char* kUsage =
     R"(Usage: vap-plan TASK.yaml [--json] [--eval PLAN] [--exact-limit N] [--no-exact]
 
-Plans levels of autonomy for a task file (format vap-task/1; see the README).
+Plans levels of autonomy for a task file (format vap-task/1; see docs/task-files.md).
 
 Without --eval it prints the VAP+ level table (rows: subtasks, columns:
 levels 0..K, where a level is the number of subtasks run autonomously;

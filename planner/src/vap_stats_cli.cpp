@@ -2,10 +2,12 @@
 
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 
+#include "planner/atomic_file.hpp"
 #include "planner/session_stats.hpp"
 #include "planner/task_loader.hpp"
 
@@ -15,7 +17,7 @@ namespace {
 
 constexpr const char* kUsage =
     R"(Usage: vap-stats FILES... [--by subject|trial|condition] [--blame all|last] [--json]
-                 [--strict] [--task TASK.yaml] [--into OUT.yaml]
+                 [--strict] [--task TASK.yaml] [--into OUT.yaml | --in-place]
 
 Estimates module success probabilities and costs from recorded sessions
 (docs/sessions.md). Each of FILES is a session folder (its events.jsonl and
@@ -32,10 +34,12 @@ of trials, mean and sample variance of the trial duration, the failure rate
 failures / (successes + failures), and the favoured level: least failure
 rate, then least mean duration, then the higher level.
 
-Malformed lines (bad JSON, truncated, wrong types, unknown events, missing
-fields, lines over 1 MiB, invalid UTF-8) and events that do not fit their
-trial are reported on stderr as FILE:LINE: warning: WHAT and skipped. Trials
-without a trial_end (a cut session) are ignored as unfinished.
+Malformed lines (bad JSON, truncated, wrong types, missing fields, lines over
+1 MiB, invalid UTF-8) and events that do not fit their trial are reported on
+stderr as FILE:LINE: warning: WHAT and skipped. Event types and keys this
+version does not know are reported the same way and ignored (they are not bad
+lines for --strict). Trials without a trial_end (a cut session) are ignored as
+unfinished.
 
 Options:
   --by KEY           also estimate per group: subject, trial (the trial index
@@ -57,12 +61,21 @@ Options:
                      numbers change: comments and layout are kept, a comment
                      line is added at the top); modules without data keep
                      their values and are listed on stderr. Needs --task or a
-                     session.json naming a readable task file
+                     session.json naming a readable task file. OUT.yaml must
+                     not be the task file itself (see --in-place); another
+                     existing OUT.yaml is replaced
+  --in-place         replace the --task file itself with that copy (needs
+                     --task; not with --into)
   -h, --help         show this help
 
-Exit codes: 0 success, 2 bad arguments, unreadable files, an invalid task
-file or (with --strict) a bad line, 1 anything else (e.g. OUT.yaml cannot be
-written).
+OUT.yaml (or the task file, with --in-place) is replaced atomically: the
+copy is written to a temporary file in the same folder, synced to disk and
+renamed over it, so a crash leaves the old file or the new one, never a mix;
+the file keeps its permissions.
+
+Exit codes: 0 success, 2 bad arguments (also --into naming the task file),
+unreadable files, an invalid task file or (with --strict) a bad line, 1
+anything else (e.g. OUT.yaml cannot be written: the message says why).
 )";
 
 struct Options {
@@ -72,6 +85,7 @@ struct Options {
   bool strict = false;
   std::optional<std::string> task;
   std::optional<std::string> into;
+  bool in_place = false;
 };
 
 struct UsageError {
@@ -137,13 +151,20 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       if (o.into) throw UsageError{"--into given twice"};
       o.into = value("--into");
       if (o.into->empty()) throw UsageError{"--into needs a file name"};
+    } else if (a == "--in-place") {
+      flag("--in-place");
+      o.in_place = true;
     } else if (!a.empty() && a[0] == '-' && a != "-") {
       throw UsageError{"unknown option '" + args[i] + "'"};
     } else {
       o.files.push_back(args[i]);
     }
   }
-  if (!help && o.files.empty()) throw UsageError{"no session folders or events files given"};
+  if (help) return o;
+  if (o.files.empty()) throw UsageError{"no session folders or events files given"};
+  if (o.in_place && o.into)
+    throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
+  if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
   return o;
 }
 
@@ -165,23 +186,20 @@ std::string read_task_text(const std::string& path) {
 
 std::string module_name(const std::pair<std::string, Mode>& m) { return "'" + m.first + "' " + to_string(m.second); }
 
-// Writes `text` to `path` through a temporary file in the same folder.
-void write_file(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".vap-stats-tmp";
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot write the file");
-    out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    out.flush();
-    if (!out) {
-      std::remove(temporary.c_str());
-      throw std::runtime_error(path + ": cannot write the file");
-    }
+// Where --into / --in-place write: --in-place replaces the file the task
+// path leads to (through symbolic links); --into must not be the task file.
+std::string output_path(const Options& o, const std::string& task_path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (o.in_place) {
+    const fs::path target = fs::canonical(task_path, ec);
+    return ec ? task_path : target.string();
   }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    std::remove(temporary.c_str());
-    throw std::runtime_error(path + ": cannot write the file");
+  if (fs::equivalent(*o.into, task_path, ec)) {
+    throw UsageError{"--into " + *o.into + " is the task file " + task_path +
+                     " itself: give another output file, or --in-place to replace the task file"};
   }
+  return *o.into;
 }
 
 }  // namespace
@@ -228,7 +246,8 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
         break;
       }
     }
-    if (o.into && !task) {
+    const bool write_task = o.into || o.in_place;
+    if (write_task && !task) {
       err << "vap-stats: error: --into needs a task file: give --task TASK.yaml (no session.json names a readable "
              "one)\n";
       return kExitInvalid;
@@ -244,20 +263,23 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
     }
 
     std::optional<IntoResult> into;
-    if (o.into) {
+    std::string written;
+    if (write_task) {
+      written = output_path(o, task_path);
       std::ostringstream header;
-      header << "vap-stats --into: p and cost estimated from " << report.all.trials << " trials (blame "
-             << to_string(o.stats.blame) << ") of " << data.files.size()
+      header << "vap-stats " << (o.in_place ? "--in-place" : "--into") << ": p and cost estimated from "
+             << report.all.trials << " trials (blame " << to_string(o.stats.blame) << ") of " << data.files.size()
              << (data.files.size() == 1 ? " session" : " sessions") << "; task file " << task_path;
       std::string comment = header.str();
       for (char& c : comment) {
         if (c == '\n' || c == '\r') c = ' ';
       }
       into = write_estimates_into(task_text, *task, report.all.modules, comment);
-      write_file(*o.into, into->text);
+      const std::string why = write_file_atomic(written, into->text);
+      if (!why.empty()) throw std::runtime_error("cannot write " + why);
       for (const auto& m : into->kept) {
         const Module& module = *task->subtasks[task->subtask_index(m.first)].module(m.second);
-        err << "vap-stats: no data for " << module_name(m) << ": " << *o.into << " keeps p " << module.p << ", cost "
+        err << "vap-stats: no data for " << module_name(m) << ": " << written << " keeps p " << module.p << ", cost "
             << module.cost << "\n";
       }
       for (const auto& m : into->unknown) {
@@ -271,7 +293,7 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
     } else {
       write_stats_text(out, report, data, task ? task->cost_unit : "");
       if (into) {
-        out << "\nWrote " << *o.into << ": " << into->replaced.size() << " modules estimated, " << into->kept.size()
+        out << "\nWrote " << written << ": " << into->replaced.size() << " modules estimated, " << into->kept.size()
             << " kept\n";
       }
     }

@@ -1,6 +1,8 @@
 // The session recorder (app/session/recorder.hpp): the exact files of
-// docs/sessions.md, reopening and repair, the executive's events, limits and
-// failures, and crash safety under SIGKILL (session_crash_driver).
+// docs/sessions.md, reopening and repair (and refusing another subject's
+// folder), e-stop pauses, the executive's events, limits and failures, crash
+// safety under SIGKILL (session_crash_driver), and AsyncRecorder: callers
+// never wait for a stuck disk, order and times kept, a bounded queue.
 #include "session/recorder.hpp"
 
 #include <fcntl.h>
@@ -13,8 +15,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -27,10 +31,12 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "planner/executive.hpp"
 #include "planner/task_loader.hpp"
+#include "session/async_recorder.hpp"
 
 extern char** environ;
 
@@ -122,7 +128,7 @@ SessionInfo demo_info() {
   return info;
 }
 
-// Every line of sessions.md: exact key set and types. Returns "" when the
+// Every line of docs/sessions.md: exact key set and types. Returns "" when the
 // line is valid, else why not.
 std::string check_event(const json& j) {
   if (!j.is_object()) return "not an object";
@@ -179,8 +185,15 @@ std::string check_event(const json& j) {
     expected = {"level", "planner"};
     ok = has("level", integer) && has("planner", str);
   } else if (name == "estop") {
-    expected = {"engaged"};
-    ok = has("engaged", [](const json& v) { return v.is_boolean(); });
+    expected = {"engaged", "source"};
+    ok = has("engaged", [](const json& v) { return v.is_boolean(); }) && has("source", [&](const json& v) {
+           return is_one_of(v, {"key", "joystick", "topic", "signal", "api"});
+         });
+  } else if (name == "estop_resolved") {
+    expected = {"trial", "choice"};
+    ok = has("trial", positive) && has("choice", [&](const json& v) {
+           return is_one_of(v, {"resume", "fail", "abort"});
+         });
   } else if (name == "note") {
     expected = {"text"};
     ok = has("text", str);
@@ -240,7 +253,7 @@ FileCheck check_file(const std::string& path) {
         return check;
       }
       check.last_trial = open_trial = j["trial"];
-    } else if (name == "trial_end" || name == "module_start" || name == "module_end") {
+    } else if (name == "trial_end" || name == "module_start" || name == "module_end" || name == "estop_resolved") {
       if (j["trial"] != open_trial) {
         check.error = "line " + std::to_string(check.lines) + ": " + name + " outside its trial";
         return check;
@@ -305,12 +318,12 @@ TEST(RecorderFiles, ScriptedTrialWritesExactlyTheseLines) {
     EXPECT_TRUE(rec.module_end("n_xy", "xy", Mode::Autonomous, ModuleOutcome::Success));
     EXPECT_TRUE(rec.module_start("n_grasp", "grasp", Mode::Manual));
     clocks.advance(1.0);
-    EXPECT_TRUE(rec.estop(true));
+    EXPECT_TRUE(rec.estop(true, "key"));
     EXPECT_TRUE(rec.note("gripper \"slipped\""));
     clocks.advance(0.125);
     EXPECT_TRUE(rec.module_end("n_grasp", "grasp", Mode::Manual, ModuleOutcome::HardFault));
     EXPECT_TRUE(rec.trial_end(TrialOutcome::Failure));
-    EXPECT_TRUE(rec.estop(false));
+    EXPECT_TRUE(rec.estop(false, "key"));
     const auto st = rec.status();
     EXPECT_FALSE(st.failed);
     EXPECT_EQ(st.lines_written, 11u);
@@ -333,15 +346,16 @@ TEST(RecorderFiles, ScriptedTrialWritesExactlyTheseLines) {
       "\n"
       R"({"event":"module_start","t":5.0,"trial":1,"node":"n_grasp","subtask":"grasp","mode":"manual"})"
       "\n"
-      R"({"event":"estop","t":6.0,"engaged":true})"
+      R"({"event":"estop","t":6.0,"engaged":true,"source":"key"})"
       "\n"
       R"({"event":"note","t":6.0,"text":"gripper \"slipped\""})"
       "\n"
-      R"({"event":"module_end","t":6.125,"trial":1,"node":"n_grasp","subtask":"grasp","mode":"manual","outcome":"hard_fault","duration":1.125})"
+      // The e-stop at 6.0 paused the grasp: 1.0 s of it ran.
+      R"({"event":"module_end","t":6.125,"trial":1,"node":"n_grasp","subtask":"grasp","mode":"manual","outcome":"hard_fault","duration":1.0})"
       "\n"
       R"({"event":"trial_end","t":6.125,"trial":1,"outcome":"failure","duration":4.125})"
       "\n"
-      R"({"event":"estop","t":6.125,"engaged":false})"
+      R"({"event":"estop","t":6.125,"engaged":false,"source":"key"})"
       "\n";
   EXPECT_EQ(read_file(tmp.events()), expected);
   const FileCheck check = check_file(tmp.events());
@@ -384,8 +398,6 @@ TEST(RecorderFiles, UpdateInfoReplacesSessionJsonAtomically) {
   const std::string path = tmp.session() + "/session.json";
   struct stat before {};
   ASSERT_EQ(::stat(path.c_str(), &before), 0);
-  // A temp file left by an earlier crash is simply replaced.
-  write_file(tmp.session() + "/.session.json.tmp-" + std::to_string(::getpid()), "{half");
   SessionInfo info = demo_info();
   info.notes = "subject wore glasses";
   ASSERT_TRUE(rec.update_info(info));
@@ -640,6 +652,280 @@ TEST(RecorderReopen, ASecondRecorderOnTheSameFolderIsRefused) {
   EXPECT_TRUE(second.open(tmp.session(), demo_info()));
 }
 
+TEST(RecorderReopen, AFolderOfAnotherSubjectIsRefusedAndUntouched) {
+  TempDir tmp;
+  {
+    Recorder rec;
+    ASSERT_TRUE(rec.open(tmp.session(), demo_info()));
+    rec.trial_start(0, "fixed", {});  // left open: a reopen would close it
+  }
+  const std::string session_before = read_file(tmp.session() + "/session.json");
+  const std::string events_before = read_file(tmp.events());
+  SessionInfo other = demo_info();
+  other.subject = "S02";
+  Recorder rec;
+  EXPECT_FALSE(rec.open(tmp.session(), other));
+  EXPECT_EQ(rec.status().error, "session folder " + tmp.session() +
+                                    " belongs to subject 'S01', not 'S02': choose another folder for this subject");
+  EXPECT_FALSE(rec.is_open());
+  EXPECT_FALSE(rec.note("x"));
+  EXPECT_EQ(read_file(tmp.session() + "/session.json"), session_before);
+  EXPECT_EQ(read_file(tmp.events()), events_before);
+  // The same subject resumes.
+  ASSERT_TRUE(rec.open(tmp.session(), demo_info())) << rec.status().error;
+  EXPECT_TRUE(rec.resume_report().resumed);
+}
+
+TEST(RecorderReopen, AFolderWithAForeignSessionJsonIsRefused) {
+  TempDir tmp;
+  fs::create_directories(tmp.session());
+  for (const char* text : {"{half", "[1, 2]", R"({"format": "vap-session/1", "subject": 7})"}) {
+    write_file(tmp.session() + "/session.json", text);
+    Recorder rec;
+    EXPECT_FALSE(rec.open(tmp.session(), demo_info())) << text;
+    EXPECT_NE(rec.status().error.find(tmp.session() + "/session.json"), std::string::npos) << rec.status().error;
+    EXPECT_NE(rec.status().error.find("it is not overwritten"), std::string::npos) << rec.status().error;
+    EXPECT_EQ(read_file(tmp.session() + "/session.json"), text);
+    EXPECT_FALSE(fs::exists(tmp.events()));
+  }
+}
+
+// ----------------------------------------------------------- e-stops
+
+TEST(RecorderEstop, PausedTimeIsNotPartOfTheModuleDuration) {
+  TempDir tmp;
+  FakeClocks clocks;
+  Recorder rec(clocks.options());
+  ASSERT_TRUE(rec.open(tmp.session(), demo_info()));
+  rec.trial_start(1, "vap", {{"xy", Mode::Autonomous}});
+  rec.module_start("n_xy", "xy", Mode::Autonomous);  // t 0
+  clocks.advance(2);
+  EXPECT_TRUE(rec.estop(true, "joystick"));  // t 2: paused
+  clocks.advance(3);
+  EXPECT_TRUE(rec.estop(false, "key"));  // t 5: reset, still paused until the choice
+  clocks.advance(1);
+  EXPECT_TRUE(rec.estop(true, "topic"));         // t 6: a second engage changes nothing
+  EXPECT_TRUE(rec.estop_resolved(7, "resume"));  // t 6: 4 s paused
+  clocks.advance(1.5);
+  EXPECT_TRUE(rec.module_end("n_xy", "xy", Mode::Autonomous, ModuleOutcome::Success));  // t 7.5: ran 3.5 s
+  rec.module_start("n_g", "grasp", Mode::Manual);                                       // t 7.5
+  clocks.advance(1);
+  rec.estop(true, "signal");  // t 8.5
+  clocks.advance(2);
+  rec.module_start("n_y", "yaw", Mode::Manual);  // t 10.5, while paused
+  clocks.advance(0.5);
+  EXPECT_TRUE(rec.estop_resolved(1, "fail"));                          // t 11
+  rec.module_end("n_y", "yaw", Mode::Manual, ModuleOutcome::Success);  // ran 0 s
+  clocks.advance(0.25);
+  rec.module_end("n_g", "grasp", Mode::Manual, ModuleOutcome::HardFault);  // t 11.25: ran 1.25 s
+  rec.trial_end(TrialOutcome::Failure);
+  clocks.advance(1);
+  rec.estop(true, "api");  // outside a trial: pauses nothing
+  rec.trial_start(1, "vap", {});
+  rec.module_start("n_xy", "xy", Mode::Manual);
+  clocks.advance(2);
+  rec.module_end("n_xy", "xy", Mode::Manual, ModuleOutcome::Success);
+  rec.close();
+  std::vector<json> ends, resolved;
+  for (const json& e : events_of(tmp.events())) {
+    if (e["event"] == "module_end") ends.push_back(e);
+    if (e["event"] == "estop_resolved") resolved.push_back(e);
+  }
+  ASSERT_EQ(ends.size(), 4u);
+  EXPECT_EQ(ends[0]["duration"], 3.5);
+  EXPECT_EQ(ends[1]["duration"], 0.0);
+  EXPECT_EQ(ends[2]["duration"], 1.25);
+  EXPECT_EQ(ends[3]["duration"], 2.0);
+  ASSERT_EQ(resolved.size(), 2u);
+  EXPECT_EQ(resolved[0], json::parse(R"({"event":"estop_resolved","t":6.0,"trial":1,"choice":"resume"})"));
+  EXPECT_EQ(resolved[1]["choice"], "fail");
+  EXPECT_EQ(check_file(tmp.events()).error, "");
+}
+
+TEST(RecorderEstop, UnknownSourcesAndChoicesAreRefused) {
+  TempDir tmp;
+  Recorder rec;
+  ASSERT_TRUE(rec.open(tmp.session(), demo_info()));
+  EXPECT_FALSE(rec.estop(true, "pedal"));
+  EXPECT_EQ(rec.status().last_anomaly,
+            "estop with source 'pedal' (not one of key, joystick, topic, signal, api): "
+            "not recorded");
+  EXPECT_FALSE(rec.estop_resolved(1, "resume"));
+  EXPECT_EQ(rec.status().last_anomaly, "estop_resolved (resume) outside a trial: not recorded");
+  rec.trial_start(0, "fixed", {});
+  EXPECT_FALSE(rec.estop_resolved(1, "retry"));
+  EXPECT_EQ(rec.status().last_anomaly,
+            "estop_resolved with choice 'retry' (not one of resume, fail, abort): "
+            "not recorded");
+  EXPECT_EQ(rec.status().anomalies, 3u);
+  EXPECT_FALSE(rec.status().failed);
+  rec.close();
+  for (const json& e : events_of(tmp.events())) {
+    EXPECT_NE(e["event"], "estop");
+    EXPECT_NE(e["event"], "estop_resolved");
+  }
+}
+
+// ----------------------------------------------------------- AsyncRecorder
+
+// The worker's before_request hook: holds every request until released,
+// standing for a disk that does not answer.
+struct Gate {
+  std::mutex mutex;
+  std::condition_variable changed;
+  bool released = false;
+  int entered = 0;
+  void pass() {
+    std::unique_lock<std::mutex> lock(mutex);
+    ++entered;
+    changed.notify_all();
+    changed.wait(lock, [this] { return released; });
+  }
+  void wait_entered(int n) {
+    std::unique_lock<std::mutex> lock(mutex);
+    changed.wait(lock, [&] { return entered >= n; });
+  }
+  int entered_count() {
+    std::lock_guard<std::mutex> lock(mutex);
+    return entered;
+  }
+  void release() {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      released = true;
+    }
+    changed.notify_all();
+  }
+};
+
+// Releases the gate when a test ends early, so that the recorder's
+// destructor (which drains the queue) does not wait for ever. Declare it
+// after the recorder: it is destroyed first.
+struct ReleaseAtExit {
+  Gate& gate;
+  ~ReleaseAtExit() { gate.release(); }
+};
+
+vap::session::AsyncRecorderOptions gated_options(const FakeClocks& clocks, Gate& gate, std::size_t capacity = 4096) {
+  vap::session::AsyncRecorderOptions o;
+  o.recorder = clocks.options();
+  o.capacity = capacity;
+  o.before_request = [&gate] { gate.pass(); };
+  return o;
+}
+
+TEST(AsyncRecorder, CallsReturnWhileTheDiskIsStuckAndEventsKeepTheirOrderAndTimes) {
+  using namespace vap::planner;
+  TempDir tmp;
+  FakeClocks clocks;
+  Gate gate;
+  vap::session::AsyncRecorder rec(gated_options(clocks, gate));
+  ReleaseAtExit release{gate};
+  rec.open(tmp.session(), demo_info());
+  gate.wait_entered(1);  // the worker holds the open in the hook
+  EXPECT_TRUE(rec.status().opening);
+  rec.record(TrialStartEvent{9, 1, "vap", {{"xy", Mode::Autonomous}}});
+  rec.record(ModuleStartEvent{9, "n_xy", "xy", Mode::Autonomous});
+  clocks.advance(1);
+  rec.estop(true, "key");
+  clocks.advance(2);
+  rec.estop(false, "key");
+  rec.estop_resolved(9, "resume");
+  clocks.advance(0.5);
+  rec.record(ModuleEndEvent{9, "n_xy", "xy", Mode::Autonomous, ModuleOutcome::Success});
+  rec.record(TrialEndEvent{9, TrialOutcome::Success, ""});
+  rec.note("done");
+  // Every call above returned while the worker was still held in the hook.
+  const auto held = rec.status();
+  EXPECT_EQ(gate.entered_count(), 1);
+  EXPECT_EQ(held.queued, 8u);
+  EXPECT_EQ(held.lines_written, 0u);
+  EXPECT_FALSE(held.open);
+  EXPECT_TRUE(held.opening);
+  EXPECT_FALSE(fs::exists(tmp.events()));
+  clocks.advance(100);  // the disk answers much later: the times stay those of the calls
+  gate.release();
+  rec.flush();
+  const auto st = rec.status();
+  EXPECT_TRUE(st.open);
+  EXPECT_FALSE(st.opening);
+  EXPECT_EQ(st.open_error, "");
+  EXPECT_EQ(st.queued, 0u);
+  EXPECT_EQ(st.lines_written, 9u);
+  EXPECT_EQ(st.trial, 1);
+  std::vector<std::string> names;
+  std::vector<double> times;
+  for (const json& e : events_of(tmp.events())) {
+    names.push_back(e["event"]);
+    times.push_back(e["t"]);
+  }
+  EXPECT_EQ(names, (std::vector<std::string>{"session_start", "trial_start", "module_start", "estop", "estop",
+                                             "estop_resolved", "module_end", "trial_end", "note"}));
+  EXPECT_EQ(times, (std::vector<double>{0, 0, 0, 1, 3, 3, 3.5, 3.5, 3.5}));
+  EXPECT_EQ(events_of(tmp.events())[6]["duration"], 1.5);  // 3.5 s less the 2 s the e-stop held it
+  EXPECT_EQ(check_file(tmp.events()).error, "");
+}
+
+TEST(AsyncRecorder, AFullQueueDropsNotesAndWaitsWithEverythingElse) {
+  TempDir tmp;
+  FakeClocks clocks;
+  Gate gate;
+  vap::session::AsyncRecorder rec(gated_options(clocks, gate, 2));
+  ReleaseAtExit release{gate};
+  rec.open(tmp.session(), demo_info());
+  gate.wait_entered(1);
+  rec.record(vap::planner::TrialStartEvent{1, 0, "fixed", {}});
+  rec.note("first");  // the queue holds two requests: this one is its second
+  for (int i = 0; i < 3; ++i) rec.note("dropped");
+  EXPECT_EQ(rec.status().notes_dropped, 3u);
+  std::atomic<bool> returned{false};
+  std::thread caller([&] {
+    rec.record(vap::planner::TrialEndEvent{1, TrialOutcome::Success, ""});  // never dropped: waits for room
+    returned = true;
+  });
+  while (rec.status().waits_for_room == 0) std::this_thread::yield();
+  EXPECT_FALSE(returned);  // the gate is still closed: no room can have been made
+  gate.release();
+  caller.join();
+  rec.flush();
+  std::vector<std::string> names;
+  for (const json& e : events_of(tmp.events())) names.push_back(e["event"]);
+  EXPECT_EQ(names, (std::vector<std::string>{"session_start", "trial_start", "note", "trial_end"}));
+  EXPECT_EQ(events_of(tmp.events())[2]["text"], "first");
+  EXPECT_EQ(rec.status().notes_dropped, 3u);
+  EXPECT_EQ(rec.status().waits_for_room, 1u);
+}
+
+TEST(AsyncRecorder, ReportsAFailedOpenAndTheDestructorDrainsAndCloses) {
+  TempDir tmp;
+  {
+    Recorder first;
+    ASSERT_TRUE(first.open(tmp.session(), demo_info()));
+  }
+  SessionInfo other = demo_info();
+  other.subject = "S02";
+  {
+    vap::session::AsyncRecorder rec;
+    rec.open(tmp.session(), other);
+    rec.note("never written");
+    rec.flush();
+    const auto st = rec.status();
+    EXPECT_FALSE(st.open);
+    EXPECT_FALSE(st.opening);
+    EXPECT_EQ(st.open_error, "session folder " + tmp.session() +
+                                 " belongs to subject 'S01', not 'S02': choose another folder for this subject");
+    rec.open(tmp.session(), demo_info());
+    rec.record(vap::planner::TrialStartEvent{1, 0, "fixed", {}});
+    rec.record(vap::planner::ModuleStartEvent{1, "n_xy", "xy", Mode::Manual});
+  }  // no flush, no close: the destructor carries both out and closes the trial
+  std::vector<std::string> names;
+  for (const json& e : events_of(tmp.events())) names.push_back(e["event"]);
+  EXPECT_EQ(names, (std::vector<std::string>{"session_start", "session_start", "trial_start", "module_start", "note",
+                                             "trial_end"}));
+  EXPECT_EQ(events_of(tmp.events()).back()["outcome"], "aborted");
+  EXPECT_EQ(check_file(tmp.events()).error, "");
+}
+
 // ----------------------------------------------------------- the executive
 
 TEST(RecorderExecutive, RecordsATrialWithASoftErrorAndAHardFault) {
@@ -884,7 +1170,7 @@ TEST(RecorderFailures, AFailedWriteOrSyncIsReportedWithItsError) {
     ASSERT_TRUE(rec.open(tmp.session(), demo_info()));
     flaky->write_budget = 0;
     flaky->write_errno = EIO;
-    EXPECT_FALSE(rec.estop(true));
+    EXPECT_FALSE(rec.estop(true, "api"));
     EXPECT_EQ(rec.status().error, "write failed: " + std::string(std::strerror(EIO)));
   }
   flaky->write_budget = -1;

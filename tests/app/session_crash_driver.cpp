@@ -78,7 +78,7 @@ int main(int argc, char** argv) {
   }
 
   vap::session::SessionInfo info;
-  info.subject = "S" + std::to_string(seed % 7);
+  info.subject = "S01";  // every run resumes the same subject's session (the recorder refuses another)
   info.condition = "crash-test";
   info.task_name = "crash-driver";
   info.station_version = "session_crash_driver";
@@ -125,7 +125,10 @@ int main(int argc, char** argv) {
       if (chance(0.2)) recorder.note(random_text(rng, static_cast<std::size_t>(uniform(1, 3000))));
       if (chance(0.03)) recorder.note(random_text(rng, static_cast<std::size_t>(uniform(20000, 60000))));
       if (chance(0.01)) recorder.note(random_text(rng, 70000));  // over the limit: refused
-      if (chance(0.03)) recorder.estop(chance(0.5));
+      if (chance(0.03))
+        recorder.estop(chance(0.5), vap::session::kEstopSources[static_cast<std::size_t>(uniform(0, 4))]);
+      if (chance(0.02))
+        recorder.estop_resolved(1, vap::session::kEstopChoices[static_cast<std::size_t>(uniform(0, 2))]);
     }
     const int roll = uniform(0, 99);
     const TrialOutcome outcome =

@@ -1,4 +1,4 @@
-// VAP (planner.md §4), VAP+ and the exact optimum (§5) on hand-made tasks
+// VAP (docs/task-files.md §6), VAP+ and the exact optimum (§5) on hand-made tasks
 // whose curves are known, with every tie rule.
 #include "planner/analysis.hpp"
 

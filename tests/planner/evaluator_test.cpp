@@ -1,4 +1,4 @@
-// Expected cost of a plan (planner.md §3) on tasks small enough to solve by hand.
+// Expected cost of a plan (docs/task-files.md §4-5) on tasks small enough to solve by hand.
 #include "planner/evaluator.hpp"
 
 #include <gtest/gtest.h>

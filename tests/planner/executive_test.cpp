@@ -1,7 +1,7 @@
 // The executive (issue 6, thesis §2.2 step 3): walks of every bundled task
 // under its all-manual, all-autonomous and VAP+ optimal plans, the policy,
 // operator choices, soft errors, failure transitions, level changes at the
-// subtask boundary, the loop limit, the events of sessions.md, wrong-state
+// subtask boundary, the loop limit, the events of docs/sessions.md, wrong-state
 // calls, and a seeded random walk that checks the invariants.
 #include "planner/executive.hpp"
 

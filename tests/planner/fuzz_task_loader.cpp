@@ -1,4 +1,4 @@
-// libFuzzer entry point for the task loader (planner.md §2: input is
+// libFuzzer entry point for the task loader (docs/task-files.md §3: input is
 // untrusted; nothing may crash, hang or allocate without bound). A parsed
 // task is analysed with a small exact limit and checked (task_invariants.hpp):
 // a NaN or negative cost, an index out of range or any exception other than

@@ -1,4 +1,4 @@
-// The malformed-input corpus (data/bad, one file per rule of planner.md §2)
+// The malformed-input corpus (data/bad, one file per rule of docs/task-files.md §3)
 // and generated hostile inputs: each must be rejected with a TaskError
 // `FILE:LINE:COL: error: ...` pointing at the right place, both by the
 // library and by the real vap-plan (exit code 2, the message on stderr).
@@ -108,7 +108,7 @@ std::vector<std::string> corpus_files() {
   return ::testing::AssertionSuccess();
 }
 
-// One file per rule of planner.md §2 (and a few more): removing or renaming a
+// One file per rule of docs/task-files.md §3 (and a few more): removing or renaming a
 // file fails here.
 TEST(MalformedCorpus, HoldsOneFilePerRule) {
   const std::vector<std::string> rules = {

@@ -40,7 +40,7 @@ struct Rng {
 };
 
 // Flow style, anchors and aliases: a seed besides data/good/every-feature.yaml
-// (every feature of planner.md §1 in block style) and the bundled examples.
+// (every feature of docs/task-files.md §2 in block style) and the bundled examples.
 const char* const kFlowStyle = R"(format: vap-task/1
 subtasks: [{id: a, autonomous: {p: 0.9, cost: 1}, manual: {p: 0.8, cost: 2}},
            {id: b, autonomous: {p: 0.3, cost: 1}, manual: {p: 0.95, cost: 4}},

@@ -1,5 +1,5 @@
 // Properties of the evaluator and the analyses on seeded random tasks: the
-// values solve the equations of planner.md §3, agree with the independent
+// values solve the equations of docs/task-files.md §4-5, agree with the independent
 // reference solver, survive incremental updates, and the exact and greedy
 // searches keep their promises (§5).
 #include <gtest/gtest.h>

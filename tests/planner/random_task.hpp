@@ -19,7 +19,7 @@ struct RandomTaskOptions {
   bool allow_infeasible = true;  // dead ends and zero-probability loops may occur
 };
 
-// A valid task (it passes every rule of planner.md §2), the same for a seed.
+// A valid task (it passes every rule of docs/task-files.md §3), the same for a seed.
 Task random_task(std::uint64_t seed, const RandomTaskOptions& options = {});
 
 // The task as vap-task/1 YAML text that parse_task() accepts and that parses

@@ -1,4 +1,4 @@
-// Written from planner.md §3 alone (not from evaluator.cpp).
+// Written from docs/task-files.md §4-5 alone (not from evaluator.cpp).
 //
 // 1. Feasibility by graph search: a node is feasible when some policy ends the
 //    trial (at the goal, or by a failure without `goto`) with probability 1.

@@ -1,4 +1,4 @@
-// An independent solver for planner.md §3, written from the spec and not
+// An independent solver for docs/task-files.md §4-5, written from the spec and not
 // from evaluator.cpp: value iteration on the Task itself, with
 // infeasibility decided by graph search. Slow and simple on purpose.
 #pragma once

@@ -42,7 +42,9 @@
 #include "planner/session_stats.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -53,6 +55,7 @@
 #include <string>
 #include <vector>
 
+#include "planner/atomic_file.hpp"
 #include "planner/task_loader.hpp"
 #include "planner/vap_stats_cli.hpp"
 #include "run_process.hpp"
@@ -355,7 +358,7 @@ TEST(SessionBadInput, MessyFileReportsEveryBadLineWithFileAndLine) {
       {2, K::Inconsistent},  // module_end before any trial_start
       {4, K::Inconsistent},  // the trial_start line repeated
       {5, K::Malformed},     // "duration": "2"
-      {7, K::Malformed},     // unknown event "teleport"
+      {7, K::Unknown},       // unknown event "teleport": a warning, not a bad line
       {8, K::Malformed},     // no duration
       {9, K::Inconsistent},  // module_end of trial 2 inside trial 1
       {10, K::Malformed},    // binary junk, invalid UTF-8
@@ -375,8 +378,9 @@ TEST(SessionBadInput, MessyFileReportsEveryBadLineWithFileAndLine) {
   EXPECT_NE(d.warnings[4].message.find("without 'duration'"), std::string::npos);
   EXPECT_NE(d.warnings[6].message.find("invalid UTF-8"), std::string::npos);
   EXPECT_NE(d.warnings[7].message.find("truncated"), std::string::npos);
-  EXPECT_EQ(d.malformed_lines, 7u);
+  EXPECT_EQ(d.malformed_lines, 6u);
   EXPECT_EQ(d.inconsistent_lines, 4u);
+  EXPECT_EQ(d.unknown, 1u);
   EXPECT_EQ(d.trials.front().subject, "carol");  // from its session_start
   expect_one_valid_trial(d);
 }
@@ -430,6 +434,71 @@ TEST(SessionBadInput, WrongTypesAndRanges) {
   EXPECT_EQ(d.inconsistent_lines, 0u);
   for (std::size_t i = 0; i < d.warnings.size(); ++i) EXPECT_EQ(d.warnings[i].line, i + 2) << d.warnings[i].text();
   expect_one_valid_trial(d);
+}
+
+// The e-stop events, plan_changed, and what a newer station may add.
+TEST(SessionEvents, EstopEventsAndUnknownKeysAreReadNotBad) {
+  const std::string trial_start = kValidTrial.substr(0, kValidTrial.find('\n') + 1);
+  const std::string rest = kValidTrial.substr(kValidTrial.find('\n') + 1);
+  const std::string text =
+      trial_start +
+      R"({"event": "estop", "t": 2.5, "engaged": true, "source": "joystick"})"
+      "\n"
+      R"({"event": "estop", "t": 2.6, "engaged": false, "source": "key"})"
+      "\n"
+      R"({"event": "estop_resolved", "t": 2.7, "trial": 1, "choice": "resume"})"
+      "\n"
+      R"({"event": "estop", "t": 2.8, "engaged": true})"
+      "\n"
+      R"({"event": "plan_changed", "t": 2.9, "from_level": 1, "to_level": 2, "planner": "vap+", "plan": {"xy": "autonomous"}, "reason": "estimates", "expected_gain": -0.5, "p_better": 0.8})"
+      "\n"
+      R"({"event": "note", "t": 2.95, "text": "hello", "author": "exp"})"
+      "\n"
+      R"({"event": "camera_lost", "t": 2.96})"
+      "\n" +
+      rest;
+  const SessionData d = read_text(text);
+  EXPECT_EQ(d.bad_lines(), 0u);
+  ASSERT_EQ(d.warnings.size(), 2u);
+  EXPECT_EQ(d.warnings[0].kind, SessionWarning::Kind::Unknown);
+  EXPECT_EQ(d.warnings[0].line, 7u);
+  EXPECT_NE(d.warnings[0].message.find("note has keys this reader does not know: \"author\""), std::string::npos)
+      << d.warnings[0].message;
+  EXPECT_EQ(d.warnings[1].line, 8u);
+  EXPECT_NE(d.warnings[1].message.find("unknown event \"camera_lost\": ignored"), std::string::npos);
+  EXPECT_EQ(d.unknown, 2u);
+  expect_one_valid_trial(d);
+}
+
+TEST(SessionEvents, BadEstopFieldsAreMalformedAndAnUnknownKeyKeepsTheEvent) {
+  const std::string trial_start = kValidTrial.substr(0, kValidTrial.find('\n') + 1);
+  const std::string text =
+      trial_start +
+      R"({"event": "estop", "t": 2.5, "engaged": true, "source": "foot"})"
+      "\n"
+      R"({"event": "estop_resolved", "t": 2.7, "trial": 1, "choice": "retry"})"
+      "\n"
+      R"({"event": "estop_resolved", "t": 2.7, "trial": 1})"
+      "\n"
+      R"({"event": "estop_resolved", "t": 2.7, "trial": 2, "choice": "abort"})"
+      "\n"
+      R"({"event": "module_end", "t": 3, "trial": 1, "node": "n_xy", "subtask": "xy", "mode": "manual", "outcome": "success", "duration": 2, "paused": 4})"
+      "\n"
+      R"({"event": "trial_end", "t": 7, "trial": 1, "outcome": "success", "duration": 6.5})"
+      "\n";
+  const SessionData d = read_text(text);
+  EXPECT_EQ(d.malformed_lines, 3u);
+  EXPECT_EQ(d.inconsistent_lines, 1u);  // trial 2's estop_resolved inside trial 1
+  EXPECT_EQ(d.unknown, 1u);
+  ASSERT_EQ(d.warnings.size(), 5u);
+  EXPECT_NE(d.warnings[0].message.find("'source' must be one of \"key\", \"joystick\", \"topic\", \"signal\", "
+                                       "\"api\", found \"foot\""),
+            std::string::npos)
+      << d.warnings[0].message;
+  EXPECT_NE(d.warnings[1].message.find("'choice' must be one of \"resume\", \"fail\", \"abort\""), std::string::npos);
+  EXPECT_NE(d.warnings[2].message.find("without 'choice'"), std::string::npos);
+  EXPECT_NE(d.warnings[4].message.find("\"paused\""), std::string::npos);
+  expect_one_valid_trial(d);  // the module_end with the extra key still counts
 }
 
 TEST(SessionBadInput, SessionCutMidLine) {
@@ -598,6 +667,47 @@ TEST(StatsInto, ReplacesOnlyTheNumbers) {
   EXPECT_EQ(r.kept, (std::vector<std::pair<std::string, Mode>>{{"a", Mode::Autonomous}}));
 }
 
+// ---- Replacing a file atomically (vap-stats --into, the station's Save task, session.json)
+
+class AtomicFile : public testing::TempDirTest {
+ protected:
+  AtomicFile() : TempDirTest("atomic-file") {}
+};
+
+TEST_F(AtomicFile, WritesAndReplacesWithoutLeavingTemporaries) {
+  const std::string path = (dir_ / "f.txt").string();
+  EXPECT_EQ(write_file_atomic(path, "one\n"), "");
+  EXPECT_EQ(testing::read_file(path), "one\n");
+  ASSERT_EQ(::chmod(path.c_str(), 0640), 0);
+  struct stat before {};
+  ASSERT_EQ(::stat(path.c_str(), &before), 0);
+  EXPECT_EQ(write_file_atomic(path, "two"), "");
+  struct stat after {};
+  ASSERT_EQ(::stat(path.c_str(), &after), 0);
+  EXPECT_EQ(testing::read_file(path), "two");
+  EXPECT_NE(before.st_ino, after.st_ino);
+  EXPECT_EQ(after.st_mode & 07777, 0640u);
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir_)) names.push_back(entry.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"f.txt"});
+}
+
+TEST_F(AtomicFile, AFailureNamesTheFileAndLeavesItUntouched) {
+  const std::string missing = (dir_ / "no" / "f.txt").string();
+  const std::string why = write_file_atomic(missing, "x");
+  EXPECT_EQ(why.rfind(missing + ": create ", 0), 0u) << why;
+  EXPECT_NE(why.find("No such file or directory"), std::string::npos) << why;
+  // A folder in the way of the rename: the old entry stays, the temporary goes.
+  const std::string folder = (dir_ / "d").string();
+  fs::create_directory(folder);
+  const std::string why2 = write_file_atomic(folder, "x");
+  EXPECT_EQ(why2.rfind(folder + ": rename: ", 0), 0u) << why2;
+  EXPECT_TRUE(fs::is_directory(folder));
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir_)) names.push_back(entry.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"d"});
+}
+
 // ---- The vap-stats executable
 
 TEST(VapStats, HelpMentionsEveryOption) {
@@ -606,7 +716,7 @@ TEST(VapStats, HelpMentionsEveryOption) {
     EXPECT_EQ(r.exit_code, 0);
     EXPECT_TRUE(r.err.empty());
     for (const char* option : {"--by", "subject", "trial", "condition", "--blame", "all", "last", "--json", "--strict",
-                               "--task", "--into", "--help", "-h", "FILES", "Exit codes: 0"}) {
+                               "--task", "--into", "--in-place", "--help", "-h", "FILES", "Exit codes: 0"}) {
       EXPECT_NE(r.out.find(option), std::string::npos) << option;
     }
   }
@@ -627,6 +737,9 @@ TEST(VapStats, BadArgumentsExitWith2) {
   expect_error({kAlice, "--by", "trial", "--by", "subject"}, "--by given twice");
   expect_error({(kSessions / "nope").string()}, "cannot open the file");
   expect_error({kBob, "--into", "/tmp/never-written.yaml"}, "--into needs a task file");
+  expect_error({kAlice, "--in-place"}, "--in-place needs --task TASK.yaml");
+  expect_error({kAlice, "--in-place", "--task", kTaskFile, "--into", "/tmp/never-written.yaml"},
+               "give --into or --in-place, not both");
   expect_error({kAlice, "--task", (kSessions / "nope.yaml").string()}, "nope.yaml:1:1: error: cannot open the file");
 }
 
@@ -638,7 +751,7 @@ TEST(VapStats, StrictExitsWith2OnBadLines) {
   const ProcessResult strict = run_stats({messy, "--strict"});
   EXPECT_EQ(strict.exit_code, 2);
   EXPECT_TRUE(strict.out.empty());
-  EXPECT_NE(strict.err.find("--strict: 11 malformed or inconsistent lines"), std::string::npos) << strict.err;
+  EXPECT_NE(strict.err.find("--strict: 10 malformed or inconsistent lines"), std::string::npos) << strict.err;
   // An unfinished trial is not a bad line.
   EXPECT_EQ(run_stats({kAlice, kBob, "--strict"}).exit_code, 0);
 }
@@ -771,6 +884,74 @@ TEST_F(VapStatsInto, VapPlanAcceptsTheResultAndItHoldsTheEstimates) {
   // The same number of lines as the task plus the header comment.
   const std::string original = testing::read_file(kTaskFile);
   EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), std::count(original.begin(), original.end(), '\n') + 1);
+}
+
+struct FileId {
+  ino_t inode = 0;
+  std::string bytes;
+  bool operator==(const FileId& o) const { return inode == o.inode && bytes == o.bytes; }
+};
+
+FileId file_id(const std::string& path) {
+  struct stat st {};
+  EXPECT_EQ(::stat(path.c_str(), &st), 0) << path;
+  return {st.st_ino, testing::read_file(path)};
+}
+
+std::vector<std::string> names_in(const fs::path& dir) {
+  std::vector<std::string> names;
+  for (const auto& entry : fs::directory_iterator(dir)) names.push_back(entry.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+TEST_F(VapStatsInto, TheTaskFileItselfIsNeverTheOutputWithoutInPlace) {
+  const std::string task = write("task.yaml", testing::read_file(kTaskFile));
+  const FileId before = file_id(task);
+  for (const std::string& into : {task, (dir_ / "." / "task.yaml").string()}) {
+    const ProcessResult r = run_stats({kAlice, kBob, "--task", task, "--into", into});
+    EXPECT_EQ(r.exit_code, 2);
+    EXPECT_NE(r.err.find("--into " + into + " is the task file " + task +
+                         " itself: give another output file, or --in-place to replace the task file"),
+              std::string::npos)
+        << r.err;
+  }
+  EXPECT_TRUE(file_id(task) == before);
+  // Another output: the task stays as it was, and no temporary file is left.
+  const std::string out = (dir_ / "out.yaml").string();
+  ASSERT_EQ(run_stats({kAlice, kBob, "--task", task, "--into", out}).exit_code, 0);
+  EXPECT_TRUE(file_id(task) == before);
+  EXPECT_EQ(names_in(dir_), (std::vector<std::string>{"out.yaml", "task.yaml"}));
+  EXPECT_EQ(load_task_file(out).subtasks[0].module(Mode::Autonomous)->p, 0.5);  // xy A: 2 failures of 4
+}
+
+TEST_F(VapStatsInto, InPlaceReplacesTheTaskAtomically) {
+  const std::string task = write("task.yaml", testing::read_file(kTaskFile));
+  ASSERT_EQ(::chmod(task.c_str(), 0600), 0);
+  const std::string link = (dir_ / "link.yaml").string();
+  fs::create_symlink("task.yaml", link);
+  const FileId before = file_id(task);
+  const ProcessResult r = run_stats({kAlice, kBob, "--task", link, "--in-place"});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("Wrote " + fs::canonical(task).string() + ": 5 modules estimated, 2 kept"), std::string::npos)
+      << r.out;
+  const FileId after = file_id(task);
+  EXPECT_NE(after.inode, before.inode) << "rewritten in place, not renamed over";
+  EXPECT_TRUE(fs::is_symlink(link)) << "the link is kept, its target replaced";
+  EXPECT_EQ(names_in(dir_), (std::vector<std::string>{"link.yaml", "task.yaml"}));
+  EXPECT_EQ(fs::status(task).permissions() & fs::perms::all, fs::perms::owner_read | fs::perms::owner_write);
+  EXPECT_EQ(after.bytes.rfind("# vap-stats --in-place: p and cost estimated from 5 trials", 0), 0u);
+  const Task estimated = load_task_file(task);
+  EXPECT_EQ(estimated.subtasks[estimated.subtask_index("select")].module(Mode::Autonomous)->p, 0.5);
+  EXPECT_EQ(testing::run_process(VAP_PLAN_EXE, {task}).exit_code, 0);
+}
+
+TEST_F(VapStatsInto, AnUnwritableOutputExitsWith1AndSaysWhy) {
+  const std::string out = (dir_ / "missing" / "out.yaml").string();
+  const ProcessResult r = run_stats({kAlice, kBob, "--task", kTaskFile, "--into", out});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cannot write " + out + ": create "), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("No such file or directory"), std::string::npos) << r.err;
 }
 
 TEST_F(VapStatsInto, TaskFromSessionJsonAndBlameLast) {

@@ -1,4 +1,4 @@
-// Loading task files (planner.md §1): every key parsed into the Task, and the
+// Loading task files (docs/task-files.md §2): every key parsed into the Task, and the
 // validation rules of §2 that the malformed corpus (data/bad) does not cover.
 #include <gtest/gtest.h>
 

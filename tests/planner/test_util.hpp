@@ -73,13 +73,13 @@ inline std::vector<std::filesystem::path> yaml_files(const std::filesystem::path
 }
 
 #ifdef VAP_TEST_DATA_DIR
-// data/good/every-feature.yaml: a valid task using every key of planner.md section 1.
+// data/good/every-feature.yaml: a valid task using every key of docs/task-files.md §2.
 inline std::string every_feature_task() {
   return read_file(std::filesystem::path(VAP_TEST_DATA_DIR) / "good" / "every-feature.yaml");
 }
 #endif
 
-// How a TaskError's message starts (planner.md section 2): "FILE:LINE:COL: error: ".
+// How a TaskError's message starts (docs/task-files.md §3): "FILE:LINE:COL: error: ".
 inline std::string error_prefix(const std::string& file, int line, int column) {
   return file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": error: ";
 }

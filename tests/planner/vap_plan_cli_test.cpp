@@ -1,4 +1,4 @@
-// The real vap-plan executable (planner.md §6): options, exit codes, the
+// The real vap-plan executable (docs/task-files.md §10): options, exit codes, the
 // JSON schema (checked with a strict JSON parser written here) and the text
 // table. Costs are checked against values worked out by hand for a small task.
 #include <gtest/gtest.h>

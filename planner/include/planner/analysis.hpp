@@ -1,4 +1,4 @@
-// VAP (planner.md §4, thesis alg. 2.1), VAP+ greedy levels (§5, thesis
+// VAP (docs/task-files.md §6, thesis alg. 2.1), VAP+ greedy levels (§5, thesis
 // alg. 3.1) and the exact optimum over all 2^K plans (thesis §7.3).
 #pragma once
 

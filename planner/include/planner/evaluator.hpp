@@ -1,4 +1,4 @@
-// Expected cost of a plan (planner.md §3, thesis eq. 3.8, 3.9, 3.14, 3.15).
+// Expected cost of a plan (docs/task-files.md §4-5, thesis eq. 3.8, 3.9, 3.14, 3.15).
 //
 // The task graph is compiled once into flat arrays and split into strongly
 // connected components over success and `goto` edges. Components are solved

@@ -13,7 +13,7 @@
 //   dead end (`failure`), the module-run limit (`failure`), or abort_trial()
 //   (`aborted`).
 //
-// Routing (planner.md §3): at a node with several groups the executive takes
+// Routing (docs/task-files.md §4-5): at a node with several groups the executive takes
 // the plan's minimising group (Evaluator::node_groups, the policy), among the
 // groups whose `when` holds. At a module node the operator may choose another
 // enabled group (choose_group) until the outcome is reported.
@@ -49,25 +49,25 @@
 
 namespace vap::planner {
 
-// What the caller observed when a module finished (sessions.md module_end).
+// What the caller observed when a module finished (docs/sessions.md module_end).
 enum class ModuleOutcome : std::uint8_t { Success, SoftError, HardFault };
-// How a trial ended (sessions.md trial_end).
+// How a trial ended (docs/sessions.md trial_end).
 enum class TrialOutcome : std::uint8_t { Success, Failure, Aborted };
 
-// The strings of sessions.md: "success", "soft_error", "hard_fault";
+// The strings of docs/sessions.md: "success", "soft_error", "hard_fault";
 // "success", "failure", "aborted".
 const char* to_string(ModuleOutcome outcome);
 const char* to_string(TrialOutcome outcome);
 
-// Who made the plan and at which autonomy level (planner.md §3: the number of
+// Who made the plan and at which autonomy level (docs/task-files.md §4-5: the number of
 // switchable subtasks run autonomously). Recorded in trial_start and
-// level_changed so the statistics can group trials by level (sessions.md).
+// level_changed so the statistics can group trials by level (docs/sessions.md).
 struct PlanInfo {
   int level = 0;
   std::string planner;  // "vap", "vap+" or "fixed"
 };
 
-// Session events (sessions.md), without `t` and `duration`: the caller stamps
+// Session events (docs/sessions.md), without `t` and `duration`: the caller stamps
 // times when it takes them. Ids are the task file's, so a JSON writer needs
 // nothing else.
 struct TrialStartEvent {
@@ -93,7 +93,7 @@ struct TrialEndEvent {
   int trial = 0;
   TrialOutcome outcome = TrialOutcome::Success;
   // Why a trial failed when no module's failure transition said so ("dead
-  // end ...", "module-run limit ..."); empty otherwise. Not in sessions.md's
+  // end ...", "module-run limit ..."); empty otherwise. Not in docs/sessions.md's
   // table: a writer may add it as an extra key or drop it.
   std::string reason;
 };
@@ -103,7 +103,7 @@ struct LevelChangedEvent {
 };
 using ExecutiveEvent =
     std::variant<TrialStartEvent, ModuleStartEvent, ModuleEndEvent, TrialEndEvent, LevelChangedEvent>;
-// The sessions.md event name: "trial_start", "module_start", ...
+// The docs/sessions.md event name: "trial_start", "module_start", ...
 const char* event_name(const ExecutiveEvent& event);
 
 struct ExecutiveOptions {
@@ -175,7 +175,7 @@ class Executive {
 
   // Replaces the live plan. `plan` must hold one mode per subtask, the only
   // mode for fixed subtasks, and info.level must be the number of switchable
-  // subtasks it runs autonomously (planner.md §3); info.planner one of "vap",
+  // subtasks it runs autonomously (docs/task-files.md §4-5); info.planner one of "vap",
   // "vap+", "fixed" (std::invalid_argument otherwise). Emits level_changed
   // when level or planner differ from the previous plan's (and on the first
   // call). Allowed in every phase; see the header comment for what a change
@@ -215,7 +215,7 @@ class Executive {
   // statistics; like an abort the running module gets no module_end.
   void stop_trial(const std::string& reason);
   // Ends the trial `aborted` (Running or Branch). A running module gets no
-  // module_end: its outcome is unknown, and sessions.md has no outcome for it;
+  // module_end: its outcome is unknown, and docs/sessions.md has no outcome for it;
   // the trial_end closes it.
   void abort_trial();
 

@@ -1,4 +1,4 @@
-// What `vap-plan` prints (planner.md §6): the text tables and the JSON that
+// What `vap-plan` prints (docs/task-files.md §10): the text tables and the JSON that
 // other tools parse.
 #pragma once
 
@@ -16,8 +16,9 @@ void write_analysis_json(std::ostream& out, const Task& task, const Analysis& an
 void write_evaluation_text(std::ostream& out, const Task& task, const Plan& plan, const Evaluation& evaluation);
 void write_evaluation_json(std::ostream& out, const Task& task, const Evaluation& evaluation);
 
-// A JSON number in its shortest round-trip form, or null when not finite.
+// A number as JSON writes it (shortest round-trip form, "16.0" for an
+// integral value), or "null" when not finite; vap-stats --into writes
+// estimates into task files with it.
 std::string json_number(double value);
-std::string json_string(const std::string& text);
 
 }  // namespace vap::planner

@@ -54,7 +54,7 @@ constexpr int kMaxEventJsonDepth = 32;
 constexpr double kZ95 = 1.959963984540054;
 
 enum class Blame : std::uint8_t {
-  All,   // sessions.md default: successes before a later hard fault count as failures
+  All,   // docs/sessions.md default: successes before a later hard fault count as failures
   Last,  // only the module that faulted is blamed
 };
 enum class GroupBy : std::uint8_t { None, Subject, Trial, Condition };
@@ -74,6 +74,7 @@ struct SessionWarning {
     Inconsistent,  // a valid event that does not fit (outside its trial, duplicate trial)
     Unfinished,    // a trial without trial_end
     Session,       // session.json missing or invalid
+    Unknown,       // an event type or key this reader does not know: ignored, not a bad line
   };
   Kind kind = Kind::Malformed;
   std::string file;
@@ -135,6 +136,7 @@ struct SessionData {
   std::size_t malformed_lines = 0;       // Kind::Malformed
   std::size_t inconsistent_lines = 0;    // Kind::Inconsistent
   std::size_t unfinished_trials = 0;     // Kind::Unfinished
+  std::size_t unknown = 0;               // Kind::Unknown
   std::size_t lines = 0;                 // lines read
 
   // Lines that --strict refuses: malformed or inconsistent.
@@ -196,7 +198,7 @@ struct Estimates {
   std::optional<int> favoured_level;    // none without levels
 };
 
-// The favoured level (sessions.md): least failure rate (compared exactly, as
+// The favoured level (docs/sessions.md): least failure rate (compared exactly, as
 // fractions), then least mean duration (equal within 1e-9 relative), then
 // the higher level. nullopt when `levels` is empty.
 std::optional<int> favoured_level(const std::vector<LevelSummary>& levels);
@@ -227,7 +229,7 @@ StatsReport compute_stats(const SessionData& data, const StatsOptions& options, 
 
 // ---- Output
 
-// The --json object of sessions.md (format vap-stats/1), one line per module
+// The --json object of docs/sessions.md (format vap-stats/1), one line per module
 // and level. NaN (an undefined SD or variance) is written as null.
 void write_stats_json(std::ostream& out, const StatsReport& report);
 // The human-readable tables. `cost_unit` labels costs when not empty.

@@ -1,4 +1,4 @@
-// The task model of planner.md §1: subtasks with their modules and the task
+// The task model of docs/task-files.md §2: subtasks with their modules and the task
 // graph, after validation. Ids are resolved to indices so the evaluator never
 // looks anything up by name.
 #pragma once
@@ -61,7 +61,7 @@ constexpr int kNoNode = -1;
 struct Edge {
   int to = kNoNode;
   // Either a share of the module's success probability or explicit
-  // probabilities per mode (planner.md §1: never mixed within a group).
+  // probabilities per mode (docs/task-files.md §2: never mixed within a group).
   double share = 0.0;
   std::array<double, 2> p{0.0, 0.0};
   SourceLocation location;

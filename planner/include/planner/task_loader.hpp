@@ -1,4 +1,4 @@
-// Reading task files (planner.md §1) with every validation rule of §2.
+// Reading task files (docs/task-files.md §2) with every validation rule of §2.
 // Input is untrusted: every failure is a TaskError naming file, line and
 // column; nothing else escapes.
 #pragma once

@@ -1,4 +1,4 @@
-// The `vap-plan` command (planner.md §6), callable in-process so tests can
+// The `vap-plan` command (docs/task-files.md §10), callable in-process so tests can
 // run it without spawning a shell.
 #pragma once
 

@@ -50,6 +50,6 @@ graph:
       next: [{to: G}]
       on_failure: {manual: {cost: 0.5, goto: n_grasp}}
     - id: G
-# Every key of planner.md section 1 (and the loader's `behavior`) at least once.
+# Every key of docs/task-files.md §2 (and the loader's `behavior`) at least once.
 # task_loader_test.cpp checks the lines and columns of items above, so keep
 # this comment last; mutation_test.cpp mutates this text as one of its seeds.
