@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace vap::behaviors {
@@ -23,6 +24,13 @@ double roll_error_rad(double grasp_angle_deg) {
   if (a < 0.0) a += 180.0;
   if (a > 90.0) a -= 180.0;
   return -a * kPi / 180.0;
+}
+
+// The distance that scales a sighting's pixels to metres: the target's top,
+// else the table, else a nominal 0.4 m (no depth at all).
+double sighting_range_m(std::optional<double> top_m, std::optional<double> plane_m) {
+  if (top_m) return *top_m;
+  return plane_m ? *plane_m : 0.4;
 }
 
 }  // namespace
@@ -113,8 +121,6 @@ void PickBehavior::reset() {
   note_.clear();
   start_s_ = -1.0;
   phase_start_s_ = 0.0;
-  last_now_s_ = -1.0;
-  last_cmd_ = {};
   last_objects_.clear();
   clear_target();
   lost_frames_ = 0;
@@ -152,7 +158,6 @@ void PickBehavior::begin(PickGoal goal) {
   note_.clear();
   start_s_ = -1.0;  // the timeouts count from the next step
   lost_frames_ = 0;
-  last_cmd_ = {};
   // The operator may have moved the arm since the last estimate: re-measure.
   estimate_ = {};
   have_xy_estimate_ = false;
@@ -199,19 +204,16 @@ void PickBehavior::enter(PickPhase phase, double now_s) {
   lost_frames_ = 0;
 }
 
-void PickBehavior::finish(double now_s) {
-  enter(PickPhase::kDone, now_s);
-  last_cmd_ = {};
-}
+void PickBehavior::finish(double now_s) { enter(PickPhase::kDone, now_s); }
 
-AutonomousStep PickBehavior::fail(const std::string& why, double now_s) {
+AutonomousStep PickBehavior::fail(const std::string& why, double now_s, std::string note) {
   enter(PickPhase::kFailed, now_s);
   failure_ = why;
-  last_cmd_ = {};
   AutonomousStep s;
   s.phase = phase_;
   s.failure = failure_;
   s.gripper = gripper_;
+  s.note = std::move(note);
   return s;
 }
 
@@ -319,201 +321,241 @@ void PickBehavior::collect_height(const Measurement& m, const cv::Mat& depth, do
   }
 }
 
-void PickBehavior::observe(const vision::VisionResult& vision, const cv::Mat& depth, double now_s) {
-  last_objects_ = vision.objects;
-  last_now_s_ = now_s;
-  last_cmd_ = {};  // the operator drives: nothing of ours to dead reckon
-  const Measurement m = measure(vision, depth);  // follows the target (keeps the last centroid when unseen)
-  (void)m;
+void PickBehavior::fix_object_height() {
+  if (height_m_) return;
+  const double h = height_sum_ / height_samples_;
+  const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
+  height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
 }
 
-AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s) {
+void PickBehavior::observe(const vision::VisionResult& vision, const cv::Mat& depth) {
   last_objects_ = vision.objects;
-  if (start_s_ < 0.0) {
+  measure(vision, depth);  // follows the target (keeps the last centroid when unseen)
+}
+
+void PickBehavior::dead_reckon(const teleop::Twist& sent) {
+  // What reached the robot reduces the error it was sent against.
+  estimate_.ex -= sent.vx;
+  estimate_.ey -= sent.vy;
+  estimate_.eroll -= sent.wz;
+  if (ez_estimate_) *ez_estimate_ -= sent.vz;
+  if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -sent.vz;  // -vz = up
+}
+
+std::string PickBehavior::timeout_failure(double now_s) const {
+  if (now_s - start_s_ > config_.total_timeout_s) return "total timeout in " + std::string(to_string(phase_));
+  if (now_s - phase_start_s_ <= config_.phase_timeout_s) return "";
+  if (phase_ == PickPhase::kSelect && goal_ != PickGoal::kFullPick && goal_ != PickGoal::kSelect)
+    return "no target: run object selection first (no object to select)";
+  if (phase_ == PickPhase::kAlign && !height_m_ && height_samples_ < config_.min_height_samples &&
+      (goal_ == PickGoal::kDescend || goal_ == PickGoal::kFullPick))
+    return "timeout in align: no depth on the target, object height unknown";
+  return std::string("timeout in ") + to_string(phase_);
+}
+
+void PickBehavior::sight(const Measurement& m, double range_m) {
+  const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
+  estimate_.ex = (m.centroid_px.x - centre.x) * range_m / config_.intrinsics.fx;
+  estimate_.ey = (m.centroid_px.y - centre.y) * range_m / config_.intrinsics.fy;
+  estimate_.eroll = roll_error_rad(m.grasp_angle_deg);
+  have_xy_estimate_ = true;
+}
+
+AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s,
+                                  const teleop::Twist& sent) {
+  last_objects_ = vision.objects;
+  if (start_s_ < 0.0) {  // the goal's first step: its errors are measured anew
     start_s_ = now_s;
     phase_start_s_ = now_s;
+  } else {
+    dead_reckon(sent);
   }
-  const double dt = last_now_s_ < 0.0 ? 0.0 : std::max(0.0, now_s - last_now_s_);
-  last_now_s_ = now_s;
-  // Dead reckoning: what the last command moved (a command reduces its error).
-  estimate_.ex -= last_cmd_.vx * dt;
-  estimate_.ey -= last_cmd_.vy * dt;
-  estimate_.eroll -= last_cmd_.wz * dt;
-  if (ez_estimate_) *ez_estimate_ -= last_cmd_.vz * dt;
-  if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -last_cmd_.vz * dt;  // -vz = up
-
   AutonomousStep out;
-  out.note = std::move(note_);
-  note_.clear();
-  if (phase_ == PickPhase::kDone || phase_ == PickPhase::kFailed) {
+  out.note = std::exchange(note_, {});
+  if (finished()) {
     out.phase = phase_;
     out.failure = failure_;
     out.gripper = gripper_;
-    last_cmd_ = {};
     return out;
   }
-  const bool single = goal_ != PickGoal::kFullPick;
-  auto failed = [&](const std::string& why) {
-    AutonomousStep f = fail(why, now_s);
-    f.note = std::move(out.note);
-    return f;
-  };
-  if (now_s - start_s_ > config_.total_timeout_s)
-    return failed("total timeout in " + std::string(to_string(phase_)));
-  if (now_s - phase_start_s_ > config_.phase_timeout_s) {
-    if (phase_ == PickPhase::kSelect && single && goal_ != PickGoal::kSelect)
-      return failed("no target: run object selection first (no object to select)");
-    if (phase_ == PickPhase::kAlign && !height_m_ && height_samples_ < config_.min_height_samples &&
-        (goal_ == PickGoal::kDescend || goal_ == PickGoal::kFullPick))
-      return failed("timeout in align: no depth on the target, object height unknown");
-    return failed(std::string("timeout in ") + to_string(phase_));
-  }
+  if (std::string why = timeout_failure(now_s); !why.empty()) return fail(why, now_s, std::move(out.note));
 
-  const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
-  const std::optional<double> plane = vision.distances.plane_m;
-  teleop::ArmError err;
-  bool transition = false;
-
-  // The target's errors from a sighting (ez is the caller's business).
-  auto sighting = [&](const Measurement& m, double z) {
-    estimate_.ex = (m.centroid_px.x - centre.x) * z / config_.intrinsics.fx;
-    estimate_.ey = (m.centroid_px.y - centre.y) * z / config_.intrinsics.fy;
-    estimate_.eroll = roll_error_rad(m.grasp_angle_deg);
-    have_xy_estimate_ = true;
-  };
-
+  PhaseStep p;
   switch (phase_) {
-    case PickPhase::kSelect: {
-      if (const vision::DetectedObject* chosen = choose(vision, depth)) {
-        new_target(chosen->centroid_px);
-        Measurement m;
-        m.centroid_px = chosen->centroid_px;
-        m.grasp_angle_deg = chosen->grasp_angle_deg;
-        const std::optional<double> top = depth_at(depth, chosen->centroid_px);
-        sighting(m, top ? *top : (plane ? *plane : 0.4));
-        out.start_tracking_at = cv::Point(static_cast<int>(std::lround(chosen->centroid_px.x)),
-                                          static_cast<int>(std::lround(chosen->centroid_px.y)));
-        if (goal_ == PickGoal::kSelect)
-          finish(now_s);
-        else
-          enter(goal_ == PickGoal::kAlign ? PickPhase::kAlign : PickPhase::kCentre, now_s);
-        transition = true;
-      }
+    case PickPhase::kSelect:
+      p = step_select(vision, depth, now_s, out);
       break;
-    }
     case PickPhase::kCentre:
-    case PickPhase::kAlign: {
-      const Measurement m = measure(vision, depth);
-      if (m.found) {
-        lost_frames_ = 0;
-        if (plane) collect_height(m, depth, *plane);
-        sighting(m, m.top_m ? *m.top_m : (plane ? *plane : 0.4));
-      } else if (++lost_frames_ > config_.max_lost_frames) {
-        return failed("target lost while " + std::string(to_string(phase_)));
-      } else if (!have_xy_estimate_) {
-        transition = true;  // nothing measured since begin(): wait for a sighting, do not move
-        break;
-      }
-      err.ex = estimate_.ex;
-      err.ey = estimate_.ey;
-      const double off = std::hypot(err.ex, err.ey);
-      if (phase_ == PickPhase::kCentre) {
-        if (goal_ == PickGoal::kCentre) {
-          if (off < config_.centred_m) {
-            finish(now_s);
-            transition = true;
-          }
-        } else if (off < config_.start_align_m) {
-          enter(PickPhase::kAlign, now_s);  // no pause: centring goes on
-        }
-      } else {
-        err.eroll = estimate_.eroll;
-        if (goal_ == PickGoal::kAlign) {
-          if (std::abs(err.eroll) < config_.aligned_rad) {
-            finish(now_s);
-            transition = true;
-          }
-        } else if (off < config_.start_descent_m && std::abs(err.eroll) < config_.start_descent_rad &&
-                   (height_m_ || height_samples_ >= config_.min_height_samples)) {
-          if (!height_m_) {
-            const double h = height_sum_ / height_samples_;
-            const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
-            height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
-          }
-          enter(PickPhase::kDescend, now_s);  // no pause: aligning goes on
-          stall_ref_s_ = now_s;
-          stall_ref_m_ = std::numeric_limits<double>::infinity();
-        }
-      }
+    case PickPhase::kAlign:
+      p = step_centre_align(vision, depth, now_s);
       break;
-    }
-    case PickPhase::kDescend: {
-      const Measurement m = measure(vision, depth);
-      const double h = *height_m_;
-      const double target_top_m = config_.camera_offset_m - h / 2.0;  // camera to top at the grasp height
-      // The top: the target's, or (not detected) what is under the camera.
-      std::optional<double> top = m.found ? m.top_m : depth_at(depth, centre);
-      if (top && ez_estimate_ && std::abs((*top - target_top_m) - *ez_estimate_) > 0.03) top.reset();  // implausible
-      if (top) {
-        ez_estimate_ = *top - target_top_m;
-      } else if (!ez_estimate_) {
-        if (!plane) return failed("no depth for the descent");
-        ez_estimate_ = *plane - (config_.camera_offset_m + h / 2.0);
-      } else {
-        out.dead_reckoning = true;
-      }
-      if (m.found)
-        sighting(m, top ? *top : target_top_m + std::max(0.0, *ez_estimate_));
-      else
-        out.dead_reckoning = true;
-      err = estimate_;
-      err.ez = *ez_estimate_;
-      if (!out.dead_reckoning) {  // progress is judged on measured depth only
-        if (stall_ref_m_ - err.ez >= config_.stall_m || !std::isfinite(stall_ref_m_)) {
-          stall_ref_m_ = err.ez;
-          stall_ref_s_ = now_s;
-        } else if (err.ez > config_.at_height_m && now_s - stall_ref_s_ > config_.stall_s) {
-          return failed("descent blocked " + std::to_string(static_cast<int>(std::lround(err.ez * 1000.0))) +
-                        " mm above the grasp height (collision?)");
-        }
-      }
-      const bool at_height = std::abs(err.ez) < config_.at_height_m && std::hypot(err.ex, err.ey) < config_.centred_m;
-      if (goal_ == PickGoal::kDescend && at_height) {
-        finish(now_s);
-        transition = true;
-      } else if (at_height && std::abs(err.eroll) < config_.aligned_rad) {
-        enter(PickPhase::kClose, now_s);
-        transition = true;
-      }
+    case PickPhase::kDescend:
+      p = step_descend(vision, depth, now_s, out);
       break;
-    }
     case PickPhase::kClose:
-      if (now_s - phase_start_s_ >= config_.close_wait_s) {
-        lift_remaining_m_ = config_.lift_m;
-        enter(PickPhase::kLift, now_s);
-      }
-      transition = true;  // no motion while closing
+      p = step_close(now_s);
       break;
     case PickPhase::kLift:
-      err.ez = -lift_remaining_m_;  // up
-      if (lift_remaining_m_ < config_.at_height_m) {
-        finish(now_s);
-        transition = true;
-      }
+      p = step_lift(now_s);
       break;
     case PickPhase::kDone:
     case PickPhase::kFailed:
       break;
   }
+  if (!p.failure.empty()) return fail(p.failure, now_s, std::move(out.note));
 
   out.phase = phase_;
-  out.error = err;
-  out.arm = transition ? teleop::Twist{} : controller_.command(err);
-  if (phase_ == PickPhase::kClose || phase_ == PickPhase::kLift) gripper_ = teleop::Gripper::kClosed;
-  else if (phase_ != PickPhase::kDone) gripper_ = teleop::Gripper::kOpen;  // the fingers go down open
+  out.error = p.error;
+  out.arm = p.still ? teleop::Twist{} : controller_.command(p.error);
+  if (phase_ == PickPhase::kClose || phase_ == PickPhase::kLift)
+    gripper_ = teleop::Gripper::kClosed;
+  else if (phase_ != PickPhase::kDone)
+    gripper_ = teleop::Gripper::kOpen;  // the fingers go down open
   out.gripper = gripper_;
-  last_cmd_ = out.arm;
   return out;
+}
+
+PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vision, const cv::Mat& depth,
+                                                  double now_s, AutonomousStep& out) {
+  PhaseStep p;
+  const vision::DetectedObject* chosen = choose(vision, depth);
+  if (chosen == nullptr) return p;
+  new_target(chosen->centroid_px);
+  Measurement m;
+  m.centroid_px = chosen->centroid_px;
+  m.grasp_angle_deg = chosen->grasp_angle_deg;
+  sight(m, sighting_range_m(depth_at(depth, chosen->centroid_px), vision.distances.plane_m));
+  out.start_tracking_at = cv::Point(static_cast<int>(std::lround(chosen->centroid_px.x)),
+                                    static_cast<int>(std::lround(chosen->centroid_px.y)));
+  if (goal_ == PickGoal::kSelect)
+    finish(now_s);
+  else
+    enter(goal_ == PickGoal::kAlign ? PickPhase::kAlign : PickPhase::kCentre, now_s);
+  p.still = true;
+  return p;
+}
+
+PickBehavior::PhaseStep PickBehavior::step_centre_align(const vision::VisionResult& vision, const cv::Mat& depth,
+                                                        double now_s) {
+  PhaseStep p;
+  const std::optional<double> plane = vision.distances.plane_m;
+  const Measurement m = measure(vision, depth);
+  if (m.found) {
+    lost_frames_ = 0;
+    if (plane) collect_height(m, depth, *plane);
+    sight(m, sighting_range_m(m.top_m, plane));
+  } else if (++lost_frames_ > config_.max_lost_frames) {
+    p.failure = "target lost while " + std::string(to_string(phase_));
+    return p;
+  } else if (!have_xy_estimate_) {
+    p.still = true;  // nothing measured since begin(): wait for a sighting, do not move
+    return p;
+  }
+  p.error.ex = estimate_.ex;
+  p.error.ey = estimate_.ey;
+  if (phase_ == PickPhase::kAlign) p.error.eroll = estimate_.eroll;
+  p.still = centre_align_progress(p.error, now_s);
+  return p;
+}
+
+// The goal's criterion, or the start of the next phase: centring goes on
+// while aligning, aligning while descending (no pause at these hand-overs).
+bool PickBehavior::centre_align_progress(const teleop::ArmError& error, double now_s) {
+  const double off = std::hypot(error.ex, error.ey);
+  if (phase_ == PickPhase::kCentre && goal_ == PickGoal::kCentre) {
+    const bool centred = off < config_.centred_m;
+    if (centred) finish(now_s);
+    return centred;
+  }
+  if (phase_ == PickPhase::kCentre) {
+    if (off < config_.start_align_m) enter(PickPhase::kAlign, now_s);
+    return false;
+  }
+  if (goal_ == PickGoal::kAlign) {
+    const bool aligned = std::abs(error.eroll) < config_.aligned_rad;
+    if (aligned) finish(now_s);
+    return aligned;
+  }
+  if (off < config_.start_descent_m && std::abs(error.eroll) < config_.start_descent_rad &&
+      (height_m_ || height_samples_ >= config_.min_height_samples)) {
+    fix_object_height();
+    enter(PickPhase::kDescend, now_s);
+    stall_ref_s_ = now_s;
+    stall_ref_m_ = std::numeric_limits<double>::infinity();
+  }
+  return false;
+}
+
+PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& vision, const cv::Mat& depth,
+                                                   double now_s, AutonomousStep& out) {
+  PhaseStep p;
+  const Measurement m = measure(vision, depth);
+  const double h = *height_m_;
+  const double target_top_m = config_.camera_offset_m - h / 2.0;  // camera to top at the grasp height
+  // The top: the target's, or (not detected) what is under the camera.
+  std::optional<double> top = m.found ? m.top_m : depth_at(depth, {config_.intrinsics.cx, config_.intrinsics.cy});
+  if (top && ez_estimate_ && std::abs((*top - target_top_m) - *ez_estimate_) > 0.03) top.reset();  // implausible
+  if (top) {
+    ez_estimate_ = *top - target_top_m;
+  } else if (!ez_estimate_) {
+    const std::optional<double> plane = vision.distances.plane_m;
+    if (!plane) {
+      p.failure = "no depth for the descent";
+      return p;
+    }
+    ez_estimate_ = *plane - (config_.camera_offset_m + h / 2.0);
+  } else {
+    out.dead_reckoning = true;
+  }
+  if (m.found)
+    sight(m, top ? *top : target_top_m + std::max(0.0, *ez_estimate_));
+  else
+    out.dead_reckoning = true;
+  p.error = estimate_;
+  p.error.ez = *ez_estimate_;
+  if (!out.dead_reckoning) p.failure = descent_stall(p.error.ez, now_s);  // progress is judged on measured depth only
+  if (!p.failure.empty()) return p;
+  const bool at_height =
+      std::abs(p.error.ez) < config_.at_height_m && std::hypot(p.error.ex, p.error.ey) < config_.centred_m;
+  if (goal_ == PickGoal::kDescend && at_height) {
+    finish(now_s);
+    p.still = true;
+  } else if (at_height && std::abs(p.error.eroll) < config_.aligned_rad) {
+    enter(PickPhase::kClose, now_s);
+    p.still = true;
+  }
+  return p;
+}
+
+std::string PickBehavior::descent_stall(double ez, double now_s) {
+  if (stall_ref_m_ - ez >= config_.stall_m || !std::isfinite(stall_ref_m_)) {
+    stall_ref_m_ = ez;
+    stall_ref_s_ = now_s;
+  } else if (ez > config_.at_height_m && now_s - stall_ref_s_ > config_.stall_s) {
+    return "descent blocked " + std::to_string(static_cast<int>(std::lround(ez * 1000.0))) +
+           " mm above the grasp height (collision?)";
+  }
+  return "";
+}
+
+PickBehavior::PhaseStep PickBehavior::step_close(double now_s) {
+  if (now_s - phase_start_s_ >= config_.close_wait_s) {
+    lift_remaining_m_ = config_.lift_m;
+    enter(PickPhase::kLift, now_s);
+  }
+  PhaseStep p;
+  p.still = true;  // no motion while closing
+  return p;
+}
+
+PickBehavior::PhaseStep PickBehavior::step_lift(double now_s) {
+  PhaseStep p;
+  p.error.ez = -lift_remaining_m_;  // up
+  if (lift_remaining_m_ < config_.at_height_m) {
+    finish(now_s);
+    p.still = true;
+  }
+  return p;
 }
 
 }  // namespace vap::behaviors

@@ -2,12 +2,14 @@
 // the wrist camera's vision results alone, choose an object, centre the gripper
 // over it, align the fingers across its short side, lower to its grasp height,
 // close and lift. Pure logic, no ROS, no clock of its own: the caller passes
-// the time and feeds the returned twist and gripper command to the robot.
+// the time and what was sent to the robot, and feeds the returned twist and
+// gripper command to the robot.
 //
 // What it uses. Only vision: VisionResult objects (centroid, grasp angle),
 // distances.plane_m (camera to table) and the aligned depth frame (16UC1 mm,
-// for the camera-to-top distance of the target), plus the twists it commanded
-// itself (dead reckoning, see below). No arm pose feedback.
+// for the camera-to-top distance of the target), plus the arm displacement
+// actually sent to the robot between steps (dead reckoning, see below). No arm
+// pose feedback.
 //
 // Geometry (sim_world.hpp, teleop/command.hpp). The camera looks down the
 // gripper's axis, camera_offset_m above the tool centre point (TCP), so the
@@ -24,14 +26,17 @@
 // height b + t/2, where the camera-to-top distance is camera_offset_m - t/2:
 // ez = Z - (offset - t/2).
 //
-// Dead reckoning. Every error is kept as an estimate that the commanded twist
-// moves between measurements (de/dt = -command, per axis; the rotation of the
-// (ex, ey) vector by the roll is neglected: it is mm-sized). When the target is
-// not detected (segmentation drops it for a few frames, or it fills the view),
-// ex, ey and eroll come from the estimate; when its depth sample is unusable
-// (holes, out of the depth range), ez does; during the descent an undetected
-// target's depth is read at the image centre (it is under the camera). The
-// lift (lift_m up after closing) is dead reckoned throughout.
+// Dead reckoning. Every error is kept as an estimate that the displacement sent
+// to the robot moves between measurements (de = -sent travel, per axis; the
+// rotation of the (ex, ey) vector by the roll is neglected: it is mm-sized).
+// The travel is what left the station after safety (ControlStatus::arm_travel),
+// not what the behaviour asked for: a command zeroed by the e-stop or a
+// watchdog moved nothing, so an e-stopped lift never "completes". When the
+// target is not detected (segmentation drops it for a few frames, or it fills
+// the view), ex, ey and eroll come from the estimate; when its depth sample is
+// unusable (holes, out of the depth range), ez does; during the descent an
+// undetected target's depth is read at the image centre (it is under the
+// camera). The lift (lift_m up after closing) is dead reckoned throughout.
 //
 // Phases: kSelect (nearest object to the image centre with room for the
 // fingers, see PickBehaviorConfig) -> kCentre (ex, ey) ->
@@ -161,13 +166,21 @@ class PickBehavior {
   // begin(), the first step() begins kFullPick (the issue 5 usage).
   void begin(PickGoal goal);
   // One control step on the newest vision result and its depth frame (16UC1
-  // mm; may be empty: then nothing is measured from depth). now_s increases.
-  // Once the goal is done or failed, steps return that phase and no motion
-  // (the gripper as the goal left it) until the next begin().
-  AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
-  // A frame while no goal runs (the operator drives): follows the target by
-  // centroid, commands nothing. Also remembers the objects for set_target().
-  void observe(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
+  // mm; may be empty: then nothing is measured from depth). now_s does not
+  // decrease; it is the behaviour's clock (the caller leaves paused time out
+  // of it, see PickRunner). `sent` is the arm displacement sent to the robot
+  // since the previous step, camera frame, per axis the integral of the sent
+  // twist (vx -> x metres, ..., wz -> roll radians): differences of
+  // ControlStatus::arm_travel. The goal's first step ignores it (its errors
+  // are measured anew). Once the goal is done or failed, steps return that
+  // phase and no motion (the gripper as the goal left it) until the next
+  // begin().
+  AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s,
+                      const teleop::Twist& sent);
+  // A frame while no goal steps (the operator drives, or the goal is paused):
+  // follows the target by centroid, commands nothing, changes no estimate or
+  // timer. Also remembers the objects for set_target().
+  void observe(const vision::VisionResult& vision, const cv::Mat& depth);
   // Manual object selection: the operator clicked image_px in the last frame
   // seen (step or observe). The target becomes the detected object whose
   // centroid is nearest the click within association_gate_px, else the click
@@ -212,9 +225,28 @@ class PickBehavior {
   const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
   void new_target(cv::Point2d centroid_px);  // forgets the measured height and the estimates
   void collect_height(const Measurement& m, const cv::Mat& depth, double plane_m);
+  void fix_object_height();  // from the samples collected high up, once
   void enter(PickPhase phase, double now_s);
   void finish(double now_s);  // the goal's criterion holds: kDone
-  AutonomousStep fail(const std::string& why, double now_s);
+  AutonomousStep fail(const std::string& why, double now_s, std::string note);
+
+  // What one phase decided on a step: the errors for the controller, or no
+  // motion (`still`: a wait, or the goal just ended), or a failure.
+  struct PhaseStep {
+    teleop::ArmError error;
+    bool still = false;
+    std::string failure;  // non-empty: the goal fails with it
+  };
+  void dead_reckon(const teleop::Twist& sent);
+  std::string timeout_failure(double now_s) const;   // "" within the phase and total timeouts
+  void sight(const Measurement& m, double range_m);  // ex, ey, eroll from a sighting range_m away
+  PhaseStep step_select(const vision::VisionResult& vision, const cv::Mat& depth, double now_s, AutonomousStep& out);
+  PhaseStep step_centre_align(const vision::VisionResult& vision, const cv::Mat& depth, double now_s);
+  bool centre_align_progress(const teleop::ArmError& error, double now_s);  // true: the goal is done
+  PhaseStep step_descend(const vision::VisionResult& vision, const cv::Mat& depth, double now_s, AutonomousStep& out);
+  std::string descent_stall(double ez, double now_s);  // "" while ez keeps dropping
+  PhaseStep step_close(double now_s);
+  PhaseStep step_lift(double now_s);
 
   PickBehaviorConfig config_;
   teleop::ArmController controller_;
@@ -222,14 +254,12 @@ class PickBehavior {
   PickPhase phase_ = PickPhase::kSelect;
   teleop::Gripper gripper_ = teleop::Gripper::kOpen;
   bool have_target_ = false;
-  bool reacquiring_ = false;  // wider gate until the target is seen after begin()
+  bool reacquiring_ = false;                          // wider gate until the target is seen after begin()
   std::vector<vision::DetectedObject> last_objects_;  // of the last frame (set_target)
   std::string failure_;
   std::string note_;  // reported on the goal's next step
   double start_s_ = -1.0;
   double phase_start_s_ = 0.0;
-  double last_now_s_ = -1.0;
-  teleop::Twist last_cmd_;  // commanded on the previous step (for dead reckoning)
   cv::Point2d last_centroid_px_;
   int lost_frames_ = 0;
   std::optional<double> height_m_;  // thickness (kept once measured high up)
@@ -237,8 +267,8 @@ class PickBehavior {
   int height_samples_ = 0;
   double bottom_sum_ = 0.0;  // of the support height (lower finger surface; 0 = the table)
   int bottom_samples_ = 0;
-  // Last measured errors, dead reckoned with the commanded twist since then
-  // (ex, ey, eroll from the last sighting; ez from the last good depth sample).
+  // Last measured errors, dead reckoned with the travel sent since then (ex,
+  // ey, eroll from the last sighting; ez from the last good depth sample).
   teleop::ArmError estimate_;
   bool have_xy_estimate_ = false;
   std::optional<double> ez_estimate_;

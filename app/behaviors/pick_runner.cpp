@@ -3,6 +3,21 @@
 #include <utility>
 
 namespace vap::behaviors {
+namespace {
+
+// The displacement between two readings of ControlStatus::arm_travel.
+teleop::Twist travel_between(const teleop::Twist& before, const teleop::Twist& after) {
+  teleop::Twist d;
+  d.vx = after.vx - before.vx;
+  d.vy = after.vy - before.vy;
+  d.vz = after.vz - before.vz;
+  d.wx = after.wx - before.wx;
+  d.wy = after.wy - before.wy;
+  d.wz = after.wz - before.wz;
+  return d;
+}
+
+}  // namespace
 
 PickRunner::PickRunner(PickBehaviorConfig config, teleop::ControlLoop& loop, std::optional<PickGoal> goal)
     : behavior_(std::move(config)), loop_(loop) {
@@ -16,10 +31,14 @@ void PickRunner::start(PickGoal goal) {
   behavior_.begin(goal);
   status_.goal = goal;
   status_.running = true;
+  status_.paused = false;
   status_.phase = behavior_.phase();
   status_.failure.clear();
   status_.note.clear();
   status_.steps = 0;
+  travel_at_step_ = loop_.status().arm_travel;
+  last_step_stamp_s_.reset();
+  resumed_ = false;
 }
 
 cv::Point2d PickRunner::set_target(cv::Point2d image_px) {
@@ -35,23 +54,41 @@ void PickRunner::clear_target() {
   status_.target_px.reset();
 }
 
+const cv::Mat& PickRunner::depth_mm(const cv::Mat& depth) {
+  if (depth.type() == CV_16UC1) return depth;
+  if (depth.type() == CV_32FC1) {
+    depth.convertTo(depth_mm_, CV_16UC1, 1000.0);  // metres -> mm; NaN and negatives saturate to 0 (no data)
+  } else {
+    depth_mm_.release();
+  }
+  return depth_mm_;
+}
+
 void PickRunner::on_frame(const vision::VisionResult& result, const cv::Mat& depth, double stamp_s,
                           teleop::Clock::time_point taken) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const cv::Mat* depth_mm = &depth;
-  if (depth.type() == CV_32FC1) {
-    depth.convertTo(depth_mm_, CV_16UC1, 1000.0);  // metres -> mm; NaN and negatives saturate to 0 (no data)
-    depth_mm = &depth_mm_;
-  } else if (depth.type() != CV_16UC1) {
-    depth_mm_.release();
-    depth_mm = &depth_mm_;
-  }
-  if (!status_.running) {  // the operator drives: only follow the target
-    behavior_.observe(result, *depth_mm, stamp_s);
-    status_.target_px = behavior_.target_px();
+  last_taken_ = taken;
+  const cv::Mat& mm = depth_mm(depth);
+  if (status_.running && !status_.paused) {
+    step_goal(result, mm, stamp_s, taken);
     return;
   }
-  const AutonomousStep step = behavior_.step(result, *depth_mm, stamp_s);
+  // The operator drives, or the goal is paused: only follow the target.
+  behavior_.observe(result, mm);
+  status_.target_px = behavior_.target_px();
+  // A fresh stamp: the zero is the pause's, not a stale-vision watchdog's.
+  if (status_.paused) loop_.set_autonomous(hold_command(taken));
+}
+
+void PickRunner::step_goal(const vision::VisionResult& result, const cv::Mat& depth_mm, double stamp_s,
+                           teleop::Clock::time_point taken) {
+  if (resumed_ && last_step_stamp_s_) paused_s_ += stamp_s - *last_step_stamp_s_;  // the clock stood still
+  resumed_ = false;
+  last_step_stamp_s_ = stamp_s;
+  const teleop::Twist travel = loop_.status().arm_travel;
+  const AutonomousStep step =
+      behavior_.step(result, depth_mm, stamp_s - paused_s_, travel_between(travel_at_step_, travel));
+  travel_at_step_ = travel;
   ++status_.steps;
   status_.phase = step.phase;
   status_.failure = step.failure;
@@ -70,13 +107,40 @@ void PickRunner::on_frame(const vision::VisionResult& result, const cv::Mat& dep
   loop_.set_autonomous(command);
 }
 
+teleop::AutonomousCommand PickRunner::hold_command(teleop::Clock::time_point taken) const {
+  teleop::AutonomousCommand command;  // zero arm and base twists
+  command.gripper = behavior_.gripper();
+  command.vision_stamp = taken;
+  return command;
+}
+
 void PickRunner::cancel() {
   std::lock_guard<std::mutex> lock(mutex_);
   if (!status_.running) return;
   status_.running = false;
+  status_.paused = false;
   status_.phase = PickPhase::kFailed;
   status_.failure = "cancelled";
   loop_.set_autonomous(std::nullopt);
+}
+
+void PickRunner::pause() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!status_.running || status_.paused) return;
+  status_.paused = true;
+  loop_.set_autonomous(hold_command(last_taken_));  // from the loop's next tick, before any frame
+}
+
+void PickRunner::resume() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!status_.paused) return;
+  status_.paused = false;
+  resumed_ = true;
+}
+
+bool PickRunner::paused() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return status_.paused;
 }
 
 PickRunnerStatus PickRunner::status() const {

@@ -11,6 +11,26 @@
 // (set_autonomous(nullopt)); the gripper stays as the goal left it. start()
 // runs the next goal on the same target.
 //
+// Dead reckoning from what was sent: each step is given the difference of the
+// loop's ControlStatus::arm_travel since the goal's previous step (the arm
+// twists that left the loop after safety), never the goal's own commands, so
+// motion zeroed by the e-stop or a watchdog moves none of its estimates (a
+// lift under an e-stop is not "done").
+//
+// Pause (an e-stop, or the operator's choice after one still pending): the
+// goal keeps its phase, target and estimates and does not step; frames only
+// follow the target (PickBehavior::observe), so nothing advances, times out or
+// counts as lost, and the behaviour's clock stops: it is given the frame
+// stamps minus the time paused, so its phase and total timeouts exclude the
+// pause (from the goal's last step before pause() to its first after
+// resume()). Meanwhile the loop stays AUTONOMOUS with zero twists and the
+// goal's gripper, rather than being handed back: the operator's stick must
+// not drive the arm under a paused module either (the control loop zeroes
+// motion during the e-stop anyway, but not after its reset), and nothing
+// moves until the trial runner decides: resume() (the goal goes on where it
+// was; what moved meanwhile is dead reckoned), or cancel() (mark failed,
+// abort).
+//
 // Threads: on_frame() on the vision worker; the others from any thread.
 #pragma once
 
@@ -29,9 +49,10 @@ struct PickRunnerStatus {
   std::optional<PickGoal> goal;  // the running or last goal; nullopt: none started yet
   bool running = false;          // a goal runs (the loop is autonomous)
   PickPhase phase = PickPhase::kSelect;
-  std::string failure;           // kFailed: why ("cancelled" by cancel())
-  std::string note;              // the goal's last note (e.g. it selected the target itself)
-  std::uint64_t steps = 0;       // of the current goal
+  std::string failure;                   // kFailed: why ("cancelled" by cancel())
+  std::string note;                      // the goal's last note (e.g. it selected the target itself)
+  std::uint64_t steps = 0;               // of the current goal (paused frames are not steps)
+  bool paused = false;                   // the running goal is paused (running stays true)
   std::optional<cv::Point2d> target_px;  // the target's centroid where last seen
   // The goal ended (done or failed). False while idle before any goal.
   bool finished() const { return phase == PickPhase::kDone || phase == PickPhase::kFailed; }
@@ -41,8 +62,7 @@ class PickRunner {
  public:
   // The loop must outlive the runner. Validates the config. `goal` starts at
   // once (the first frame is its first step); nullopt: idle until start().
-  PickRunner(PickBehaviorConfig config, teleop::ControlLoop& loop,
-             std::optional<PickGoal> goal = PickGoal::kFullPick);
+  PickRunner(PickBehaviorConfig config, teleop::ControlLoop& loop, std::optional<PickGoal> goal = PickGoal::kFullPick);
   // Hands the loop back to the operator if a goal is still running.
   ~PickRunner();
   PickRunner(const PickRunner&) = delete;
@@ -61,17 +81,38 @@ class PickRunner {
   // behaviour's clock); taken when it was taken for processing.
   void on_frame(const vision::VisionResult& result, const cv::Mat& depth, double stamp_s,
                 teleop::Clock::time_point taken);
-  // Ends a running goal as failed ("cancelled") and hands the loop back.
+  // Ends a running goal as failed ("cancelled"), paused or not, and hands the
+  // loop back.
   void cancel();
+
+  // Pauses the running goal (see the file comment): zero twists from now on,
+  // no steps, its clock stopped. No-op while no goal runs or when paused.
+  // start() and cancel() end a pause too.
+  void pause();
+  // The paused goal steps again from the next frame. No-op unless paused.
+  void resume();
+  bool paused() const;
 
   PickRunnerStatus status() const;
 
  private:
+  // A frame of a running, unpaused goal: one behaviour step.
+  void step_goal(const vision::VisionResult& result, const cv::Mat& depth_mm, double stamp_s,
+                 teleop::Clock::time_point taken);
+  // What the loop gets while paused: no motion, the goal's gripper.
+  teleop::AutonomousCommand hold_command(teleop::Clock::time_point taken) const;
+  const cv::Mat& depth_mm(const cv::Mat& depth);  // 16UC1 mm, or empty
+
   mutable std::mutex mutex_;
   PickBehavior behavior_;
   teleop::ControlLoop& loop_;
   PickRunnerStatus status_;
-  cv::Mat depth_mm_;  // reused for 32FC1 input
+  cv::Mat depth_mm_;              // reused for 32FC1 input
+  teleop::Twist travel_at_step_;  // the loop's arm_travel at the goal's last step (or start)
+  teleop::Clock::time_point last_taken_{};
+  std::optional<double> last_step_stamp_s_;  // the goal's last step, frame time
+  bool resumed_ = false;                     // the next step is the first after a pause
+  double paused_s_ = 0.0;                    // frame time left out of the behaviour's clock
 };
 
 }  // namespace vap::behaviors

@@ -4,7 +4,9 @@
 // rendered at tick k - 1). A scene counts when the world reports the object
 // held after the lift. Scenes run on two worker threads.
 //
-// PickClosedLoop: the whole pick (PickGoal::kFullPick). PickSubtasks (issue 6,
+// PickClosedLoop: the whole pick (PickGoal::kFullPick), also as the station
+// runs it (LoopPick: a PickRunner on a real ControlLoop, stepped on a simulated
+// clock) through an e-stop, paused and resumed. PickSubtasks (issue 6,
 // deliverable 5): the five bin-picking subtasks one goal at a time, in both
 // orders the task graph allows for height and yaw, with a "manual" module in
 // between (the test drives the arm as an operator would), the operator's
@@ -28,6 +30,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "behaviors/pick_behavior.hpp"
@@ -49,8 +52,16 @@ constexpr int kPhysicsSubsteps = 3;      // 90 Hz physics under the 30 Hz loop
 constexpr double kMaxSceneTimeS = 35.0;  // beyond the behaviour's own total timeout
 constexpr int kWorkers = 2;
 
+// `sum` plus the displacement of `twist` held for dt_s (what the robot was
+// sent), per axis as ControlStatus::arm_travel counts it.
+teleop::Twist travel(const teleop::Twist& twist, double dt_s, teleop::Twist sum = {}) {
+  return teleop::add_travel(sum, twist, dt_s);
+}
+
 // One simulated scene in closed loop: world, pipeline, behaviour, and the tick
-// counter that goals and manual modules share.
+// counter that goals and manual modules share. Here the harness is the
+// station's control loop: what it commands is what the robot is sent, so each
+// step is given the travel of the commands since the previous one.
 class SimPick {
  public:
   SimPick(std::uint64_t seed, bool cluttered, const vision::TabletopRenderer& renderer)
@@ -69,9 +80,8 @@ class SimPick {
     for (; k_ < end; ++k_) {
       const double now = k_ / kRateHz;
       if (previous_) {
-        s = pick_.step(*previous_, previous_depth_, now);
-        world_.set_arm_command(s.arm);
-        set_gripper(s.gripper == teleop::Gripper::kClosed);
+        s = pick_.step(*previous_, previous_depth_, now, std::exchange(sent_, {}));
+        command(s.arm, s.gripper == teleop::Gripper::kClosed);
         trace(s, now);
         if (s.phase == PickPhase::kDone || s.phase == PickPhase::kFailed) {
           time_s_ = now;
@@ -88,17 +98,31 @@ class SimPick {
   void drive(const teleop::Twist& arm, double duration_s) {
     const int end = k_ + static_cast<int>(std::lround(duration_s * kRateHz));
     for (; k_ < end; ++k_) {
-      if (previous_) pick_.observe(*previous_, previous_depth_, k_ / kRateHz);
-      world_.set_arm_command(arm);
+      if (previous_) pick_.observe(*previous_, previous_depth_);
+      command(arm, closed_);
       advance();
     }
-    world_.set_arm_command({});
+    command({}, closed_);
   }
   // Renders and processes one frame so that the behaviour has one to look at.
   void look() {
+    next_tick();
+    pick_.observe(*previous_, previous_depth_);
+  }
+  // The robot's arm twist (camera frame) and gripper until the next command.
+  void command(const teleop::Twist& arm, bool gripper_closed) {
+    world_.set_arm_command(arm);
+    arm_ = arm;
+    set_gripper(gripper_closed);
+  }
+  // For a driver of its own (LoopPick): the frame of the last tick, and the
+  // next tick (renders it, integrates the world under the current command).
+  const std::optional<vision::VisionResult>& frame() const { return previous_; }
+  const cv::Mat& frame_depth() const { return previous_depth_; }
+  int tick() const { return k_; }
+  void next_tick() {
     advance();
     ++k_;
-    pick_.observe(*previous_, previous_depth_, k_ / kRateHz);
   }
 
   // The world object (1-based id) whose top centre projects nearest to image_px.
@@ -130,6 +154,7 @@ class SimPick {
   }
 
   sim::SimWorld& world() { return world_; }
+  const sim::SimWorld& world() const { return world_; }
   behaviors::PickBehavior& pick() { return pick_; }
   const vision::VisionResult* last_vision() const { return previous_ ? &*previous_ : nullptr; }
   double time_s() const { return time_s_; }
@@ -171,6 +196,7 @@ class SimPick {
     ++frames_;
     previous_depth_ = frame.depth;
     for (int i = 0; i < kPhysicsSubsteps; ++i) world_.step(dt / kPhysicsSubsteps);
+    sent_ = travel(arm_, dt, sent_);
     time_s_ = k_ * dt;
   }
   void trace(const AutonomousStep& s, double now) const {
@@ -193,10 +219,92 @@ class SimPick {
   std::optional<vision::VisionResult> previous_;  // the frame of the last tick
   cv::Mat previous_depth_;
   bool closed_ = false;
+  teleop::Twist arm_;   // the current arm command
+  teleop::Twist sent_;  // its travel since the last behaviour step
   std::string grasp_reason_;
   double time_s_ = 0.0;
   int frames_ = 0;
   double render_ms_ = 0.0, vision_ms_ = 0.0;  // totals
+};
+
+// A joystick plugged in and at rest, its state as fresh as the caller's clock
+// (safety zeroes autonomy without a live joystick, and after a stop until the
+// stick has been seen centred).
+class RestingJoystick : public teleop::JoystickInput {
+ public:
+  void set_now(teleop::Clock::time_point now) { now_ = now; }
+  teleop::JoystickState state() const override {
+    teleop::JoystickState s;
+    s.connected = true;
+    s.device_name = "resting test joystick";
+    s.connection = 1;
+    s.stamp = now_;
+    return s;
+  }
+  std::vector<teleop::ButtonEvent> take_events() override { return {}; }
+
+ private:
+  teleop::Clock::time_point now_ = teleop::Clock::now();
+};
+
+// What the control loop sends is what the simulated robot does.
+class WorldSink : public teleop::CommandSink {
+ public:
+  explicit WorldSink(SimPick& scene) : scene_(scene) {}
+  void send(const teleop::MotionCommand& c) override { scene_.command(c.arm, c.gripper == teleop::Gripper::kClosed); }
+
+ private:
+  SimPick& scene_;
+};
+
+// The full pick as the station runs it: a PickRunner on a real ControlLoop
+// (safety, e-stop, re-arm, sent travel), both stepped by the harness at 30 Hz
+// on a simulated clock. Per tick: the runner gets the last tick's frame, the
+// loop ticks (its command drives the world), the world renders the next frame
+// and moves.
+class LoopPick {
+ public:
+  LoopPick(std::uint64_t seed, const vision::TabletopRenderer& renderer)
+      : scene_(seed, false, renderer),
+        sink_(scene_),
+        loop_(teleop::ControlLoopConfig{}, joystick_, sink_),
+        runner_(scene_.pick().config(), loop_, PickGoal::kFullPick) {
+    loop_.set_link_up(true);
+  }
+
+  // Ticks until done() holds, at most max_s of simulated time; returns done().
+  bool run_until(const std::function<bool()>& done, double max_s) {
+    for (int i = static_cast<int>(std::lround(max_s * kRateHz)); i > 0 && !done(); --i) tick();
+    return done();
+  }
+  void run_for(double seconds) {
+    run_until([] { return false; }, seconds);
+  }
+
+  SimPick& scene() { return scene_; }
+  teleop::ControlLoop& loop() { return loop_; }
+  behaviors::PickRunner& runner() { return runner_; }
+  behaviors::PickRunnerStatus status() const { return runner_.status(); }
+  double arm_z_m() const { return scene_.world().arm_pose().z_m; }
+
+ private:
+  teleop::Clock::time_point clock(int k) const {
+    return start_ + std::chrono::duration_cast<teleop::Clock::duration>(std::chrono::duration<double>(k / kRateHz));
+  }
+  void tick() {
+    const int k = scene_.tick();
+    if (scene_.frame()) runner_.on_frame(*scene_.frame(), scene_.frame_depth(), k / kRateHz, clock(k - 1));
+    joystick_.set_now(clock(k));
+    loop_.step(clock(k));
+    scene_.next_tick();  // renders frame k
+  }
+
+  SimPick scene_;
+  RestingJoystick joystick_;
+  WorldSink sink_;
+  teleop::ControlLoop loop_;
+  behaviors::PickRunner runner_;
+  const teleop::Clock::time_point start_ = teleop::Clock::now();
 };
 
 struct SceneOutcome {
@@ -257,8 +365,9 @@ SceneOutcome run_scene(std::uint64_t seed, bool cluttered, const vision::Tableto
 
 // Runs seeds first .. first + count - 1 on two worker threads (each scene has
 // its own world, pipeline and behaviour; the renderer is const and shared),
-// prints one line per scene in seed order and returns how many were held.
-int run_scenes(const char* name, bool cluttered, int count, const Scenario& scenario, int first = 1) {
+// prints one line per scene in seed order and returns the outcomes.
+std::vector<SceneOutcome> run_scenes(const char* name, bool cluttered, int count, const Scenario& scenario,
+                                     int first = 1) {
   const vision::TabletopRenderer renderer;  // default noise, as the simulated robot's camera
   std::vector<SceneOutcome> outcomes(static_cast<std::size_t>(count));
   std::atomic<int> next{0};
@@ -277,14 +386,19 @@ int run_scenes(const char* name, bool cluttered, int count, const Scenario& scen
   for (const SceneOutcome& o : outcomes) {
     held += o.held ? 1 : 0;
     std::printf(
-        "[%s %s] seed %2llu: %-4s phase %-7s t=%5.2f s collisions %llu (render %.1f, vision %.1f ms/frame) %s\n",
-        name, mode, static_cast<unsigned long long>(o.seed), o.held ? "HELD" : "miss", behaviors::to_string(o.phase),
+        "[%s %s] seed %2llu: %-4s phase %-7s t=%5.2f s collisions %llu (render %.1f, vision %.1f ms/frame) %s\n", name,
+        mode, static_cast<unsigned long long>(o.seed), o.held ? "HELD" : "miss", behaviors::to_string(o.phase),
         o.time_s, static_cast<unsigned long long>(o.collisions), o.render_ms / std::max(1, o.frames),
         o.vision_ms / std::max(1, o.frames), o.reason.c_str());
   }
   std::printf("[%s %s] held %d of %d (%.1f s wall)\n", name, mode, held, count, wall);
   std::fflush(stdout);
-  return held;
+  return outcomes;
+}
+
+int count_held(const std::vector<SceneOutcome>& outcomes) {
+  return static_cast<int>(
+      std::count_if(outcomes.begin(), outcomes.end(), [](const SceneOutcome& o) { return o.held; }));
 }
 
 TEST(PickClosedLoop, DISABLED_Debug) {
@@ -293,16 +407,100 @@ TEST(PickClosedLoop, DISABLED_Debug) {
 }
 
 TEST(PickClosedLoop, GraspsAndLiftsOnAtLeast18Of20UnclutteredScenes) {
-  const int held = run_scenes("pick", false, 20, full_pick);
+  const int held = count_held(run_scenes("pick", false, 20, full_pick));
   EXPECT_GE(held, 18);
 }
 
-// Measured and printed, not asserted (cluttered scenes hold covered objects,
-// distractors and neighbours in the fingers' way).
-TEST(PickClosedLoop, ClutteredScenesAreMeasured) {
-  const int held = run_scenes("pick", true, 20, full_pick);
-  RecordProperty("cluttered_held_of_20", held);
-  SUCCEED();
+// An e-stop during the lift: the zeroed lift moves nothing, so the goal is not
+// "done" while stopped (it dead reckons what was sent, not what it asked for),
+// nor does it time out while paused; after the reset and the operator's resume
+// it lifts the rest of the way and holds the object.
+TEST(PickClosedLoop, EstopDuringTheLiftIsNotDoneUntilResumedThenHolds) {
+  const vision::TabletopRenderer renderer;
+  LoopPick p(1, renderer);
+  ASSERT_TRUE(
+      p.run_until([&] { return p.status().phase == PickPhase::kLift || p.status().finished(); }, kMaxSceneTimeS));
+  ASSERT_EQ(p.status().phase, PickPhase::kLift) << p.status().failure;
+  const double lift_start_z = p.arm_z_m();
+  p.run_for(1 / kRateHz);  // the first lift command goes out
+  p.loop().engage_estop();
+  p.run_for(1 / kRateHz);  // the tick that was under way
+  const double stopped_z = p.arm_z_m();
+  EXPECT_LT(stopped_z - lift_start_z, 0.02);  // stopped early in the 5 cm lift
+  p.run_for(2.0);                             // not paused yet: the goal sees the zeroed commands only
+  EXPECT_EQ(p.status().phase, PickPhase::kLift) << p.status().failure;
+  p.runner().pause();
+  p.run_for(p.scene().pick().config().phase_timeout_s);  // the lift phase is now longer than its timeout
+  const behaviors::PickRunnerStatus paused = p.status();
+  EXPECT_EQ(paused.phase, PickPhase::kLift) << paused.failure;
+  EXPECT_TRUE(paused.running);
+  EXPECT_TRUE(paused.paused);
+  EXPECT_NEAR(p.arm_z_m(), stopped_z, 1e-6);
+  EXPECT_TRUE(p.scene().held());
+
+  ASSERT_TRUE(p.loop().reset_estop());
+  ASSERT_TRUE(p.loop().resume());
+  p.runner().resume();
+  ASSERT_TRUE(p.run_until([&] { return p.status().finished(); }, 5.0));
+  EXPECT_EQ(p.status().phase, PickPhase::kDone) << p.status().failure;
+  EXPECT_TRUE(p.scene().held());
+  EXPECT_NEAR(p.arm_z_m() - lift_start_z, p.scene().pick().config().lift_m, 0.008);
+  EXPECT_FALSE(p.loop().status().autonomous);  // handed back at the end
+}
+
+// An e-stop during the centring, held longer than the phase timeout with the
+// runner paused (as the trial runner does): no step, no timeout, no failure;
+// after the reset and resume the pick goes on from there and completes.
+TEST(PickClosedLoop, PausedEstopLongerThanThePhaseTimeoutWhileCentringThenCompletes) {
+  const vision::TabletopRenderer renderer;
+  LoopPick p(2, renderer);
+  ASSERT_TRUE(p.run_until([&] { return p.status().phase != PickPhase::kSelect; }, 5.0));
+  ASSERT_EQ(p.status().phase, PickPhase::kCentre) << p.status().failure;
+  p.run_for(2 / kRateHz);
+  ASSERT_EQ(p.status().phase, PickPhase::kCentre);
+  p.loop().engage_estop();
+  p.runner().pause();
+  const std::uint64_t steps = p.status().steps;
+  p.run_for(p.scene().pick().config().phase_timeout_s + 2.0);
+  const behaviors::PickRunnerStatus paused = p.status();
+  EXPECT_EQ(paused.phase, PickPhase::kCentre);
+  EXPECT_EQ(paused.failure, "");
+  EXPECT_TRUE(paused.paused);
+  EXPECT_EQ(paused.steps, steps);             // frames while paused are observed, not stepped
+  EXPECT_TRUE(p.loop().status().autonomous);  // the stick does not drive under a paused goal
+
+  ASSERT_TRUE(p.loop().reset_estop());
+  ASSERT_TRUE(p.loop().resume());
+  p.runner().resume();
+  ASSERT_TRUE(p.run_until([&] { return p.status().finished(); }, kMaxSceneTimeS));
+  EXPECT_EQ(p.status().phase, PickPhase::kDone) << p.status().failure;
+  EXPECT_TRUE(p.scene().held());
+}
+
+// Cluttered scenes hold covered objects, distractors and neighbours in the
+// fingers' way, so fewer are picked (6 of these 20 seeds when this was
+// written; the floor leaves room for small changes). But every miss must say
+// why: the behaviour failed for a reason it detected (a blocked descent, the
+// target lost, no depth), or it finished and the world refused the grasp (the
+// reason the simulator gives). Never by a timeout (stuck without knowing why,
+// e.g. a phase that never saw its criterion), never by running on until the
+// harness gives up, and never as a "done" that holds nothing unexplained.
+TEST(PickClosedLoop, ClutteredScenesFailOnlyForNamedReasons) {
+  const std::vector<SceneOutcome> outcomes = run_scenes("pick", true, 20, full_pick);
+  RecordProperty("cluttered_held_of_20", count_held(outcomes));
+  EXPECT_GE(count_held(outcomes), 4);
+  const std::vector<std::string> detected = {"descent blocked ", "target lost while ", "no depth for the descent"};
+  for (const SceneOutcome& o : outcomes) {
+    if (o.held) continue;
+    SCOPED_TRACE("seed " + std::to_string(o.seed) + ": " + o.reason);
+    if (o.phase == PickPhase::kDone) {  // the behaviour finished: the world must say what went wrong
+      EXPECT_EQ(o.reason.rfind("grasp failed: ", 0), 0u);
+      continue;
+    }
+    EXPECT_EQ(o.phase, PickPhase::kFailed);
+    EXPECT_TRUE(std::any_of(detected.begin(), detected.end(),
+                            [&](const std::string& prefix) { return o.reason.rfind(prefix, 0) == 0; }));
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -310,21 +508,21 @@ TEST(PickClosedLoop, ClutteredScenesAreMeasured) {
 
 // (a) The graph's "rotate, then lower" branch, all autonomous.
 TEST(PickSubtasks, SelectCentreAlignDescendGraspOnAtLeast9Of10) {
-  const int held = run_scenes("goals s-c-a-d-g", false, 10, [](SimPick& scene, std::string& reason) {
-    return run_goals(scene, {PickGoal::kSelect, PickGoal::kCentre, PickGoal::kAlign, PickGoal::kDescend,
-                             PickGoal::kGraspLift},
+  const int held = count_held(run_scenes("goals s-c-a-d-g", false, 10, [](SimPick& scene, std::string& reason) {
+    return run_goals(scene,
+                     {PickGoal::kSelect, PickGoal::kCentre, PickGoal::kAlign, PickGoal::kDescend, PickGoal::kGraspLift},
                      reason);
-  });
+  }));
   EXPECT_GE(held, 9);
 }
 
 // (b) "Lower, then rotate".
 TEST(PickSubtasks, SelectCentreDescendAlignGraspOnAtLeast9Of10) {
-  const int held = run_scenes("goals s-c-d-a-g", false, 10, [](SimPick& scene, std::string& reason) {
-    return run_goals(scene, {PickGoal::kSelect, PickGoal::kCentre, PickGoal::kDescend, PickGoal::kAlign,
-                             PickGoal::kGraspLift},
+  const int held = count_held(run_scenes("goals s-c-d-a-g", false, 10, [](SimPick& scene, std::string& reason) {
+    return run_goals(scene,
+                     {PickGoal::kSelect, PickGoal::kCentre, PickGoal::kDescend, PickGoal::kAlign, PickGoal::kGraspLift},
                      reason);
-  });
+  }));
   EXPECT_GE(held, 9);
 }
 
@@ -333,7 +531,7 @@ TEST(PickSubtasks, SelectCentreDescendAlignGraspOnAtLeast9Of10) {
 // the frames; even seeds: 3 cm at once, as after frames the behaviour missed).
 // The centre goal must go on with the selected object: the held one.
 TEST(PickSubtasks, ManualMoveBetweenSelectionAndCentringKeepsTheSelectedObject) {
-  const int held = run_scenes("manual move", false, 6, [](SimPick& scene, std::string& reason) {
+  const int held = count_held(run_scenes("manual move", false, 6, [](SimPick& scene, std::string& reason) {
     if (!run_goals(scene, {PickGoal::kSelect}, reason)) return false;
     const int selected = scene.target_object();
     if (scene.world().seed() % 2 == 1) {
@@ -354,14 +552,14 @@ TEST(PickSubtasks, ManualMoveBetweenSelectionAndCentringKeepsTheSelectedObject) 
       return false;
     }
     return true;
-  });
+  }));
   EXPECT_GE(held, 5);
 }
 
 // (d) The operator clicks an object that is not the nearest to the image
 // centre (the autonomous selector's choice): that one is picked.
 TEST(PickSubtasks, OperatorSelectionIsTheObjectPicked) {
-  const int held = run_scenes("set_target", false, 6, [](SimPick& scene, std::string& reason) {
+  const int held = count_held(run_scenes("set_target", false, 6, [](SimPick& scene, std::string& reason) {
     scene.look();
     const vision::VisionResult* v = scene.last_vision();
     const cv::Point2d centre(320.0, 240.0);
@@ -389,7 +587,7 @@ TEST(PickSubtasks, OperatorSelectionIsTheObjectPicked) {
       return false;
     }
     return true;
-  });
+  }));
   EXPECT_GE(held, 5);
 }
 
@@ -450,7 +648,7 @@ TEST(PickSubtasks, SelectIsDoneOnTheFrameThatChoosesTheNearestObject) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kSelect);
   const Synthetic f = frame({{{500, 400}}, {{350, 250}, 30.0}});
-  const AutonomousStep s = pick.step(f.vision, f.depth, 0.0);
+  const AutonomousStep s = pick.step(f.vision, f.depth, 0.0, {});
   EXPECT_EQ(s.phase, PickPhase::kDone);
   ASSERT_TRUE(s.start_tracking_at);
   EXPECT_EQ(*s.start_tracking_at, cv::Point(350, 250));
@@ -458,7 +656,7 @@ TEST(PickSubtasks, SelectIsDoneOnTheFrameThatChoosesTheNearestObject) {
   EXPECT_EQ(*pick.target_px(), cv::Point2d(350, 250));
   EXPECT_EQ(s.arm.vx, 0.0);
   // Finished: no motion until the next begin().
-  EXPECT_EQ(pick.step(f.vision, f.depth, kDt).phase, PickPhase::kDone);
+  EXPECT_EQ(pick.step(f.vision, f.depth, kDt, {}).phase, PickPhase::kDone);
 }
 
 TEST(PickSubtasks, SelectWithoutObjectsTimesOut) {
@@ -466,7 +664,7 @@ TEST(PickSubtasks, SelectWithoutObjectsTimesOut) {
   pick.begin(PickGoal::kSelect);
   const Synthetic f = frame({});
   AutonomousStep s;
-  for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(f.vision, f.depth, i * kDt);
+  for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(f.vision, f.depth, i * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kFailed);
   EXPECT_EQ(s.failure, "timeout in select");
 }
@@ -475,15 +673,15 @@ TEST(PickSubtasks, CentreMovesTowardsTheTargetAndIsDoneWhenCentred) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kSelect);
   const Synthetic off = frame({{{400, 240}, 30.0}});
-  ASSERT_EQ(pick.step(off.vision, off.depth, 0.0).phase, PickPhase::kDone);
+  ASSERT_EQ(pick.step(off.vision, off.depth, 0.0, {}).phase, PickPhase::kDone);
   pick.begin(PickGoal::kCentre);
-  AutonomousStep s = pick.step(off.vision, off.depth, kDt);
+  AutonomousStep s = pick.step(off.vision, off.depth, kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kCentre);
   EXPECT_GT(s.arm.vx, 0.0);  // the target is right of the centre
   EXPECT_EQ(s.arm.wz, 0.0);  // no rotation in the XY goal
   EXPECT_EQ(s.gripper, teleop::Gripper::kOpen);
   const Synthetic there = frame({{{321, 240}, 30.0}});  // 0.8 mm off
-  s = pick.step(there.vision, there.depth, 2 * kDt);
+  s = pick.step(there.vision, there.depth, 2 * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kDone);
   EXPECT_EQ(s.arm.vx, 0.0);
 }
@@ -493,10 +691,10 @@ TEST(PickSubtasks, CentreFailsOnTimeoutAndOnTargetLost) {
     behaviors::PickBehavior pick(unit_config());
     const Synthetic off = frame({{{400, 240}}});
     pick.begin(PickGoal::kCentre);  // no selection: it selects itself and says so
-    AutonomousStep s = pick.step(off.vision, off.depth, 0.0);
+    AutonomousStep s = pick.step(off.vision, off.depth, 0.0, {});
     EXPECT_EQ(s.phase, PickPhase::kCentre);
     EXPECT_NE(s.note.find("no target"), std::string::npos) << s.note;
-    for (int i = 1; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(off.vision, off.depth, i * kDt);
+    for (int i = 1; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(off.vision, off.depth, i * kDt, {});
     EXPECT_EQ(s.phase, PickPhase::kFailed);  // the synthetic target never moves
     EXPECT_EQ(s.failure, "timeout in centre");
   }
@@ -504,12 +702,13 @@ TEST(PickSubtasks, CentreFailsOnTimeoutAndOnTargetLost) {
     behaviors::PickBehavior pick(unit_config());
     const Synthetic off = frame({{{400, 240}}});
     pick.begin(PickGoal::kSelect);
-    pick.step(off.vision, off.depth, 0.0);
+    pick.step(off.vision, off.depth, 0.0, {});
     pick.begin(PickGoal::kCentre);
     const Synthetic gone = frame({{{100, 100}}});  // only an object beyond the gates
     AutonomousStep s;
     int steps = 0;
-    for (; steps < 30 && s.phase != PickPhase::kFailed; ++steps) s = pick.step(gone.vision, gone.depth, (steps + 1) * kDt);
+    for (; steps < 30 && s.phase != PickPhase::kFailed; ++steps)
+      s = pick.step(gone.vision, gone.depth, (steps + 1) * kDt, {});
     EXPECT_EQ(s.phase, PickPhase::kFailed);
     EXPECT_EQ(s.failure, "target lost while centre");
     EXPECT_EQ(steps, unit_config().max_lost_frames + 1);
@@ -519,7 +718,7 @@ TEST(PickSubtasks, CentreFailsOnTimeoutAndOnTargetLost) {
     pick.begin(PickGoal::kDescend);  // nothing to select
     const Synthetic none = frame({});
     AutonomousStep s;
-    for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(none.vision, none.depth, i * kDt);
+    for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(none.vision, none.depth, i * kDt, {});
     EXPECT_EQ(s.phase, PickPhase::kFailed);
     EXPECT_EQ(s.failure, "no target: run object selection first (no object to select)");
   }
@@ -530,15 +729,16 @@ TEST(PickSubtasks, AlignRotatesAndIsDoneWhenAligned) {
   pick.set_target({320, 240});  // nothing seen yet: the point itself
   pick.begin(PickGoal::kAlign);
   const Synthetic turned = frame({{{322, 241}, 30.0}});
-  AutonomousStep s = pick.step(turned.vision, turned.depth, 0.0);
+  AutonomousStep s = pick.step(turned.vision, turned.depth, 0.0, {});
   EXPECT_EQ(s.phase, PickPhase::kAlign);
-  EXPECT_LT(s.arm.wz, 0.0);  // eroll = -30°
+  EXPECT_LT(s.arm.wz, 0.0);                                // eroll = -30°
   const Synthetic aligned = frame({{{322, 241}, 179.0}});  // 1° off 180°
-  s = pick.step(aligned.vision, aligned.depth, kDt);
+  s = pick.step(aligned.vision, aligned.depth, kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kDone);
   // Timeout: the angle never changes.
   pick.begin(PickGoal::kAlign);
-  for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i) s = pick.step(turned.vision, turned.depth, (i + 2) * kDt);
+  for (int i = 0; i < 90 && s.phase != PickPhase::kFailed; ++i)
+    s = pick.step(turned.vision, turned.depth, (i + 2) * kDt, {});
   EXPECT_EQ(s.failure, "timeout in align");
 }
 
@@ -546,22 +746,22 @@ TEST(PickSubtasks, DescendMeasuresTheHeightHighUpAndIsDoneAtTheGraspHeight) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kSelect);
   const Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.47);  // 3 cm thick, centred, aligned
-  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0).phase, PickPhase::kDone);
+  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
   pick.begin(PickGoal::kDescend);
   AutonomousStep s;
   int i = 1;
-  for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt);
+  for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
   ASSERT_EQ(s.phase, PickPhase::kDescend);
   ASSERT_TRUE(pick.object_height_m());
   EXPECT_NEAR(*pick.object_height_m(), 0.03, 0.002);
   const Synthetic mid = frame({{{320, 240}, 0.0}}, 0.235, 0.205);  // 2 cm above the grasp height
-  s = pick.step(mid.vision, mid.depth, i++ * kDt);
+  s = pick.step(mid.vision, mid.depth, i++ * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kDescend);
   EXPECT_NEAR(s.error.ez, 0.02, 0.002);
   EXPECT_GT(s.arm.vz, 0.0);  // down
   // At the grasp height the camera is 0.20 - 0.015 m above the top.
   const Synthetic low = frame({{{320, 240}, 0.0}}, 0.215, 0.185);
-  s = pick.step(low.vision, low.depth, i * kDt);
+  s = pick.step(low.vision, low.depth, i * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kDone);
   EXPECT_EQ(s.gripper, teleop::Gripper::kOpen);
 }
@@ -570,17 +770,17 @@ TEST(PickSubtasks, GraspLiftClosesWaitsLiftsAndKeepsTheGripperClosed) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kGraspLift);  // needs no target
   const Synthetic f = frame({});
-  AutonomousStep s = pick.step(f.vision, f.depth, 0.0);
+  AutonomousStep s = pick.step(f.vision, f.depth, 0.0, {});
   EXPECT_EQ(s.phase, PickPhase::kClose);
   EXPECT_EQ(s.gripper, teleop::Gripper::kClosed);
   EXPECT_EQ(s.arm.vz, 0.0);
   double t = 0.0;
-  while (s.phase == PickPhase::kClose && t < 1.0) s = pick.step(f.vision, f.depth, t += kDt);
+  while (s.phase == PickPhase::kClose && t < 1.0) s = pick.step(f.vision, f.depth, t += kDt, travel(s.arm, kDt));
   EXPECT_EQ(s.phase, PickPhase::kLift);
   EXPECT_NEAR(t, unit_config().close_wait_s, 1.5 * kDt);
   int lift_steps = 0;
   for (; s.phase == PickPhase::kLift && lift_steps < 300; ++lift_steps) {
-    s = pick.step(f.vision, f.depth, t += kDt);
+    s = pick.step(f.vision, f.depth, t += kDt, travel(s.arm, kDt));
     if (s.phase == PickPhase::kLift) {
       EXPECT_LT(s.arm.vz, 0.0);  // up
     }
@@ -591,16 +791,63 @@ TEST(PickSubtasks, GraspLiftClosesWaitsLiftsAndKeepsTheGripperClosed) {
   EXPECT_EQ(pick.gripper(), teleop::Gripper::kClosed);
 }
 
+// Dead reckoning counts what was sent, not what was commanded: with the
+// commands zeroed (nothing sent) the estimates stay put, and they move by
+// exactly the travel sent.
+TEST(PickSubtasks, DeadReckoningCountsOnlyTheTravelSent) {
+  {
+    behaviors::PickBehavior pick(unit_config());
+    pick.begin(PickGoal::kGraspLift);
+    const Synthetic f = frame({});
+    AutonomousStep s;
+    double t = 0.0;
+    for (; s.phase != PickPhase::kLift && t < 1.0; t += kDt) s = pick.step(f.vision, f.depth, t, {});
+    ASSERT_EQ(s.phase, PickPhase::kLift);
+    for (int i = 0; i < 30; ++i, t += kDt) {  // 1 s of lift commands, all zeroed
+      s = pick.step(f.vision, f.depth, t, {});
+      ASSERT_EQ(s.phase, PickPhase::kLift) << i;
+      EXPECT_LT(s.arm.vz, 0.0);             // still asking to go up
+      EXPECT_DOUBLE_EQ(s.error.ez, -0.05);  // lift_m, none of it done
+    }
+    teleop::Twist up_1cm;
+    up_1cm.vz = -0.01;
+    for (int i = 0; i < 4; ++i, t += kDt) EXPECT_EQ(pick.step(f.vision, f.depth, t, up_1cm).phase, PickPhase::kLift);
+    EXPECT_EQ(pick.step(f.vision, f.depth, t, up_1cm).phase, PickPhase::kDone);  // 5 cm sent
+  }
+  {
+    behaviors::PickBehavior pick(unit_config());
+    pick.begin(PickGoal::kSelect);
+    const Synthetic seen = frame({{{400, 240}}});  // 80 px right, top 0.47 m away
+    ASSERT_EQ(pick.step(seen.vision, seen.depth, 0.0, {}).phase, PickPhase::kDone);
+    pick.begin(PickGoal::kCentre);
+    const double ex = 80.0 * 0.47 / 615.0;
+    AutonomousStep s = pick.step(seen.vision, seen.depth, kDt, {});
+    EXPECT_NEAR(s.error.ex, ex, 1e-9);
+    const Synthetic unseen = frame({});  // the target missed for a few frames
+    for (int i = 2; i < 5; ++i) {
+      s = pick.step(unseen.vision, unseen.depth, i * kDt, {});
+      ASSERT_EQ(s.phase, PickPhase::kCentre);
+      EXPECT_GT(s.arm.vx, 0.0);
+      EXPECT_NEAR(s.error.ex, ex, 1e-9);  // commanded, but nothing sent: not moved
+    }
+    teleop::Twist right_2cm;
+    right_2cm.vx = 0.02;
+    s = pick.step(unseen.vision, unseen.depth, 5 * kDt, right_2cm);
+    EXPECT_NEAR(s.error.ex, ex - 0.02, 1e-9);
+    EXPECT_NEAR(s.error.ey, 0.0, 1e-9);
+  }
+}
+
 TEST(PickSubtasks, SetTargetSnapsToTheNearestCentroidOrKeepsThePoint) {
   behaviors::PickBehavior pick(unit_config());
   const Synthetic f = frame({{{320, 240}}, {{480, 300}, 45.0}});
-  pick.observe(f.vision, f.depth, 0.0);
+  pick.observe(f.vision, f.depth);
   EXPECT_EQ(pick.set_target({470, 310}), cv::Point2d(480, 300));
   EXPECT_EQ(pick.set_target({100, 400}), cv::Point2d(100, 400));  // on no object
   pick.set_target({475, 295});
   // A later goal goes for the operator's object, not the nearest one.
   pick.begin(PickGoal::kCentre);
-  const AutonomousStep s = pick.step(f.vision, f.depth, kDt);
+  const AutonomousStep s = pick.step(f.vision, f.depth, kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kCentre);
   EXPECT_GT(s.error.ex, 0.02);
   EXPECT_GT(s.error.ey, 0.0);
@@ -610,12 +857,12 @@ TEST(PickSubtasks, ObserveFollowsTheTargetWhileTheOperatorDrives) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kSelect);
   const Synthetic f0 = frame({{{330, 240}}, {{480, 240}}});
-  pick.step(f0.vision, f0.depth, 0.0);
+  pick.step(f0.vision, f0.depth, 0.0, {});
   // The operator moves the arm: the view shifts by 150 px in 15 frames (more
   // than the association gate in total, 10 px a frame).
   for (int i = 1; i <= 15; ++i) {
     const Synthetic f = frame({{{330.0 - 10.0 * i, 240}}, {{480.0 - 10.0 * i, 240}}});
-    pick.observe(f.vision, f.depth, i * kDt);
+    pick.observe(f.vision, f.depth);
   }
   ASSERT_TRUE(pick.target_px());
   EXPECT_EQ(*pick.target_px(), cv::Point2d(180, 240));
@@ -623,7 +870,7 @@ TEST(PickSubtasks, ObserveFollowsTheTargetWhileTheOperatorDrives) {
   // with the wider gate.
   pick.begin(PickGoal::kCentre);
   const Synthetic jumped = frame({{{300, 240}}, {{450, 240}}});
-  const AutonomousStep s = pick.step(jumped.vision, jumped.depth, 16 * kDt);
+  const AutonomousStep s = pick.step(jumped.vision, jumped.depth, 16 * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kCentre);
   EXPECT_EQ(*pick.target_px(), cv::Point2d(300, 240));
 }
@@ -686,6 +933,101 @@ TEST(PickSubtasks, RunnerRunsGoalsOneAtATimeAndHandsTheLoopBack) {
   EXPECT_EQ(st.phase, PickPhase::kFailed);
   EXPECT_EQ(st.failure, "cancelled");
   EXPECT_FALSE(loop.status().autonomous);
+}
+
+// A runner on a real control loop, both stepped on a simulated clock: frame k
+// (at k/30 s) is one runner frame, then one loop tick.
+struct RunnerRig {
+  explicit RunnerRig(const behaviors::PickBehaviorConfig& config)
+      : loop(teleop::ControlLoopConfig{}, joystick, sink), runner(config, loop, std::nullopt) {
+    loop.set_link_up(true);
+  }
+  void frame(const Synthetic& f) {
+    const teleop::Clock::time_point now =
+        start + std::chrono::duration_cast<teleop::Clock::duration>(std::chrono::duration<double>(k * kDt));
+    runner.on_frame(f.vision, f.depth, k * kDt, now);
+    joystick.set_now(now);
+    loop.step(now);
+    ++k;
+  }
+  teleop::Twist sent() const { return loop.status().last.arm; }  // by the last tick
+
+  RestingJoystick joystick;
+  NullSink sink;
+  teleop::ControlLoop loop;
+  behaviors::PickRunner runner;
+  const teleop::Clock::time_point start = teleop::Clock::now();
+  int k = 0;
+};
+
+// The runner feeds the behaviour the loop's sent travel: a lift under an
+// e-stop is not done however long it is commanded; once the reset and resume
+// let the motion out, it lifts and is done.
+TEST(PickSubtasks, RunnerDeadReckonsWhatTheLoopSent) {
+  behaviors::PickBehaviorConfig config = unit_config();
+  config.phase_timeout_s = 8.0;
+  RunnerRig rig(config);
+  const Synthetic f = frame({});
+  rig.loop.engage_estop();
+  rig.runner.start(PickGoal::kGraspLift);
+  for (int i = 0; i < 60; ++i) rig.frame(f);  // 2 s: the 0.3 s close, then lifting into a stopped arm
+  EXPECT_EQ(rig.runner.status().phase, PickPhase::kLift);
+  EXPECT_TRUE(rig.sent().is_zero());
+  ASSERT_TRUE(rig.loop.reset_estop());
+  ASSERT_TRUE(rig.loop.resume());
+  int frames = 0;
+  for (; frames < 60 && !rig.runner.status().finished(); ++frames) rig.frame(f);
+  EXPECT_EQ(rig.runner.status().phase, PickPhase::kDone) << rig.runner.status().failure;
+  EXPECT_GT(frames, 5);  // 5 cm at the controller's speed, once it was sent
+}
+
+// Paused: zero twists (the loop stays autonomous, so the stick does not drive
+// either), no steps, no timeout however long; resumed, the goal goes on with
+// its clock where it stood.
+TEST(PickSubtasks, RunnerPauseStopsTheGoalAndItsClock) {
+  RunnerRig rig(unit_config());                       // phase timeout 2 s
+  const Synthetic off = frame({{{400, 240}, 30.0}});  // never centred: these frames do not follow the arm
+  rig.runner.set_target({400, 240});
+  rig.runner.start(PickGoal::kCentre);
+  for (int i = 0; i < 10; ++i) rig.frame(off);  // 0.33 s of the goal's 2 s
+  EXPECT_GT(rig.sent().vx, 0.0);
+  rig.runner.pause();
+  EXPECT_TRUE(rig.runner.paused());
+  const std::uint64_t steps = rig.runner.status().steps;
+  for (int i = 0; i < 90; ++i) {  // 3 s
+    rig.frame(off);
+    ASSERT_TRUE(rig.sent().is_zero()) << i;
+    ASSERT_TRUE(rig.loop.status().autonomous) << i;
+  }
+  behaviors::PickRunnerStatus st = rig.runner.status();
+  EXPECT_EQ(st.phase, PickPhase::kCentre);
+  EXPECT_EQ(st.failure, "");
+  EXPECT_TRUE(st.paused);
+  EXPECT_EQ(st.steps, steps);
+  rig.runner.resume();
+  EXPECT_FALSE(rig.runner.paused());
+  rig.frame(off);
+  EXPECT_EQ(rig.runner.status().phase, PickPhase::kCentre);
+  EXPECT_GT(rig.sent().vx, 0.0);
+  while (rig.k < 400 && !rig.runner.status().finished()) rig.frame(off);
+  st = rig.runner.status();
+  EXPECT_EQ(st.failure, "timeout in centre");
+  // Steps at 0, 1/30, ... s of the goal's own clock (the first after the
+  // resume at the time of the last before the pause): the timeout (> 2 s)
+  // comes 61 or 62 steps in, plus that repeated instant.
+  EXPECT_GE(st.steps, 62u);
+  EXPECT_LE(st.steps, 63u);
+
+  // A paused goal cancelled (marked failed, or the trial aborted): handed back.
+  rig.runner.start(PickGoal::kCentre);
+  rig.frame(off);
+  rig.runner.pause();
+  rig.runner.cancel();
+  rig.frame(off);
+  st = rig.runner.status();
+  EXPECT_FALSE(st.paused);
+  EXPECT_EQ(st.failure, "cancelled");
+  EXPECT_FALSE(rig.loop.status().autonomous);
 }
 
 }  // namespace
