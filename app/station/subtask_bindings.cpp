@@ -24,7 +24,11 @@ SubtaskBinding binding_for(const std::string& behavior) {
     b.autonomous_prompt = "Robot: centring over the object";
   } else if (behavior == "yaw_rotation") {
     b.manual_modes = {ControlMode::kArmRoll, ControlMode::kYawSelect};
-    b.manual_prompt = "Mode button to ARM ROLL, twist the stick to turn the gripper across the object" + confirm;
+    // YAW SELECT is the gesture of thesis fig. 2.7: the twist turns a line on
+    // the HUD, the trigger turns the gripper to it (TrialRunner).
+    b.manual_prompt =
+        "Mode button to ARM ROLL and twist the stick to turn the gripper across the object" + confirm +
+        "; or mode button to YAW SELECT, twist to lay the line across the object, trigger: the robot turns to it";
     b.autonomous_prompt = "Robot: aligning the fingers across the object";
   } else if (behavior == "height") {
     b.manual_modes = {ControlMode::kArmZ};

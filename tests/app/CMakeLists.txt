@@ -40,7 +40,13 @@ gtest_discover_tests(ros_pick_tests DISCOVERY_TIMEOUT 60
 
 # The station end to end: real widgets offscreen, the controller and core in
 # the test process, vap-sim-robot and roscore as processes.
-add_executable(station_tests station_e2e_test.cpp subtask_bindings_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
+# The trial flow without ROS or widgets: scripted clock, joystick and link; fast.
+add_executable(trial_tests trial_runner_test.cpp subtask_bindings_test.cpp)
+target_link_libraries(trial_tests PRIVATE vap_trial GTest::gtest_main vap::warnings)
+target_compile_definitions(trial_tests PRIVATE VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
+gtest_discover_tests(trial_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(station_tests station_e2e_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
 find_package(Qt6 REQUIRED COMPONENTS Test)
 target_link_libraries(station_tests PRIVATE vap_station_ui Qt6::Test GTest::gtest vap::warnings)
 target_compile_definitions(station_tests PRIVATE
@@ -63,6 +69,15 @@ foreach(mode headless window)
   set_tests_properties(SimStack.RunsTheSimulatorAndStationAndCleansUp.${mode} PROPERTIES TIMEOUT 180
     ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
 endforeach()
+add_test(NAME SimStack.ExternalMasterGetsNoSimulatorUnlessSim
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} external)
+add_test(NAME SimStack.PrivateStackListensOnLoopbackOnly
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} loopback)
+add_test(NAME SimStack.SigtermAndSigintStopEverythingWithin5s
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} signals)
+set_tests_properties(SimStack.ExternalMasterGetsNoSimulatorUnlessSim SimStack.PrivateStackListensOnLoopbackOnly
+  SimStack.SigtermAndSigintStopEverythingWithin5s PROPERTIES TIMEOUT 180
+  ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
 
 add_test(NAME SimSession.LaunchFileStartsSimulatorAndStation
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_session_launch_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
