@@ -62,6 +62,8 @@ Options:
   --master-timeout S  seconds to wait for the ROS master (default 10)
   -h, --help          this text
 
+Every topic, service and parameter: docs/ros-interface.md.
+
 Exit status: 0 after SIGINT/SIGTERM (clean shutdown); 2 bad arguments or
 parameters; 1 runtime failure (e.g. no ROS master at ROS_MASTER_URI within the
 timeout).

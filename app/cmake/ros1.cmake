@@ -1,6 +1,6 @@
 # ROS 1 (roscpp) from Debian 12, found directly: the ROS 1 CMake config files
 # pull in Debian's ROS 2 pluginlib, whose CMake needs ament/catkin Python
-# modules (shared/docs/environment.md, "Traps found"). Messages are header-only.
+# modules. Messages are header-only.
 # Defines vap::ros1, the only target that carries ROS headers; app/ links it
 # into exactly the adapter and the simulator node.
 #

@@ -18,7 +18,7 @@
 # graph T_G) is not in its text, only the constraints of §6.1 are. So the
 # expected costs computed from this file will NOT equal the thesis's predicted
 # costs in table 6.3 (uncluttered) / 6.4 (cluttered); the thesis also counts
-# autonomy levels differently (see docs/planner.md §3). The companion file
+# autonomy levels differently (see docs/task-files.md §4). The companion file
 # bin-picking-cluttered-trial2.yaml has the same graph with the other columns.
 #
 # Graph (every path runs all five subtasks once, P5 grasp last):

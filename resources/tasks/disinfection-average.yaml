@@ -16,7 +16,7 @@
 # graph T_G with its groups) is not in its text, only the rules quoted above
 # are, and the thesis does not give its failure costs. So the expected costs
 # computed from this file will NOT equal the thesis's costs in table 5.2; the thesis
-# also counts autonomy levels differently (see docs/planner.md §3).
+# also counts autonomy levels differently (see docs/task-files.md §4).
 # disinfection-low-performer.yaml has the same graph with that user's manual numbers.
 #
 # Graph (success edges; failure transitions are listed below):

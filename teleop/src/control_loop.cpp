@@ -125,13 +125,7 @@ void ControlLoop::apply_module_gripper(MotionCommand& sent) {
 
 void ControlLoop::integrate_travel(double dt) {
   // The command sent at the previous tick acted until this one.
-  const Twist& a = last_.arm;
-  arm_travel_.vx += a.vx * dt;
-  arm_travel_.vy += a.vy * dt;
-  arm_travel_.vz += a.vz * dt;
-  arm_travel_.wx += a.wx * dt;
-  arm_travel_.wy += a.wy * dt;
-  arm_travel_.wz += a.wz * dt;
+  arm_travel_ = add_travel(arm_travel_, last_.arm, dt);
 }
 
 void ControlLoop::step(Clock::time_point now) {

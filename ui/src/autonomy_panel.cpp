@@ -297,7 +297,7 @@ void AutonomyPanel::update_level(int level) {
   levels_->scrollToItem(levels_->item(level));
 
   for (int r = 0; r < ranking_->rowCount(); ++r) {
-    const bool autonomous = r < level;  // thesis alg. 2.1: rank < A_L runs autonomously (planner.md §4)
+    const bool autonomous = r < level;  // thesis alg. 2.1: rank < A_L runs autonomously (docs/task-files.md §6)
     for (int c = 0; c < ranking_->columnCount(); ++c) {
       QTableWidgetItem* item = ranking_->item(r, c);
       item->setBackground(autonomous ? QBrush(kAutonomousRow) : QBrush());

@@ -1,6 +1,6 @@
-// Shaping of one joystick axis: the raw SDL reading to a command in [-1, 1]
-// (issue 4, deliverable 1). The one place in teleop where deadzone, inversion,
-// expo and scaling are applied (conventions.md §9).
+// Shaping of one joystick axis: the raw SDL reading to a command in [-1, 1].
+// The one place in teleop where deadzone, inversion, expo and scaling are
+// applied.
 #pragma once
 
 #include <cstdint>

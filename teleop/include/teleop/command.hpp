@@ -29,6 +29,18 @@ struct Twist {
   bool is_zero() const { return vx == 0.0 && vy == 0.0 && vz == 0.0 && wx == 0.0 && wy == 0.0 && wz == 0.0; }
 };
 
+// `sum` plus the displacement of `t` held for dt_s, per axis (vx -> x metres,
+// ..., wz -> radians): how dead reckoning integrates what was sent.
+inline Twist add_travel(Twist sum, const Twist& t, double dt_s) {
+  sum.vx += t.vx * dt_s;
+  sum.vy += t.vy * dt_s;
+  sum.vz += t.vz * dt_s;
+  sum.wx += t.wx * dt_s;
+  sum.wy += t.wy * dt_s;
+  sum.wz += t.wz * dt_s;
+  return sum;
+}
+
 enum class Gripper { kOpen, kClosed };
 
 // Who produced the motion.

@@ -3,7 +3,7 @@
 // the choice of the plan the station runs. Also the pure plan-choice logic the
 // main window uses to turn that choice into a planner::Plan.
 //
-// Levels count autonomous subtasks everywhere (planner.md §3): 0 = all
+// Levels count autonomous subtasks everywhere (docs/task-files.md §4-5): 0 = all
 // switchable subtasks manual, K = all autonomous.
 #pragma once
 
@@ -32,7 +32,7 @@ namespace vap::ui {
 // ---- Plan choice: pure logic ----------------------------------------------
 
 enum class PlanSource {
-  kVapOperatorLevel,    // VAP (planner.md §4): the operator's slider level
+  kVapOperatorLevel,    // VAP (docs/task-files.md §6): the operator's slider level
   kVapPlusOptimal,      // VAP+ (§5): the level of least expected cost
   kVapPlusChosenLevel,  // VAP+: a level picked in the plan view
 };
@@ -51,7 +51,7 @@ bool operator!=(const PlanChoice& a, const PlanChoice& b);
 // The radio-button labels: "VAP: operator's level", "VAP+: optimal level",
 // "VAP+: chosen level".
 QString source_label(PlanSource source);
-// The planner name of session events (sessions.md): "vap" or "vap+".
+// The planner name of session events (docs/sessions.md): "vap" or "vap+".
 const char* planner_name(PlanSource source);
 
 // The autonomy level the choice runs: choice.level, or the VAP+ optimal level.
