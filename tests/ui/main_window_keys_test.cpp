@@ -280,3 +280,15 @@ TEST_F(MainWindowKeys, LosingActivationIsReportedAndReleasesHeldKeys) {
 }
 
 }  // namespace
+
+// The whole station, trial strip included, fits a 1920x1080 screen minus the
+// desktop's bars (seen: a taller Experiment tab pushed the strip off screen).
+TEST(MainWindowLayout, FitsA1080pScreenWithTheTrialStripVisible) {
+  MainWindow window;
+  window.show();
+  EXPECT_LE(window.minimumSizeHint().height(), 1000);
+  EXPECT_LE(window.minimumSizeHint().width(), 1920);
+  EXPECT_LE(window.height(), 1000);
+  const QPoint strip_bottom = window.strip()->mapTo(&window, QPoint(0, window.strip()->height()));
+  EXPECT_LE(strip_bottom.y(), window.height());
+}

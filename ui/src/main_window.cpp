@@ -4,6 +4,7 @@
 #include <QGroupBox>
 #include <QHBoxLayout>
 #include <QPushButton>
+#include <QScrollArea>
 #include <QShortcut>
 #include <QSplitter>
 #include <QTabWidget>
@@ -20,6 +21,16 @@
 
 namespace vap::ui {
 namespace {
+
+// A tab page that scrolls instead of forcing its height on the window: the
+// whole station, trial strip included, must fit a 1920x1080 screen.
+QScrollArea* scrolled(QWidget* content) {
+  auto* area = new QScrollArea;
+  area->setWidget(content);
+  area->setWidgetResizable(true);
+  area->setFrameShape(QFrame::NoFrame);
+  return area;
+}
 
 QGroupBox* boxed(const QString& title, QWidget* content) {
   auto* box = new QGroupBox(title);
@@ -46,8 +57,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   // Status and the experimenter's panel share the bottom: an operator
   // watches the first, an experimenter works in the second.
   bottom_tabs_ = new QTabWidget;
-  bottom_tabs_->addTab(status_, tr("Status"));
-  bottom_tabs_->addTab(experimenter_, tr("Experiment"));
+  bottom_tabs_->addTab(scrolled(status_), tr("Status"));
+  bottom_tabs_->addTab(scrolled(experimenter_), tr("Experiment"));
   bottom_tabs_->setFocusPolicy(Qt::NoFocus);
   right->addWidget(bottom_tabs_);
   right->setStretchFactor(0, 2);
