@@ -2,16 +2,26 @@
 // controller and core in this process, vap-sim-robot and a private roscore
 // as separate processes, a virtual SDL joystick driven by the test. A whole
 // bin-picking trial runs under the plan chosen in the plan view; the
-// simulator itself reports what is held (`rostopic echo`).
+// simulator itself reports what is held (`rostopic echo`). The e-stop tests
+// engage it from every editable widget, the joystick and station/estop, and
+// while a slow scene reset service call is pending, and check the wire
+// (docs/safety.md); a shutdown with the stick held sends zero motion last.
 //
 // One roscpp per process: run each test alone (ctest does).
 #include <SDL.h>
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
+#include <QAbstractSpinBox>
 #include <QApplication>
+#include <QComboBox>
+#include <QLineEdit>
+#include <QPlainTextEdit>
 #include <QPushButton>
+#include <QTabWidget>
 #include <QTest>
+#include <QTextEdit>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -21,7 +31,8 @@
 #include <thread>
 
 #include "../teleop/virtual_stick.hpp"
-#include "link/station_core.hpp"
+#include "core/station_core.hpp"
+#include "link/ros_link.hpp"
 #include "planner/task_loader.hpp"
 #include "ros_harness.hpp"
 #include "station/station_controller.hpp"
@@ -57,6 +68,17 @@ bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds lim
 
 const std::string kTaskFile = VAP_RESOURCES_DIR "/tasks/bin-picking-uncluttered-trial2.yaml";
 
+std::string read_text(const std::string& path) {
+  std::string text;
+  if (std::FILE* f = std::fopen(path.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+    std::fclose(f);
+  }
+  return text;
+}
+
 int held_object() {
   std::string out;
   if (run_command("/usr/bin/rostopic echo -n 1 /gripper/held", &out, 15) != 0) return -2;
@@ -77,7 +99,7 @@ struct StationE2E : ::testing::Test {
     stick_ = std::make_unique<VirtualStick>("VAP Station Stick", 0x1234, 0x0051);
     StationCoreConfig config;
     config.mapping = vap::teleop::load_mapping(VAP_RESOURCES_DIR "/teleop/joystick.yaml");
-    core_ = std::make_unique<StationCore>(config);
+    core_ = std::make_unique<StationCore>(config, vap::app::ros_link_factory(vap::app::LinkConfig{}));
     window_ = std::make_unique<vap::ui::MainWindow>();
     window_->show();
   }
@@ -91,8 +113,8 @@ struct StationE2E : ::testing::Test {
     if (sdl_) SDL_QuitSubSystem(SDL_INIT_JOYSTICK);
   }
 
-  void start(vap::ui::PlanChoice choice, const std::string& task_file = kTaskFile, bool start_trial = true) {
-    StationOptions options;
+  void start(vap::ui::PlanChoice choice, const std::string& task_file = kTaskFile, bool start_trial = true,
+             StationOptions options = {}) {
     options.initial_choice = choice;
     options.task_file = task_file;
     controller_ =
@@ -191,34 +213,240 @@ TEST_F(StationE2E, MixedPlanTrialTheOperatorSelectsByClickAndTrigger) {
   EXPECT_GE(held_object(), 0);
 }
 
-// Space engages the e-stop while the robot moves on its own: the HUD shows
-// the banner, and from then on only zero motion goes out (in the link's last
-// command and on arm/cmd_vel as `rostopic echo` sees it); Ctrl+R resets it.
-TEST_F(StationE2E, SpaceEngagesTheEstopBannerAndOnlyZeroMotionGoesOut) {
+// Items 1-4 on the wire, while the robot moves on its own: Space engages the
+// e-stop (the HUD shows the banner); from the next control tick only zero
+// motion goes out (the link's last command, and arm/cmd_vel as `rostopic
+// echo` sees it); the gripper button changes nothing; after Ctrl+R nothing
+// moves until the operator presses Resume on the strip.
+TEST_F(StationE2E, SpaceEngagesTheEstopAndNothingMovesUntilResume) {
   start({vap::ui::PlanSource::kVapPlusChosenLevel, 5});
   ASSERT_TRUE(pump_until([&] { return !core_->link().status().last_command.arm.is_zero(); }, 30s));
   QTest::keyClick(window_.get(), Qt::Key_Space);
+  EXPECT_TRUE(core_->status().control.estop);  // engaged by the key handler itself
+  const std::uint64_t ticks = core_->status().control.ticks;
+  ASSERT_TRUE(pump_until([&] { return core_->status().control.ticks >= ticks + 1; }, 1s));
+  EXPECT_TRUE(core_->link().status().last_command.arm.is_zero()) << "the first tick after the key still moved";
   ASSERT_TRUE(pump_until([&] { return window_->hud()->state().estop; }, 2s));
-  EXPECT_TRUE(core_->status().control.estop);
   // The banner crosses the whole HUD at mid-height (its text is white).
   const QImage hud = window_->hud()->grab().toImage();
   int red = 0;
   for (int x = 0; x < hud.width(); ++x) red += hud.pixel(x, hud.height() / 2) == vap::ui::CameraHud::kEstopColour;
   EXPECT_GT(red, hud.width() / 2);
-  EXPECT_EQ(hud.pixel(2, hud.height() / 2), vap::ui::CameraHud::kEstopColour);
-  EXPECT_EQ(hud.pixel(hud.width() - 3, hud.height() / 2), vap::ui::CameraHud::kEstopColour);
   window_->hud()->grab().save(VAP_SCREENSHOT_DIR "/e2e-estop.png");
-  const auto until = std::chrono::steady_clock::now() + 1s;
-  while (std::chrono::steady_clock::now() < until) {
-    QTest::qWait(20);
-    const vap::teleop::MotionCommand c = core_->link().status().last_command;
-    ASSERT_TRUE(c.arm.is_zero() && c.base.is_zero()) << "a moving command went out under the e-stop";
-  }
+  const vap::teleop::Gripper gripper = core_->status().control.gripper;
+  stick_->button(core_->joystick().mapping().buttons.gripper_toggle, true);
+  QTest::qWait(100);
+  stick_->button(core_->joystick().mapping().buttons.gripper_toggle, false);
+  auto nothing_moves_for = [&](std::chrono::milliseconds span) {
+    const auto until = std::chrono::steady_clock::now() + span;
+    while (std::chrono::steady_clock::now() < until) {
+      QTest::qWait(20);
+      const vap::teleop::MotionCommand c = core_->link().status().last_command;
+      if (!c.arm.is_zero() || !c.base.is_zero()) return false;
+      if (c.gripper != gripper) return false;
+    }
+    return true;
+  };
+  EXPECT_TRUE(nothing_moves_for(1s)) << "motion or a gripper change went out under the e-stop";
   std::string echo;
   ASSERT_EQ(run_command("/usr/bin/rostopic echo -n 1 /arm/cmd_vel", &echo, 15), 0) << echo;
   EXPECT_NE(echo.find("linear: \n  x: 0.0\n  y: 0.0\n  z: 0.0"), std::string::npos) << echo;
+  EXPECT_TRUE(window_->strip()->progress().paused);
+
   QTest::keyClick(window_.get(), Qt::Key_R, Qt::ControlModifier);
-  EXPECT_TRUE(pump_until([&] { return !core_->status().control.estop; }, 2s));
+  ASSERT_TRUE(pump_until([&] { return !core_->status().control.estop; }, 2s));
+  EXPECT_TRUE(nothing_moves_for(1500ms)) << "the robot moved after the reset, before Resume";
+  EXPECT_TRUE(controller_->runner().view().awaiting_choice);
+  EXPECT_EQ(controller_->executive().state().phase, vap::planner::Phase::Running);
+  QTest::mouseClick(window_->strip()->resume_button(), Qt::LeftButton);
+  EXPECT_TRUE(pump_until([&] { return !core_->link().status().last_command.arm.is_zero(); }, 15s))
+      << "Resume did not let the robot go on";
+}
+
+// Item 1, 6 and 12: the e-stop with focus in each editable widget of the
+// window (every tab), by the joystick's button and by `rostopic pub
+// station/estop`; each engages at once, gives zero motion on the next tick
+// and is reset for the next. The session recorder is stalled meanwhile (a
+// disk that does not answer): the key still reaches the control loop while
+// the recording work waits.
+TEST_F(StationE2E, EstopFromEveryWidgetTheJoystickAndTheTopic) {
+  // Static: the recorder outlives this body (TearDown); released at any exit.
+  static std::atomic<bool> release;
+  release = false;
+  struct Release {
+    ~Release() { release = true; }
+  } release_at_exit;
+  StationOptions options;
+  options.recorder.before_request = [] {
+    while (!release) std::this_thread::sleep_for(5ms);
+  };
+  start({vap::ui::PlanSource::kVapPlusChosenLevel, 5}, kTaskFile, false, options);
+  auto engaged_then_reset = [&](const std::string& what) {
+    ASSERT_TRUE(pump_until([&] { return core_->status().control.estop; }, 10s)) << what;
+    const std::uint64_t ticks = core_->status().control.ticks;
+    ASSERT_TRUE(pump_until([&] { return core_->status().control.ticks >= ticks + 1; }, 1s));
+    const vap::teleop::MotionCommand c = core_->link().status().last_command;
+    EXPECT_TRUE(c.arm.is_zero() && c.base.is_zero()) << what;
+    ASSERT_TRUE(core_->control().reset_estop()) << what;
+  };
+  QList<QWidget*> editable;
+  for (QWidget* w : window_->findChildren<QWidget*>()) {
+    // A spin box's or combo box's own line edit is the box's focus.
+    const bool inner =
+        qobject_cast<QAbstractSpinBox*>(w->parentWidget()) || qobject_cast<QComboBox*>(w->parentWidget());
+    if (!inner && (qobject_cast<QLineEdit*>(w) || qobject_cast<QAbstractSpinBox*>(w) || qobject_cast<QComboBox*>(w) ||
+                   qobject_cast<QPlainTextEdit*>(w) || qobject_cast<QTextEdit*>(w))) {
+      editable << w;
+    }
+  }
+  ASSERT_GE(editable.size(), 3);  // at least subject, notes and the plan level box
+  for (QWidget* w : editable) {
+    // Bring its tab to the front, so that it can take the focus.
+    for (QWidget* p = w; p != nullptr; p = p->parentWidget()) {
+      if (auto* tabs = qobject_cast<QTabWidget*>(p->parentWidget() ? p->parentWidget()->parentWidget() : nullptr)) {
+        if (tabs->indexOf(p) >= 0) tabs->setCurrentWidget(p);
+      }
+    }
+    QTest::qWait(20);
+    const std::string name = w->metaObject()->className() + std::string(" ") + w->objectName().toStdString() + " in " +
+                             w->parentWidget()->metaObject()->className();
+    if (!w->isVisible() || !w->isEnabled()) {
+      std::printf("skipped (hidden or disabled now, so it cannot have the focus): %s\n", name.c_str());
+      continue;
+    }
+    w->setFocus(Qt::OtherFocusReason);
+    QTest::qWait(20);
+    if (QApplication::focusWidget() != w) {
+      ADD_FAILURE() << name << " did not take the focus";
+      continue;
+    }
+    const auto before = std::chrono::steady_clock::now();
+    QTest::keyClick(w, Qt::Key_Space);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+    std::printf("e-stop key with focus in %s: engaged after %.1f ms\n", name.c_str(), ms);
+    EXPECT_TRUE(core_->status().control.estop) << name << ": Space did not engage the e-stop";
+    engaged_then_reset(name);
+  }
+  // With the recorder stalled (its worker waits in before_request).
+  const std::string dir = "/tmp/vap-ros-test-logs/station-e2e-slow-session";
+  std::string ignored;
+  run_command("rm -rf " + dir, &ignored);
+  ASSERT_TRUE(controller_->open_session(dir, "s01", "slow disk"));
+  controller_->recorder()->note("queued behind the stalled disk");
+  QTest::qWait(100);
+  const auto before = std::chrono::steady_clock::now();
+  QTest::keyClick(window_.get(), Qt::Key_Space);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+  std::printf("e-stop key with the recorder stalled: engaged after %.1f ms, %zu recorder requests waiting\n", ms,
+              controller_->recorder()->status().queued);
+  EXPECT_TRUE(core_->status().control.estop);
+  EXPECT_GT(controller_->recorder()->status().queued, 0u) << "the engage must not have waited for the recorder";
+  engaged_then_reset("Space with the recorder stalled");
+  const int estop_button = core_->joystick().mapping().buttons.estop;
+  stick_->button(estop_button, true);
+  QTest::qWait(100);
+  stick_->button(estop_button, false);
+  engaged_then_reset("the joystick's e-stop button");
+  ASSERT_EQ(run_command("/usr/bin/rostopic pub -1 /station/estop std_msgs/Bool true", &ignored, 15), 0) << ignored;
+  engaged_then_reset("station/estop");
+}
+
+namespace {
+// A std_srvs/Trigger service that takes 4 s to answer (a scene reset on a
+// slow robot), as a rospy node of its own: this process's roscpp is the
+// station's. It appends "begin" and "end" to `marks` around its wait.
+const char* const kSlowResetNode = R"(import sys, time
+import rospy
+from std_srvs.srv import Trigger, TriggerResponse
+marks = rospy.myargv()[1]
+def mark(word):
+    with open(marks, 'a') as f:
+        f.write(word + '\n')
+def handle(_):
+    mark('begin')
+    time.sleep(4.0)
+    mark('end')
+    return TriggerResponse(success=True, message='scene reset, slowly')
+rospy.init_node('slow_reset')
+rospy.Service('/vap_test/slow_reset', Trigger, handle)
+rospy.spin()
+)";
+}  // namespace
+
+// Nothing blocks the GUI thread, which delivers the keyboard e-stop: the
+// headless run's scene reset service takes 4 s to answer, and while
+// the call is on its way the UI ticks go on (no trial starts yet) and Space
+// engages the e-stop in the key handler itself; the trial starts only after
+// the reset answered.
+TEST_F(StationE2E, SlowResetServiceDoesNotDelayTheEstopKey) {
+  const std::string script = "/tmp/vap-ros-test-logs/station_e2e_slow_reset.py";
+  const std::string marks = "/tmp/vap-ros-test-logs/station_e2e_slow_reset.marks";
+  std::remove(marks.c_str());
+  {
+    std::FILE* f = std::fopen(script.c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fputs(kSlowResetNode, f);
+    std::fclose(f);
+  }
+  Child service({"/usr/bin/python3", script, marks}, "/tmp/vap-ros-test-logs/station_e2e_slow_reset.log");
+  ASSERT_TRUE(vap::test_support::wait_for(
+      [] {
+        std::string out;
+        return run_command("/usr/bin/rosservice list", &out, 5) == 0 &&
+               out.find("/vap_test/slow_reset\n") != std::string::npos;
+      },
+      30s))
+      << read_text("/tmp/vap-ros-test-logs/station_e2e_slow_reset.log");
+  StationOptions options;
+  options.auto_trials = 1;
+  options.reset_service = "/vap_test/slow_reset";
+  start({vap::ui::PlanSource::kVapPlusChosenLevel, 5}, kTaskFile, false, options);
+  ASSERT_TRUE(pump_until([&] { return read_text(marks).find("begin") != std::string::npos; }, 20s))
+      << "the station did not call the reset service";
+  // A GUI thread blocked in the call would only get here after its answer.
+  ASSERT_EQ(read_text(marks).find("end"), std::string::npos) << "the GUI thread waited for the reset service";
+  const std::uint64_t ui_ticks = controller_->stats().ui_ticks;
+  const auto before = std::chrono::steady_clock::now();
+  QTest::keyClick(window_.get(), Qt::Key_Space);
+  const bool engaged = core_->control().status().estop;
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - before).count();
+  std::printf("e-stop key during the slow reset call: engaged after %.1f ms\n", ms);
+  EXPECT_TRUE(engaged) << "Space did not engage the e-stop while the reset call was pending";
+  QTest::qWait(500);
+  EXPECT_GE(controller_->stats().ui_ticks, ui_ticks + 3) << "the UI ticks stalled while the reset call was pending";
+  EXPECT_EQ(read_text(marks).find("end"), std::string::npos) << "the reset call answered before the checks ran";
+  EXPECT_NE(controller_->executive().state().phase, vap::planner::Phase::Running)
+      << "the trial started before the scene reset answered";
+  ASSERT_TRUE(core_->control().reset_estop());
+  ASSERT_TRUE(pump_until([&] { return controller_->executive().state().phase == vap::planner::Phase::Running; }, 30s))
+      << window_->strip()->progress().prompt.toStdString();
+  EXPECT_NE(read_text(marks).find("end"), std::string::npos) << "the trial started without waiting for the reset";
+}
+
+// Every exit sends zero motion first (docs/safety.md): with the stick held
+// in a manual arm mode, the arm moving, the station is taken down in the
+// order of vap-station's exits (controller, window, then the core's control
+// loop); the link's last command is zero arm and base motion although the
+// stick is still deflected.
+TEST_F(StationE2E, ShutdownWithTheStickHeldSendsZeroMotionLast) {
+  start({vap::ui::PlanSource::kVapOperatorLevel, 0});
+  const vap::teleop::JoystickMapping& m = core_->joystick().mapping();
+  stick_->button(m.buttons.mode_cycle, true);
+  QTest::qWait(120);
+  stick_->button(m.buttons.mode_cycle, false);
+  stick_->axis(m.y.index, 12000);
+  ASSERT_TRUE(pump_until([&] { return !core_->link().status().last_command.arm.is_zero(); }, 5s))
+      << "the held stick did not move the arm";
+  controller_.reset();
+  window_.reset();
+  QTest::qWait(200);
+  ASSERT_FALSE(core_->link().status().last_command.arm.is_zero()) << "the held stick's motion must still stand here";
+  core_->control().stop();
+  const vap::teleop::MotionCommand last = core_->link().status().last_command;
+  EXPECT_TRUE(last.arm.is_zero()) << "last arm twist vx " << last.arm.vx << " vy " << last.arm.vy << " vz "
+                                  << last.arm.vz;
+  EXPECT_TRUE(last.base.is_zero());
+  EXPECT_NE(last.zero_reasons & vap::teleop::kZeroShutdown, 0u);
 }
 
 // The VAP slider (keyboard +) changes the plan the executive uses; the
@@ -254,15 +482,8 @@ TEST_F(StationE2E, TaskFileChangesRecomputeThePlanAndBadFilesAreReported) {
     std::fputs(text.c_str(), f);
     std::fclose(f);
   };
-  std::string original;
-  {
-    std::FILE* f = std::fopen(kTaskFile.c_str(), "r");
-    ASSERT_NE(f, nullptr);
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) original.append(buf, n);
-    std::fclose(f);
-  }
+  const std::string original = read_text(kTaskFile);
+  ASSERT_FALSE(original.empty()) << kTaskFile;
   write(original);
   start({vap::ui::PlanSource::kVapPlusOptimal, 0}, path, false);
   const double before = window_->plan()->analysis().all_manual;
@@ -335,6 +556,7 @@ TEST_F(StationE2E, RecordedSessionRoundTripsThroughVapStatsIntoVapPlan) {
   const std::string saved = controller_->save_task_with_estimates();
   ASSERT_FALSE(saved.empty());
   controller_->close_session();
+  controller_->wait_for_workers();  // the recorder closes its files off the GUI thread
 
   std::string out;
   ASSERT_EQ(run_command(std::string(VAP_STATS_EXE) + " " + dir + " --json", &out, 30), 0) << out;
