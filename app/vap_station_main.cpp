@@ -301,6 +301,13 @@ int run_station(const Args& a, const vap::planner::Task& task, vap::app::Station
   });
   vap::ui::MainWindow window;
   vap::app::StationController controller(core, window, task, options);
+  // Destroyed before the controller, whose destructor waits for its workers
+  // (a reset call may take its whole timeout): the robot gets its final zero
+  // first, on every way out of this function.
+  struct StopLoopFirst {
+    vap::teleop::ControlLoop& loop;
+    ~StopLoopFirst() { loop.stop(); }
+  } stop_loop_first{core.control()};
   if (!a.session_dir.empty()) {
     controller.recorder()->flush();  // at start-up, before any trial: the open's verdict
     const std::string error = controller.recorder()->status().open_error;

@@ -27,7 +27,9 @@
 #include <cmath>
 #include <condition_variable>
 #include <deque>
+#include <future>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -970,11 +972,26 @@ LinkStatus RosLink::status() const { return impl_->snapshot(); }
 
 std::string RosLink::call_trigger(const std::string& service, double timeout_s) {
   if (!impl_->started_.load()) return "ROS is not started (no master yet)";
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   if (!ros::service::waitForService(service, ros::Duration(timeout_s))) return "no service " + service;
-  std_srvs::Trigger srv;
-  if (!ros::service::call(service, srv)) return "the call to " + service + " failed";
-  if (!srv.response.success) return service + " refused: " + srv.response.message;
-  return {};
+  // roscpp's service call has no timeout: it runs on a thread of its own that
+  // owns everything it touches, and is left to finish by itself (detached)
+  // when the server does not answer in time, so no caller, and no shutdown
+  // waiting for one, hangs on a stuck server.
+  auto answer = std::make_shared<std::promise<std::string>>();
+  std::future<std::string> result = answer->get_future();
+  std::thread([service, answer] {
+    std_srvs::Trigger srv;
+    if (!ros::service::call(service, srv)) {
+      answer->set_value("the call to " + service + " failed");
+    } else {
+      answer->set_value(srv.response.success ? std::string() : service + " refused: " + srv.response.message);
+    }
+  }).detach();
+  if (result.wait_until(deadline) != std::future_status::ready) {
+    return "no answer from " + service + " within " + std::to_string(timeout_s) + " s";
+  }
+  return result.get();
 }
 
 double RosLink::ros_now_s() const {
