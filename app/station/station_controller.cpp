@@ -485,8 +485,10 @@ LinkSnapshot StationController::snapshot(const LinkStatus& link) const {
 // the call runs on a worker (up to 5 s) and the trial starts on the new
 // scene's frames.
 void StationController::auto_trial_tick(const StationStatus& status) {
+  // While no trial may start (a trial runs, the e-stop is engaged, recording
+  // stopped) the scene is not reset either: a real robot's reset may move it.
   if (options_.auto_trials <= 0 || stats_.trials_ended >= options_.auto_trials || reset_running_ ||
-      runner_.trial_running()) {
+      !runner_.start_refusal().empty()) {
     return;
   }
   if (waiting_for_new_scene_) {
