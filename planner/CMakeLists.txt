@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(vap_planner STATIC
   src/analysis.cpp
+  src/assumptions.cpp
   src/atomic_file.cpp
   src/evaluator.cpp
   src/executive.cpp
@@ -11,6 +12,7 @@ add_library(vap_planner STATIC
   src/session_stats.cpp
   src/task.cpp
   src/task_loader.cpp
+  src/uncertainty.cpp
   src/vap_plan_cli.cpp
   src/vap_stats_cli.cpp
 )

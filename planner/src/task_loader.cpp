@@ -647,7 +647,7 @@ Task parse_task(const std::string& text, const std::string& file) {
   }
 }
 
-Task load_task_file(const std::string& path) {
+std::string read_task_text(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw TaskError(path, {1, 1}, "cannot open the file");
   std::string text;
@@ -660,7 +660,9 @@ Task load_task_file(const std::string& path) {
     }
   }
   if (in.bad()) throw TaskError(path, {1, 1}, "cannot read the file");
-  return parse_task(text, path);
+  return text;
 }
+
+Task load_task_file(const std::string& path) { return parse_task(read_task_text(path), path); }
 
 }  // namespace vap::planner

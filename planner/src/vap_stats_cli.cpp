@@ -3,7 +3,6 @@
 #include <cstdio>
 #include <exception>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <sstream>
 
@@ -166,22 +165,6 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
   if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
   return o;
-}
-
-// The text of a task file (at most kMaxTaskFileBytes); TaskError when unreadable.
-std::string read_task_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw TaskError(path, {1, 1}, "cannot open the file");
-  std::string text;
-  char buffer[65536];
-  while (in.read(buffer, sizeof buffer) || in.gcount() > 0) {
-    text.append(buffer, static_cast<std::size_t>(in.gcount()));
-    if (text.size() > kMaxTaskFileBytes) {
-      throw TaskError(path, {1, 1}, "file is over the limit of " + std::to_string(kMaxTaskFileBytes) + " bytes");
-    }
-  }
-  if (in.bad()) throw TaskError(path, {1, 1}, "cannot read the file");
-  return text;
 }
 
 std::string module_name(const std::pair<std::string, Mode>& m) { return "'" + m.first + "' " + to_string(m.second); }

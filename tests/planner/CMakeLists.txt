@@ -9,6 +9,8 @@ target_link_libraries(vap_planner_test_support PUBLIC vap::planner PRIVATE vap::
 
 add_executable(planner_tests
   analysis_test.cpp
+  assumptions_test.cpp
+  uncertainty_test.cpp
   evaluator_test.cpp
   executive_test.cpp
   session_stats_test.cpp

@@ -15,6 +15,7 @@
 #include "planner/analysis.hpp"
 #include "planner/evaluator.hpp"
 #include "planner/task_loader.hpp"
+#include "planner/uncertainty.hpp"
 #include "bench_timer.hpp"
 #include "random_task.hpp"
 
@@ -98,6 +99,42 @@ void report(const char* what, double seconds, const char* budget) {
   std::printf("%-62s %12s   (budget %s)\n", what, human(seconds).c_str(), budget);
 }
 
+// The Monte Carlo interval of every VAP+ level of a bundled task, with
+// evidence of 15 runs and 3 failures for each module (costs spread by 30%).
+void bench_intervals(const std::string& name, double min_seconds) {
+  const Task task = load_task_file(std::string(VAP_TASKS_DIR) + "/" + name + ".yaml");
+  std::vector<ModuleEstimate> evidence;
+  for (const Subtask& s : task.subtasks) {
+    for (Mode m : {Mode::Autonomous, Mode::Manual}) {
+      if (!s.module(m)) continue;
+      ModuleEstimate e;
+      e.subtask = s.id;
+      e.mode = m;
+      e.n = 15;
+      e.failures = 3;
+      e.cost = s.module(m)->cost;
+      e.cost_sd = 0.3 * e.cost;
+      evidence.push_back(e);
+    }
+  }
+  Evaluator evaluator(task);
+  std::vector<Plan> plans;
+  for (const VapPlusLevel& l : vap_plus(task, evaluator).levels)
+    plans.push_back(plan_with_autonomous(task, l.autonomous));
+  UncertaintyOptions options;  // 2000 draws
+  const double s =
+      vap::bench::seconds_per_call([&] { predicted_cost_intervals(task, plans, evidence, options); }, min_seconds);
+  char line[160];
+  std::snprintf(line, sizeof line, "intervals of %zu levels, %d draws: %s (%.0f draws/s)", plans.size(),
+                options.samples, name.c_str(), options.samples / s);
+  report(line, s, "-");
+  const double one = vap::bench::seconds_per_call(
+      [&] { predicted_cost_interval(task, plans.front(), evidence, options); }, min_seconds);
+  std::snprintf(line, sizeof line, "interval of one plan, %d draws: %s (%.0f draws/s)", options.samples, name.c_str(),
+                options.samples / one);
+  report(line, one, "-");
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -115,6 +152,7 @@ int main(int argc, char** argv) {
     report(line, vap::bench::seconds_per_call([&] { evaluator.evaluate(plan); }, min_seconds), "2 us");
     std::snprintf(line, sizeof line, "whole analysis (VAP, VAP+, exact): %s", name.c_str());
     report(line, vap::bench::seconds_per_call([&] { analyze(task, {}); }, min_seconds), "1 ms");
+    bench_intervals(name, min_seconds);
   }
 
   {

@@ -537,5 +537,143 @@ TEST_F(VapPlan, EvalText) {
   EXPECT_NE(r.out.find("Expected cost: 3.72 s"), std::string::npos) << r.out;
 }
 
+// ---- --sessions: estimates from recorded sessions and their intervals.
+
+// An events.jsonl of `trials` trials over kTask: a runs in `a_mode` (failing
+// with a soft error in every third trial, with durations 1, 2, 3, ...), then b
+// and c manually; every trial succeeds.
+std::string events_text(int trials, const char* a_mode) {
+  std::ostringstream out;
+  double t = 0.0;
+  for (int i = 1; i <= trials; ++i) {
+    auto module = [&](const char* id, const char* mode, const char* outcome, double duration) {
+      t += duration;
+      out << R"({"event": "module_end", "t": )" << t << R"(, "trial": )" << i << R"(, "node": "n_)" << id
+          << R"(", "subtask": ")" << id << R"(", "mode": ")" << mode << R"(", "outcome": ")" << outcome
+          << R"(", "duration": )" << duration << "}\n";
+    };
+    out << R"({"event": "trial_start", "t": )" << t << R"(, "trial": )" << i
+        << R"(, "level": 0, "planner": "fixed", "plan": {"a": ")" << a_mode << R"(", "b": "manual", "c": "manual"}})"
+        << "\n";
+    const double start = t;
+    if (i % 3 == 0) module("a", a_mode, "soft_error", 1.0 + i % 4);
+    module("a", a_mode, "success", 1.0 + i % 5);
+    module("b", "manual", "success", 0.5 + 0.1 * (i % 3));
+    module("c", "manual", "success", 3.0 + 0.2 * (i % 2));
+    out << R"({"event": "trial_end", "t": )" << t << R"(, "trial": )" << i << R"(, "outcome": "success", "duration": )"
+        << t - start << "}\n";
+  }
+  return out.str();
+}
+
+class VapPlanSessions : public VapPlan {
+ protected:
+  void SetUp() override {
+    ASSERT_NO_FATAL_FAILURE(VapPlan::SetUp());
+    manual_ = write("manual.jsonl", events_text(12, "manual"));
+    autonomous_ = write("autonomous.jsonl", events_text(9, "autonomous"));
+  }
+  // The task `vap-stats --into` writes from the same sessions.
+  std::string estimated_by_vap_stats() {
+    const std::string into = (dir_ / "estimated.yaml").string();
+    const ProcessResult r =
+        testing::run_process(VAP_STATS_EXE, {"--task", task_, "--into", into, manual_, autonomous_});
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return into;
+  }
+  std::string manual_, autonomous_;
+};
+
+TEST_F(VapPlanSessions, LevelsAreThoseOfTheTaskVapStatsEstimatesWithAnIntervalEach) {
+  const Json plain = run_json({estimated_by_vap_stats(), "--json"});
+  const Json j = run_json({task_, "--json", "--sessions", manual_, autonomous_});
+  const Json& levels = j["vap_plus"]["levels"];
+  ASSERT_EQ(levels.items.size(), plain["vap_plus"]["levels"].items.size());
+  double p_optimal = 0.0;
+  for (std::size_t i = 0; i < levels.items.size(); ++i) {
+    const Json& l = levels[i];
+    EXPECT_EQ(l.keys(),
+              (std::vector<std::string>{"level", "autonomous", "flipped", "expected_cost", "ci", "p_optimal"}));
+    const Json& cost = plain["vap_plus"]["levels"][i]["expected_cost"];
+    EXPECT_EQ(l["expected_cost"].is_null(), cost.is_null()) << i;
+    if (!cost.is_null()) {
+      EXPECT_DOUBLE_EQ(l["expected_cost"].number, cost.number) << i;
+      ASSERT_EQ(l["ci"].items.size(), 2u);
+      EXPECT_LT(l["ci"][0].number, l["ci"][1].number) << i;
+      EXPECT_LE(l["ci"][0].number, cost.number) << i;
+      EXPECT_GE(l["ci"][1].number, cost.number) << i;
+    } else {
+      EXPECT_TRUE(l["ci"][0].is_null()) << i;  // every draw infeasible (c autonomous)
+      EXPECT_EQ(l["p_optimal"].number, 0.0) << i;
+    }
+    p_optimal += l["p_optimal"].number;
+  }
+  EXPECT_NEAR(p_optimal, 1.0, 1e-12);
+  EXPECT_EQ(j["all_manual"]["expected_cost"].number, plain["all_manual"]["expected_cost"].number);
+  const Json& u = j["uncertainty"];
+  EXPECT_EQ(u.keys(), (std::vector<std::string>{"trials", "sessions", "samples", "seed", "level"}));
+  EXPECT_EQ(u["trials"].number, 21.0);
+  EXPECT_EQ(u["sessions"].number, 2.0);
+  EXPECT_EQ(u["samples"].number, 2000.0);
+}
+
+TEST_F(VapPlanSessions, TheSeedDecidesTheDraws) {
+  const ProcessResult a = run({task_, "--json", "--sessions", manual_, autonomous_, "--seed", "5", "--samples", "300"});
+  const ProcessResult b = run({task_, "--seed", "5", "--json", "--samples", "300", "--sessions", manual_, autonomous_});
+  const ProcessResult c = run({task_, "--json", "--sessions", manual_, autonomous_, "--seed", "6", "--samples", "300"});
+  ASSERT_EQ(a.exit_code, 0) << a.err;
+  EXPECT_EQ(a.out, b.out);
+  EXPECT_NE(a.out, c.out);
+  EXPECT_EQ(parse_json(a.out)["uncertainty"]["seed"].number, 5.0);
+}
+
+TEST_F(VapPlanSessions, EvalGivesThePlansInterval) {
+  const Json plain = run_json({estimated_by_vap_stats(), "--json", "--eval", "a=A"});
+  const Json j = run_json({task_, "--json", "--eval", "a=A", "--sessions", autonomous_, manual_});
+  EXPECT_EQ(j.keys(),
+            (std::vector<std::string>{"expected_cost", "feasible", "nodes", "ci", "infeasible_draws", "uncertainty"}));
+  EXPECT_DOUBLE_EQ(j["expected_cost"].number, plain["expected_cost"].number);
+  EXPECT_LE(j["ci"][0].number, j["expected_cost"].number);
+  EXPECT_GE(j["ci"][1].number, j["expected_cost"].number);
+  EXPECT_EQ(j["infeasible_draws"].number, 0.0);
+
+  const ProcessResult text = run({task_, "--eval", "a=A", "--sessions", autonomous_, manual_});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("Estimated from 21 trials of 2 sessions"), std::string::npos) << text.out;
+  EXPECT_NE(text.out.find("Interval of the expected cost: ["), std::string::npos) << text.out;
+}
+
+TEST_F(VapPlanSessions, TextHasTheIntervalTable) {
+  const ProcessResult r = run({task_, "--sessions", manual_, autonomous_});
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("Estimated from 21 trials of 2 sessions (4 modules); 95% intervals from 2000 draws, seed 1"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("Level  Expected cost  95% interval"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("    2     infeasible  infeasible                0.000"), std::string::npos) << r.out;
+}
+
+TEST_F(VapPlanSessions, BadSessionArgumentsExitWith2) {
+  expect_usage_error({task_, "--sessions"}, "--sessions needs at least one session folder or events file");
+  expect_usage_error({task_, "--sessions", "--json"}, "--sessions needs at least one session folder or events file");
+  expect_usage_error({task_, "--sessions", manual_, "--sessions", manual_}, "--sessions given twice");
+  for (const char* n : {"99", "x", "1000001", "-5", ""}) {
+    expect_usage_error({task_, "--sessions", manual_, "--samples", n}, "--samples must be a whole number from 100");
+  }
+  expect_usage_error({task_, "--sessions", manual_, "--seed", "-1"}, "--seed must be a whole number from 0");
+  expect_usage_error({task_, "--samples", "500"}, "--samples and --seed need --sessions");
+  const std::string missing = (dir_ / "missing").string();
+  const ProcessResult r = run({task_, "--sessions", missing});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find(missing), std::string::npos) << r.err;
+}
+
+TEST_F(VapPlanSessions, HelpNamesTheSessionOptions) {
+  const ProcessResult r = run({"--help"});
+  for (const char* option : {"--sessions DIR...", "--samples N", "--seed N", "docs/uncertainty.md"}) {
+    EXPECT_NE(r.out.find(option), std::string::npos) << option;
+  }
+}
+
 }  // namespace
 }  // namespace vap::planner

@@ -34,7 +34,11 @@ class TaskError : public std::runtime_error {
 // Parses and validates a task. `file` only labels error messages.
 Task parse_task(const std::string& text, const std::string& file);
 
-// Reads `path` (at most kMaxTaskFileBytes) and parses it.
+// The text of the task file at `path`, at most kMaxTaskFileBytes; TaskError
+// (at 1:1) when it cannot be opened or read, or is over the limit.
+std::string read_task_text(const std::string& path);
+
+// Reads `path` (read_task_text) and parses it.
 Task load_task_file(const std::string& path);
 
 }  // namespace vap::planner

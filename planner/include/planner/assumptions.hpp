@@ -1,0 +1,52 @@
+// Tests of the planning model's assumptions on recorded trials
+// (docs/uncertainty.md): a module's success should not depend on the mode of
+// the module that ran before it (Fisher's exact test per module), and its
+// failures should be of the kind the task file models (soft errors retried in
+// place, hard faults through the failure transition).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "planner/session_stats.hpp"
+#include "planner/task.hpp"
+
+namespace vap::planner {
+
+// Two-sided Fisher's exact test of the 2x2 table [[a, b], [c, d]]: the
+// probability, under independence with the margins fixed, of a table at most
+// as likely as this one.
+double fisher_exact_two_sided(int a, int b, int c, int d);
+
+struct ModeContextTest {
+  std::string subtask;
+  Mode mode = Mode::Manual;
+  // Executions of this module after a manual / an autonomous module in the
+  // same trial (the first module of a trial, or after a reset, is not counted).
+  int after_manual_success = 0, after_manual_failure = 0;
+  int after_autonomous_success = 0, after_autonomous_failure = 0;
+  bool testable = false;  // both contexts were seen
+  double p_value = 1.0;   // Fisher's exact, two-sided; 1 when not testable
+  bool violated = false;  // testable and p_value < alpha
+};
+
+struct FailureModelCheck {
+  std::string subtask;
+  Mode mode = Mode::Manual;
+  int soft_errors = 0;
+  int hard_faults = 0;
+  bool violated = false;
+  std::string message;  // what does not match the task file, "" when it matches
+};
+
+struct AssumptionReport {
+  std::vector<ModeContextTest> mode_context;  // task order, autonomous before manual
+  std::vector<FailureModelCheck> failure_model;
+  // Modules that break an assumption, as "subtask (mode): why".
+  std::vector<std::string> violations() const;
+};
+
+AssumptionReport check_assumptions(const Task& task, const std::vector<const TrialRecord*>& trials,
+                                   double alpha = 0.05);
+
+}  // namespace vap::planner

@@ -1,0 +1,60 @@
+// How sure a predicted cost is: a Monte Carlo interval that propagates the
+// uncertainty of the estimated module statistics into a plan's expected cost
+// (docs/uncertainty.md). Each draw takes every estimated module's success
+// probability from its Beta posterior and its mean cost from the sampling
+// distribution of a mean, evaluates the plan on the drawn task, and the
+// interval is the central quantiles of the draws. Modules without evidence
+// keep the task file's values.
+//
+// The model of one draw, per module with evidence (n runs, f failures, mean
+// cost c, sample SD sd):
+// - p ~ Beta(n - f + 1, f + 1): the posterior of a binomial success
+//   probability under the uniform prior Beta(1, 1);
+// - cost ~ Normal(c, sd / sqrt(n)) truncated at 0 (a duration is never
+//   negative), the sampling distribution of a mean by the central limit
+//   theorem. With n = 1 the SD is undefined and the cost is held at c (the
+//   interval then shows only the uncertainty of p; CostInterval::fixed_cost
+//   counts such modules).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "planner/session_stats.hpp"
+#include "planner/task.hpp"
+
+namespace vap::planner {
+
+struct UncertaintyOptions {
+  int samples = 2000;      // Monte Carlo draws (>= 100)
+  std::uint64_t seed = 1;  // the same seed gives the same interval
+  double level = 0.95;     // central coverage of the interval, (0, 1)
+};
+
+struct CostInterval {
+  double point = 0.0;  // the plan's expected cost with the point estimates
+  double low = 0.0;    // central interval of the draws' expected costs
+  double high = 0.0;
+  int samples = 0;     // draws made
+  int infeasible = 0;  // draws whose plan could not reach the goal (cost infinite)
+  // Share of the draws in which this plan was the cheapest feasible one of
+  // the plans evaluated together (predicted_cost_intervals; ties go to the
+  // plan given first). For a plan evaluated alone: its share of feasible draws.
+  double p_best = 1.0;
+  int fixed_cost = 0;  // modules with evidence of n = 1, whose cost is not varied
+};
+
+// Throws std::invalid_argument for bad options, a plan that does not fit the
+// task, or evidence that names a subtask or mode the task does not have (or a
+// module twice, or impossible counts).
+CostInterval predicted_cost_interval(const Task& task, const Plan& plan, const std::vector<ModuleEstimate>& evidence,
+                                     const UncertaintyOptions& options = {});
+
+// The intervals of several plans from the same draws (common random numbers,
+// so their differences are not blurred by independent sampling noise), with
+// each plan's p_best. Element i belongs to plans[i].
+std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::vector<Plan>& plans,
+                                                   const std::vector<ModuleEstimate>& evidence,
+                                                   const UncertaintyOptions& options = {});
+
+}  // namespace vap::planner

@@ -1,0 +1,173 @@
+#include "planner/uncertainty.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+#include <stdexcept>
+#include <string>
+
+#include "planner/evaluator.hpp"
+
+namespace vap::planner {
+
+namespace {
+
+// One module whose values are drawn, resolved against the task.
+struct Uncertain {
+  int subtask = -1;
+  Mode mode = Mode::Manual;
+  double alpha = 1.0, beta = 1.0;  // of the Beta posterior of p
+  double cost = 0.0;               // mean cost
+  double cost_se = 0.0;            // standard error of the mean cost; 0: held fixed
+};
+
+std::string module_label(const ModuleEstimate& e) { return "'" + e.subtask + "' " + to_string(e.mode); }
+
+void check_options(const UncertaintyOptions& options) {
+  if (options.samples < 100) {
+    throw std::invalid_argument("uncertainty: samples must be at least 100, got " + std::to_string(options.samples));
+  }
+  if (!(options.level > 0.0 && options.level < 1.0)) {
+    throw std::invalid_argument("uncertainty: level must be inside (0, 1), got " + std::to_string(options.level));
+  }
+}
+
+void check_plan(const Task& task, const Plan& plan) {
+  if (plan.size() != task.subtasks.size()) {
+    throw std::invalid_argument("uncertainty: the plan has " + std::to_string(plan.size()) + " modes, the task " +
+                                std::to_string(task.subtasks.size()) + " subtasks");
+  }
+  for (std::size_t s = 0; s < plan.size(); ++s) {
+    if (!task.subtasks[s].module(plan[s])) {
+      throw std::invalid_argument("uncertainty: the plan runs '" + task.subtasks[s].id + "' " + to_string(plan[s]) +
+                                  ", which the task does not have");
+    }
+  }
+}
+
+// The evidence as draws over the task's modules; `point` gets the point estimates.
+std::vector<Uncertain> resolve(const Task& task, const std::vector<ModuleEstimate>& evidence, Task& point) {
+  std::vector<Uncertain> out;
+  for (const ModuleEstimate& e : evidence) {
+    const int s = task.subtask_index(e.subtask);
+    if (s < 0) throw std::invalid_argument("uncertainty: the task has no subtask '" + e.subtask + "'");
+    if (!task.subtasks[s].module(e.mode)) {
+      throw std::invalid_argument("uncertainty: the task has no " + module_label(e) + " module");
+    }
+    for (const Uncertain& u : out) {
+      if (u.subtask == s && u.mode == e.mode) throw std::invalid_argument("uncertainty: " + module_label(e) + " twice");
+    }
+    if (e.n < 1 || e.failures < 0 || e.failures > e.n) {
+      throw std::invalid_argument("uncertainty: " + module_label(e) + " has " + std::to_string(e.failures) +
+                                  " failures in " + std::to_string(e.n) + " runs");
+    }
+    if (!std::isfinite(e.cost) || e.cost < 0.0 || e.cost_sd < 0.0 || std::isinf(e.cost_sd)) {
+      throw std::invalid_argument("uncertainty: " + module_label(e) + " has an invalid cost or cost SD");
+    }
+    Uncertain u;
+    u.subtask = s;
+    u.mode = e.mode;
+    u.alpha = e.n - e.failures + 1.0;  // the uniform prior Beta(1, 1)
+    u.beta = e.failures + 1.0;
+    u.cost = e.cost;
+    // n = 1 (or any NaN SD): no spread is known, the cost stays at its value.
+    u.cost_se = e.n >= 2 && std::isfinite(e.cost_sd) ? e.cost_sd / std::sqrt(static_cast<double>(e.n)) : 0.0;
+    out.push_back(u);
+    point.subtasks[s].modules[index_of(e.mode)] = Module{1.0 - static_cast<double>(e.failures) / e.n, e.cost};
+  }
+  return out;
+}
+
+class Sampler {
+ public:
+  explicit Sampler(std::uint64_t seed) : rng_(seed) {}
+
+  // Beta(a, b) as X / (X + Y) with X ~ Gamma(a), Y ~ Gamma(b).
+  double beta(double a, double b) {
+    const double x = std::gamma_distribution<double>(a, 1.0)(rng_);
+    const double y = std::gamma_distribution<double>(b, 1.0)(rng_);
+    return x / (x + y);
+  }
+  // Normal(mean, sd) conditioned on >= 0, by rejection: mean >= 0, so at
+  // least half of the proposals are accepted.
+  double nonnegative_normal(double mean, double sd) {
+    if (sd == 0.0) return mean;
+    for (;;) {
+      const double v = mean + sd * normal_(rng_);
+      if (v >= 0.0) return v;
+    }
+  }
+
+ private:
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+};
+
+// Quantile q of sorted values by linear interpolation between order
+// statistics (Hyndman and Fan's type 7); +inf once either neighbour is.
+double quantile(const std::vector<double>& sorted, double q) {
+  const double h = q * static_cast<double>(sorted.size() - 1);
+  const auto i = static_cast<std::size_t>(std::floor(h));
+  const std::size_t j = std::min(i + 1, sorted.size() - 1);
+  if (!std::isfinite(sorted[j])) return sorted[j];
+  return sorted[i] + (h - static_cast<double>(i)) * (sorted[j] - sorted[i]);
+}
+
+}  // namespace
+
+std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::vector<Plan>& plans,
+                                                   const std::vector<ModuleEstimate>& evidence,
+                                                   const UncertaintyOptions& options) {
+  check_options(options);
+  for (const Plan& plan : plans) check_plan(task, plan);
+  Task drawn = task;
+  const std::vector<Uncertain> uncertain = resolve(task, evidence, drawn);
+
+  std::vector<CostInterval> out(plans.size());
+  std::vector<std::vector<double>> costs(plans.size());
+  std::vector<int> best(plans.size(), 0);
+  {
+    Evaluator point(drawn);
+    for (std::size_t i = 0; i < plans.size(); ++i) out[i].point = point.evaluate(plans[i]);
+  }
+  Sampler sampler(options.seed);
+  for (int draw = 0; draw < options.samples; ++draw) {
+    for (const Uncertain& u : uncertain) {
+      Module& m = *drawn.subtasks[u.subtask].modules[index_of(u.mode)];
+      m.p = sampler.beta(u.alpha, u.beta);
+      m.cost = sampler.nonnegative_normal(u.cost, u.cost_se);
+    }
+    // The evaluator compiles module values at construction, so each draw
+    // needs its own; it is shared by all plans of the draw.
+    Evaluator evaluator(drawn);
+    std::size_t cheapest = 0;
+    for (std::size_t i = 0; i < plans.size(); ++i) {
+      costs[i].push_back(evaluator.evaluate(plans[i]));
+      if (costs[i].back() < costs[cheapest].back()) cheapest = i;
+    }
+    if (!plans.empty() && std::isfinite(costs[cheapest].back())) ++best[cheapest];
+  }
+
+  const auto fixed_cost = static_cast<int>(std::count_if(
+      evidence.begin(), evidence.end(), [](const ModuleEstimate& e) { return e.n < 2 || !std::isfinite(e.cost_sd); }));
+  const double tail = (1.0 - options.level) / 2.0;
+  for (std::size_t i = 0; i < plans.size(); ++i) {
+    std::vector<double>& c = costs[i];
+    std::sort(c.begin(), c.end());
+    CostInterval& r = out[i];
+    r.samples = options.samples;
+    r.infeasible = static_cast<int>(std::count_if(c.begin(), c.end(), [](double v) { return !std::isfinite(v); }));
+    r.low = quantile(c, tail);
+    r.high = quantile(c, 1.0 - tail);
+    r.p_best = static_cast<double>(best[i]) / options.samples;
+    r.fixed_cost = fixed_cost;
+  }
+  return out;
+}
+
+CostInterval predicted_cost_interval(const Task& task, const Plan& plan, const std::vector<ModuleEstimate>& evidence,
+                                     const UncertaintyOptions& options) {
+  return predicted_cost_intervals(task, {plan}, evidence, options).front();
+}
+
+}  // namespace vap::planner

@@ -1,0 +1,164 @@
+// check_assumptions and Fisher's exact test (docs/uncertainty.md). The
+// p-values are worked out by hand from the hypergeometric distribution.
+#include "planner/assumptions.hpp"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "test_util.hpp"
+
+namespace vap::planner {
+namespace {
+
+using testing::chain_yaml;
+using testing::parse;
+
+TEST(FisherExact, TextbookTables) {
+  // Fisher's tea-tasting table: P(x) = C(4,x) C(4,4-x) / C(8,4) = {1, 16, 36, 16, 1} / 70;
+  // tables at most as likely as x = 3: 1 + 16 + 16 + 1 = 34.
+  EXPECT_NEAR(fisher_exact_two_sided(3, 1, 1, 3), 34.0 / 70.0, 1e-12);
+  // Perfect separation of 6 and 6: the two extreme tables, each 1 / C(12, 6).
+  EXPECT_NEAR(fisher_exact_two_sided(6, 0, 0, 6), 2.0 / 924.0, 1e-12);
+  // Rows 10 and 14, columns 12 and 12: P(x) = C(10,x) C(14,12-x) / C(24,12), C(24,12) = 2704156.
+  // Observed x = 1: 10 * 364 = 3640. No more likely: x = 0 (91), 1 (3640), 9 (3640), 10 (91).
+  EXPECT_NEAR(fisher_exact_two_sided(1, 9, 11, 3), 7462.0 / 2704156.0, 1e-12);  // 0.002759
+  // Any table with an empty margin has one possible table.
+  EXPECT_DOUBLE_EQ(fisher_exact_two_sided(0, 0, 3, 4), 1.0);
+  EXPECT_DOUBLE_EQ(fisher_exact_two_sided(2, 2, 2, 2), 1.0);
+  EXPECT_THROW(fisher_exact_two_sided(-1, 0, 0, 0), std::invalid_argument);
+}
+
+// Two switchable subtasks a then b; a's failure resets to S, b's is retried in place.
+Task two_step_task() {
+  return parse(
+      chain_yaml("  - id: a\n    autonomous: {p: 0.9, cost: 1}\n    manual: {p: 0.8, cost: 2}\n"
+                 "  - id: b\n    autonomous: {p: 0.9, cost: 1}\n    manual: {p: 0.8, cost: 2}\n",
+                 {{"a", "{cost: 1, goto: S}"}, {"b", "{cost: 0, goto: B}"}}));
+}
+
+ModuleRun run(const std::string& subtask, Mode mode, ModuleOutcome outcome = ModuleOutcome::Success) {
+  return ModuleRun{subtask, mode, outcome, 1.0};
+}
+
+TrialRecord trial(std::vector<ModuleRun> runs, TrialOutcome outcome = TrialOutcome::Success) {
+  TrialRecord t;
+  t.runs = std::move(runs);
+  t.outcome = outcome;
+  return t;
+}
+
+std::vector<const TrialRecord*> pointers(const std::vector<TrialRecord>& trials) {
+  std::vector<const TrialRecord*> out;
+  for (const TrialRecord& t : trials) out.push_back(&t);
+  return out;
+}
+
+const ModeContextTest& context_of(const AssumptionReport& r, const std::string& subtask, Mode mode) {
+  for (const ModeContextTest& t : r.mode_context) {
+    if (t.subtask == subtask && t.mode == mode) return t;
+  }
+  throw std::runtime_error("no test for " + subtask);
+}
+
+TEST(CheckAssumptions, ModeContextTablesCountTheModuleBefore) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  std::vector<TrialRecord> trials;
+  // b manual always succeeds after a manual; after a autonomous it fails
+  // first, then succeeds on the retry, 8 times each.
+  for (int i = 0; i < 8; ++i) {
+    trials.push_back(trial({run("a", M), run("b", M)}));
+    trials.push_back(trial({run("a", A), run("b", M, ModuleOutcome::SoftError), run("b", M)}));
+  }
+  // Not counted: an aborted trial, and b right after a hard fault (a reset).
+  trials.push_back(trial({run("a", A), run("b", M, ModuleOutcome::SoftError)}, TrialOutcome::Aborted));
+  trials.push_back(trial({run("a", A, ModuleOutcome::HardFault), run("b", M)}));
+  const AssumptionReport r = check_assumptions(two_step_task(), pointers(trials));
+
+  // Task order, autonomous before manual; every module of the task.
+  ASSERT_EQ(r.mode_context.size(), 4u);
+  EXPECT_EQ(r.mode_context[0].subtask, "a");
+  EXPECT_EQ(r.mode_context[0].mode, A);
+  EXPECT_EQ(r.mode_context[3].subtask, "b");
+  EXPECT_EQ(r.mode_context[3].mode, M);
+
+  const ModeContextTest& b = context_of(r, "b", M);
+  EXPECT_EQ(b.after_manual_success, 8);
+  EXPECT_EQ(b.after_manual_failure, 0);
+  // The soft-error retry keeps the context of the attempt it repeats.
+  EXPECT_EQ(b.after_autonomous_success, 8);
+  EXPECT_EQ(b.after_autonomous_failure, 8);
+  EXPECT_TRUE(b.testable);
+  // [[8, 0], [8, 8]]: P(x) = C(8,x) C(16,16-x) / C(24,16), C(24,16) = 735471; observed
+  // x = 8: 12870; no more likely: x = 0 (1), 1 (128), 2 (3360), 8 (12870).
+  EXPECT_NEAR(b.p_value, 16359.0 / 735471.0, 1e-12);  // 0.0222
+  EXPECT_TRUE(b.violated);
+
+  // a is always first in its trial: no context, not testable.
+  EXPECT_FALSE(context_of(r, "a", A).testable);
+  EXPECT_EQ(context_of(r, "a", A).after_manual_success + context_of(r, "a", A).after_autonomous_success, 0);
+  EXPECT_DOUBLE_EQ(context_of(r, "a", A).p_value, 1.0);
+
+  const std::vector<std::string> v = r.violations();
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].rfind("b (manual): success depends on the mode before it", 0), 0u) << v[0];
+}
+
+TEST(CheckAssumptions, IndependentOutcomesAreNotFlagged) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  std::vector<TrialRecord> trials;
+  for (int i = 0; i < 4; ++i) {
+    trials.push_back(trial({run("a", M), run("b", A)}));
+    trials.push_back(trial({run("a", A), run("b", A)}));
+  }
+  trials.push_back(trial({run("a", M), run("b", A, ModuleOutcome::SoftError), run("b", A)}));
+  trials.push_back(trial({run("a", A), run("b", A, ModuleOutcome::SoftError), run("b", A)}));
+  const AssumptionReport r = check_assumptions(two_step_task(), pointers(trials));
+  const ModeContextTest& b = context_of(r, "b", A);
+  EXPECT_TRUE(b.testable);
+  EXPECT_DOUBLE_EQ(b.p_value, 1.0);  // [[5, 1], [5, 1]]: the observed table is the likeliest
+  EXPECT_FALSE(b.violated);
+  EXPECT_TRUE(r.violations().empty());
+}
+
+TEST(CheckAssumptions, FailureKindsMustBeTheOnesTheTaskModels) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  // a's failures go back to S (hard faults); b's are retried in place (soft errors).
+  const std::vector<TrialRecord> trials{
+      trial({run("a", A, ModuleOutcome::SoftError), run("a", A), run("b", M, ModuleOutcome::HardFault)}),
+      trial({run("a", M, ModuleOutcome::HardFault), run("a", M), run("b", A, ModuleOutcome::SoftError), run("b", A)}),
+  };
+  const AssumptionReport r = check_assumptions(two_step_task(), pointers(trials));
+  ASSERT_EQ(r.failure_model.size(), 4u);
+  const FailureModelCheck& a_auto = r.failure_model[0];
+  EXPECT_EQ(a_auto.subtask, "a");
+  EXPECT_EQ(a_auto.soft_errors, 1);
+  EXPECT_TRUE(a_auto.violated);
+  EXPECT_NE(a_auto.message.find("models its failures only as hard faults"), std::string::npos) << a_auto.message;
+  const FailureModelCheck& a_manual = r.failure_model[1];
+  EXPECT_EQ(a_manual.hard_faults, 1);
+  EXPECT_FALSE(a_manual.violated);
+  EXPECT_TRUE(a_manual.message.empty());
+  const FailureModelCheck& b_auto = r.failure_model[2];
+  EXPECT_EQ(b_auto.soft_errors, 1);
+  EXPECT_FALSE(b_auto.violated);
+  const FailureModelCheck& b_manual = r.failure_model[3];
+  EXPECT_EQ(b_manual.hard_faults, 1);
+  EXPECT_TRUE(b_manual.violated);
+  EXPECT_NE(b_manual.message.find("models its failures only as soft errors"), std::string::npos) << b_manual.message;
+
+  const std::vector<std::string> v = r.violations();
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_EQ(v[0].rfind("a (autonomous): 1 soft errors", 0), 0u) << v[0];
+  EXPECT_EQ(v[1].rfind("b (manual): 1 hard faults", 0), 0u) << v[1];
+}
+
+TEST(CheckAssumptions, BadAlphaIsRefused) {
+  EXPECT_THROW(check_assumptions(two_step_task(), {}, 0.0), std::invalid_argument);
+  EXPECT_THROW(check_assumptions(two_step_task(), {}, 1.0), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace vap::planner
