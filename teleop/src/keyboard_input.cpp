@@ -75,28 +75,17 @@ std::vector<ButtonEvent> KeyboardInput::take_events() {
 }
 
 std::optional<KeyboardInput::Key> key_for_letter(char c) {
-  switch (std::tolower(static_cast<unsigned char>(c))) {
-    case 'i':
-      return Key::kUp;
-    case 'k':
-      return Key::kDown;
-    case 'j':
-      return Key::kLeft;
-    case 'l':
-      return Key::kRight;
-    case 'u':
-      return Key::kTwistLeft;
-    case 'o':
-      return Key::kTwistRight;
-    case 'm':
-      return Key::kModeCycle;
-    case 'g':
-      return Key::kGripperToggle;
-    case 't':
-      return Key::kTrigger;
-    default:
-      return std::nullopt;
+  // The letters of docs/safety.md's keyboard table.
+  static constexpr std::pair<char, Key> kLetters[] = {
+      {'i', Key::kUp},        {'k', Key::kDown},       {'j', Key::kLeft},          {'l', Key::kRight},
+      {'u', Key::kTwistLeft}, {'o', Key::kTwistRight}, {'m', Key::kModeCycle},     {'g', Key::kGripperToggle},
+      {'t', Key::kTrigger},
+  };
+  const char lower = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  for (const auto& [letter, key] : kLetters) {
+    if (letter == lower) return key;
   }
+  return std::nullopt;
 }
 
 FallbackInput::FallbackInput(JoystickInput& primary, JoystickInput& fallback)

@@ -160,6 +160,18 @@ inline bool topic_listed(const std::string& topic, int limit_s) {
   return false;
 }
 
+// The whole file (a log, a marks file), "" when it cannot be opened.
+inline std::string read_text(const std::string& path) {
+  std::string text;
+  if (std::FILE* f = std::fopen(path.c_str(), "r")) {
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
+    std::fclose(f);
+  }
+  return text;
+}
+
 // Polls `done` every 20 ms until it holds or `limit` passes; never asserts a timing.
 inline bool wait_for(const std::function<bool()>& done, std::chrono::milliseconds limit) {
   const auto deadline = std::chrono::steady_clock::now() + limit;

@@ -11,8 +11,6 @@
 #include <std_msgs/Bool.h>
 
 #include <chrono>
-#include <fstream>
-#include <iterator>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -23,6 +21,7 @@
 #include "ros_harness.hpp"
 
 using vap::test_support::PrivateRosMaster;
+using vap::test_support::read_text;
 using vap::test_support::run_command;
 using vap::test_support::topic_listed;
 using vap::test_support::wait_for;
@@ -31,11 +30,6 @@ using namespace std::chrono_literals;
 namespace {
 const std::string kCli = VAP_STATION_CLI_EXE;
 const std::string kNoJoystick = VAP_RESOURCES_DIR "/teleop/no-joystick.yaml";
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 
 bool is_zero(const geometry_msgs::Twist& t) {
   return t.linear.x == 0.0 && t.linear.y == 0.0 && t.linear.z == 0.0 && t.angular.x == 0.0 && t.angular.y == 0.0 &&
@@ -112,7 +106,7 @@ struct MovingPick : ::testing::Test {
     std::remove(log_.c_str());
     cli_ = std::make_unique<vap::test_support::Child>(
         std::vector<std::string>{kCli, "--pick", "--duration", "120", "--teleop-config", kNoJoystick}, log_);
-    ASSERT_TRUE(wait_for([&] { return wire_->moving(); }, 60s)) << read_file(log_);
+    ASSERT_TRUE(wait_for([&] { return wire_->moving(); }, 60s)) << read_text(log_);
   }
   void TearDown() override {
     cli_.reset();
@@ -211,13 +205,16 @@ TEST(StationCli, NoJoystickLogNamesTheRemainingEstops) {
 // and only zero twists go out after it.
 TEST_F(MovingPick, Sigusr1EngagesTheEstop) {
   ASSERT_EQ(::kill(cli_->pid(), SIGUSR1), 0);
-  ASSERT_TRUE(wait_for([&] { return wire_->estop_state() == std::optional<bool>(true); }, 10s)) << read_file(log_);
+  ASSERT_TRUE(wait_for([&] { return wire_->estop_state() == std::optional<bool>(true); }, 10s)) << read_text(log_);
   const std::size_t seen = wire_->arm().size();
   ASSERT_TRUE(wait_for([&] { return wire_->arm().size() >= seen + 20; }, 10s));
   const std::vector<geometry_msgs::Twist> arm = wire_->arm();
   for (std::size_t k = seen; k < arm.size(); ++k) EXPECT_TRUE(is_zero(arm[k])) << "message " << k;
   EXPECT_TRUE(cli_->running());  // the e-stop stops the robot, not the station
-  EXPECT_NE(read_file(log_).find("SIGUSR1: e-stop engaged"), std::string::npos) << read_file(log_);
+  // The log line is written by the main thread after the e-stop took effect
+  // on the loop's thread, and reaches the file when stdio flushes it.
+  EXPECT_TRUE(wait_for([&] { return read_text(log_).find("SIGUSR1: e-stop engaged") != std::string::npos; }, 10s))
+      << read_text(log_);
 }
 
 // SIGTERM mid-motion: the station exits cleanly and the last twists the robot
@@ -225,7 +222,7 @@ TEST_F(MovingPick, Sigusr1EngagesTheEstop) {
 TEST_F(MovingPick, SigtermLeavesZeroAsTheLastCommand) {
   ASSERT_EQ(::kill(cli_->pid(), SIGTERM), 0);
   int status = -2;
-  ASSERT_TRUE(cli_->wait_exit(20s, &status)) << read_file(log_);
+  ASSERT_TRUE(cli_->wait_exit(20s, &status)) << read_text(log_);
   std::this_thread::sleep_for(500ms);  // anything still in flight arrives
   const std::vector<geometry_msgs::Twist> arm = wire_->arm();
   const std::vector<geometry_msgs::Twist> base = wire_->base();
@@ -234,5 +231,5 @@ TEST_F(MovingPick, SigtermLeavesZeroAsTheLastCommand) {
   EXPECT_TRUE(is_zero(arm.back())) << "last arm twist vx " << arm.back().linear.x << " vy " << arm.back().linear.y
                                    << " vz " << arm.back().linear.z << " wz " << arm.back().angular.z;
   EXPECT_TRUE(is_zero(base.back()));
-  EXPECT_NE(read_file(log_).find("stopping (signal)"), std::string::npos) << read_file(log_);
+  EXPECT_NE(read_text(log_).find("stopping (signal)"), std::string::npos) << read_text(log_);
 }

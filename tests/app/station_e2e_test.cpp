@@ -54,6 +54,7 @@ using vap::app::StationOptions;
 using vap::teleop::test_support::VirtualStick;
 using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
+using vap::test_support::read_text;
 using vap::test_support::run_command;
 
 // Runs the Qt event loop until `done` holds or `limit` passes.
@@ -68,16 +69,6 @@ bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds lim
 
 const std::string kTaskFile = VAP_RESOURCES_DIR "/tasks/bin-picking-uncluttered-trial2.yaml";
 
-std::string read_text(const std::string& path) {
-  std::string text;
-  if (std::FILE* f = std::fopen(path.c_str(), "r")) {
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-    std::fclose(f);
-  }
-  return text;
-}
 
 int held_object() {
   std::string out;

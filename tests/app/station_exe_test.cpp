@@ -22,6 +22,7 @@
 
 using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
+using vap::test_support::read_text;
 using vap::test_support::run_command;
 
 namespace {
@@ -129,16 +130,6 @@ TEST(StationExe, HelpPointsOnlyToFilesInTheRepository) {
 }
 
 namespace {
-std::string read_text(const std::string& path) {
-  std::string text;
-  if (std::FILE* f = std::fopen(path.c_str(), "r")) {
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) text.append(buf, n);
-    std::fclose(f);
-  }
-  return text;
-}
 
 bool log_has(const std::string& path, const std::string& text, std::chrono::seconds limit) {
   const auto deadline = std::chrono::steady_clock::now() + limit;
