@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "sim/scene_profile.hpp"
 #include "sim/sim_node.hpp"
 
 namespace {
@@ -35,9 +36,10 @@ Publishes:
                             height above the table), orientation = roll about +z
   gripper/state             std_msgs/Bool, true = closed (latched, 10 Hz)
   gripper/held              std_msgs/Int32, object id held, -1 = none (latched, 10 Hz)
-  robot/faults              diagnostic_msgs/DiagnosticArray: collisions (ERROR),
-                            speed/workspace clamps and failed grasps (WARN), and
-                            a 1 Hz summary with counts
+  robot/faults              diagnostic_msgs/DiagnosticArray: hard faults (ERROR:
+                            collisions, failed grasps including a slip during
+                            the lift), speed/workspace clamps (WARN), and a
+                            1 Hz summary with counts
   /clock                    rosgraph_msgs/Clock, only with /use_sim_time true
 Subscribes:
   arm/cmd_vel               geometry_msgs/Twist in the camera frame (+x image
@@ -57,12 +59,21 @@ Private parameters (e.g. _seed:=7):
   ~command_timeout_s  default 0.5
   ~real_time_factor   default 1; only with /use_sim_time true, where the node
                       publishes /clock and runs this many times real time
+  ~profile            a scene profile (e.g. uncluttered, cluttered): scene
+                      density, lighting, noise, latency, velocity lag, grasp
+                      slip, camera mount error; default none = the ideal
+                      simulator. ~seed, ~cluttered, ~camera_noise given too
+                      override the profile's
+  ~profiles_file      where ~profile is looked up; default the bundled
+                      resources/sim/scene-profiles.yaml of the source tree
+                      this binary was built from (docs/simulator.md)
 
 Options:
   --master-timeout S  seconds to wait for the ROS master (default 10)
   -h, --help          this text
 
-Every topic, service and parameter: docs/ros-interface.md.
+Every topic, service and parameter: docs/ros-interface.md; the physics and
+the profiles: docs/simulator.md.
 
 Exit status: 0 after SIGINT/SIGTERM (clean shutdown); 2 bad arguments or
 parameters; 1 runtime failure (e.g. no ROS master at ROS_MASTER_URI within the
@@ -113,6 +124,7 @@ int main(int argc, char** argv) {
   ros::start();
 
   vap::sim::SimNodeOptions options;
+  options.profiles_file = vap::sim::bundled_profiles_path(VAP_RESOURCES_DIR);
   std::string error;
   if (!vap::sim::load_sim_node_options(&options, &error)) {
     std::cerr << "vap-sim-robot: " << error << "\n";

@@ -21,6 +21,8 @@
 #include <sstream>
 #include <thread>
 
+#include "sim/scene_profile.hpp"
+
 namespace vap::sim {
 namespace {
 
@@ -38,6 +40,17 @@ bool read_double(const ros::NodeHandle& nh, const std::string& key, double* valu
     *error = "parameter " + nh.resolveName(key) + ": must be a number";
     return false;
   }
+  return true;
+}
+
+bool read_string(const ros::NodeHandle& nh, const std::string& key, std::string* value, std::string* error) {
+  XmlRpc::XmlRpcValue v;
+  if (!nh.getParam(key, v)) return true;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeString) {
+    *error = "parameter " + nh.resolveName(key) + ": must be a string";
+    return false;
+  }
+  *value = static_cast<std::string>(v);
   return true;
 }
 
@@ -129,7 +142,8 @@ class SimNode {
   int run(const std::atomic<bool>& stop) {
     ros::AsyncSpinner spinner(2);
     spinner.start();
-    ROS_INFO("vap-sim-robot: %s scene, seed %llu, %zu objects; camera %.1f Hz, physics %.1f Hz, %s time%s",
+    ROS_INFO("vap-sim-robot: profile %s, %s scene, seed %llu, %zu objects; camera %.1f Hz, physics %.1f Hz, %s time%s",
+             opt_.profile.empty() ? "(none: ideal)" : opt_.profile.c_str(),
              opt_.world.cluttered ? "cluttered" : "uncluttered", static_cast<unsigned long long>(world_.seed()),
              world_.scene().objects.size(), opt_.rate_hz, opt_.physics_hz, opt_.use_sim_time ? "simulated" : "real",
              opt_.use_sim_time ? (" x" + str(opt_.real_time_factor)).c_str() : "");
@@ -146,7 +160,7 @@ class SimNode {
 
  private:
   static vision::RenderOptions render_options(const SimNodeOptions& o) {
-    vision::RenderOptions r;
+    vision::RenderOptions r = o.render;
     if (!o.world.noise) r.noise = vision::NoiseOptions::none();
     return r;
   }
@@ -267,8 +281,8 @@ class SimNode {
     arr.header.stamp = stamp;
     for (const Fault& f : faults) {
       diagnostic_msgs::DiagnosticStatus s;
-      s.level = f.kind == FaultKind::kCollision ? diagnostic_msgs::DiagnosticStatus::ERROR
-                                                : diagnostic_msgs::DiagnosticStatus::WARN;
+      s.level =
+          is_hard_fault(f.kind) ? diagnostic_msgs::DiagnosticStatus::ERROR : diagnostic_msgs::DiagnosticStatus::WARN;
       s.name = std::string("vap_sim_robot/") + to_string(f.kind);
       s.hardware_id = "vap-sim-robot";
       s.message = f.message;
@@ -276,7 +290,7 @@ class SimNode {
       s.values.push_back(kv("object_id", str(f.object_id)));
       s.values.push_back(kv("sim_time_s", str(f.time_s)));
       arr.status.push_back(s);
-      if (f.kind == FaultKind::kCollision) ROS_WARN("vap-sim-robot: %s", f.message.c_str());
+      if (is_hard_fault(f.kind)) ROS_WARN("vap-sim-robot: %s", f.message.c_str());
     }
     faults_pub_.publish(arr);
   }
@@ -385,9 +399,28 @@ class SimNode {
 
 }  // namespace
 
+// ~profile (and ~profiles_file): the profile's world and rendering, the seed kept.
+bool load_profile(const ros::NodeHandle& pnh, SimNodeOptions* o, std::string* error) {
+  if (!read_string(pnh, "profiles_file", &o->profiles_file, error)) return false;
+  if (!read_string(pnh, "profile", &o->profile, error)) return false;
+  if (o->profile.empty()) return true;
+  try {
+    const SceneProfile p = find_scene_profile(o->profiles_file, o->profile);
+    const std::uint64_t seed = o->world.seed;
+    o->world = p.world;
+    o->world.seed = seed;
+    o->render = p.render;
+  } catch (const ProfileError& e) {
+    *error = "parameter " + pnh.resolveName("profile") + ": " + e.what();
+    return false;
+  }
+  return true;
+}
+
 bool load_sim_node_options(SimNodeOptions* o, std::string* error) {
   ros::NodeHandle pnh("~");
   ros::NodeHandle nh;
+  if (!load_profile(pnh, o, error)) return false;
   double seed = static_cast<double>(o->world.seed);
   if (!read_double(pnh, "seed", &seed, error)) return false;
   if (!(seed >= 0.0) || seed != std::floor(seed) || seed > 9.0e15) {

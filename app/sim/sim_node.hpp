@@ -29,7 +29,10 @@
 namespace vap::sim {
 
 struct SimNodeOptions {
-  SimConfig world;                 // ~seed, ~cluttered, ~camera_noise
+  SimConfig world;                 // ~profile, then ~seed, ~cluttered, ~camera_noise
+  vision::RenderOptions render;    // ~profile's lighting and noise (no noise: world.noise false)
+  std::string profile;             // ~profile: a scene profile's name, empty = SimConfig's ideal defaults
+  std::string profiles_file;       // ~profiles_file: where ~profile is looked up
   double rate_hz = 30.0;           // ~rate_hz: camera frames per second of node time
   double physics_hz = 100.0;       // ~physics_hz
   double real_time_factor = 1.0;   // ~real_time_factor: simulated time only
@@ -40,8 +43,10 @@ struct SimNodeOptions {
   app::Topics topics;
 };
 
-// Reads the private parameters (and /use_sim_time) from the parameter server.
-// Returns false with `error` naming the parameter on a wrong type or value.
+// Reads the private parameters (and /use_sim_time) from the parameter server:
+// ~profile first (from ~profiles_file, default options->profiles_file), then
+// the single parameters over it. Returns false with `error` naming the
+// parameter (or the profile file, line and key) on a wrong type or value.
 bool load_sim_node_options(SimNodeOptions* options, std::string* error);
 
 // Runs until `stop` becomes true or ROS shuts down. Returns 0, or 1 on a

@@ -94,6 +94,62 @@ std::string deg(double rad) {
   return s.str();
 }
 
+// Seeded draws that are the same on every platform (no std distributions):
+// splitmix64 (Steele, Lea, Flood 2014) and Box-Muller.
+class Rng {
+ public:
+  explicit Rng(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t next() {
+    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }  // [0, 1)
+  double gaussian() {
+    const double u = 1.0 - uniform();  // (0, 1]
+    return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * kPi * uniform());
+  }
+
+ private:
+  std::uint64_t state_;
+};
+
+// Independent streams per purpose from one scene seed.
+constexpr std::uint64_t kMountStream = 0x6d6f756e74ull;  // "mount"
+constexpr std::uint64_t kSlipStream = 0x736c6970ull;     // "slip"
+
+std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t stream, std::uint64_t index = 0) {
+  Rng r(seed ^ (stream * 0xD1B54A32D192ED03ull) ^ (index * 0x8CB92BA72F3D8DD7ull));
+  return r.next();
+}
+
+// Pulls every object's colour towards the scene's mean colour (object
+// similarity: look-alike objects are what makes segmentation in clutter hard).
+void pull_colours_together(vision::TabletopScene* scene, double similarity) {
+  if (similarity <= 0.0 || scene->objects.empty()) return;
+  cv::Vec3d mean(0, 0, 0);
+  for (const vision::TabletopObject& o : scene->objects) mean += cv::Vec3d(o.color_bgr);
+  mean /= static_cast<double>(scene->objects.size());
+  for (vision::TabletopObject& o : scene->objects)
+    for (int c = 0; c < 3; ++c)
+      o.color_bgr[c] = cv::saturate_cast<std::uint8_t>(o.color_bgr[c] + similarity * (mean[c] - o.color_bgr[c]));
+}
+
+// Displacement over dt of a velocity that follows `target` with a first-order
+// lag of time constant tau (0 = none), integrated exactly; *v is the velocity
+// at the start and becomes the one at the end.
+double lagged(double target, double tau, double dt, double* v) {
+  if (tau <= 0.0) {
+    *v = target;
+    return target * dt;
+  }
+  const double a = std::exp(-dt / tau);
+  const double d = target * dt + (*v - target) * tau * (1.0 - a);
+  *v = target + (*v - target) * a;
+  return d;
+}
+
 }  // namespace
 
 const char* to_string(FaultKind kind) {
@@ -108,6 +164,19 @@ const char* to_string(FaultKind kind) {
       return "grasp_failed";
   }
   return "unknown";
+}
+
+bool is_hard_fault(FaultKind kind) { return kind == FaultKind::kCollision || kind == FaultKind::kGraspFailed; }
+
+double slip_probability(const SlipModel& m, double centre_error_m, double angle_error_rad, double height_error_m) {
+  double x = 0.0;
+  auto add = [&x](double error, double e50) {
+    if (e50 > 0.0) x += (error / e50) * (error / e50);
+  };
+  add(centre_error_m, m.centre_50_m);
+  add(angle_error_rad, m.angle_50_rad);
+  add(height_error_m, m.height_50_m);
+  return 1.0 - (1.0 - m.base_probability) * std::pow(0.5, x);
 }
 
 void SimConfig::validate() const {
@@ -130,6 +199,22 @@ void SimConfig::validate() const {
   require(centre_tolerance_m > 0.0, "centre_tolerance_m", "must be positive");
   require(angle_tolerance_rad > 0.0 && angle_tolerance_rad <= kPi / 2.0, "angle_tolerance_rad", "must be in (0, pi/2]");
   require(height_tolerance_m > 0.0, "height_tolerance_m", "must be positive");
+  require(command_latency_s >= 0.0 && command_latency_s <= 2.0, "command_latency_s", "must be in [0, 2]");
+  require(velocity_lag_s >= 0.0 && velocity_lag_s <= 5.0, "velocity_lag_s", "must be in [0, 5]");
+  require(slip.base_probability >= 0.0 && slip.base_probability <= 1.0, "slip.base_probability", "must be in [0, 1]");
+  require(slip.centre_50_m >= 0.0 && std::isfinite(slip.centre_50_m), "slip.centre_50_m", "must be >= 0");
+  require(slip.angle_50_rad >= 0.0 && std::isfinite(slip.angle_50_rad), "slip.angle_50_rad", "must be >= 0");
+  require(slip.height_50_m >= 0.0 && std::isfinite(slip.height_50_m), "slip.height_50_m", "must be >= 0");
+  require(slip.window_m > 0.0 && slip.window_m <= 0.2, "slip.window_m", "must be in (0, 0.2]");
+  require(camera_xy_error_sd_m >= 0.0 && camera_xy_error_sd_m <= 0.05, "camera_xy_error_sd_m", "must be in [0, 0.05]");
+  require(camera_roll_error_sd_rad >= 0.0 && camera_roll_error_sd_rad <= 0.2, "camera_roll_error_sd_rad",
+          "must be in [0, 0.2]");
+  require(object_similarity >= 0.0 && object_similarity <= 1.0, "object_similarity", "must be in [0, 1]");
+  try {
+    scene_options.validate();
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("SimConfig.scene_options: ") + e.what());
+  }
 }
 
 double grasp_misalignment_rad(const vision::TabletopObject& object, double roll_rad) {
@@ -146,7 +231,10 @@ SimWorld::SimWorld(SimConfig config) : config_(std::move(config)) {
 }
 
 void SimWorld::reset(std::uint64_t seed) {
-  load_scene(config_.cluttered ? vision::make_cluttered_scene(seed) : vision::make_uncluttered_scene(seed));
+  vision::TabletopScene scene = config_.cluttered ? vision::make_cluttered_scene(seed, config_.scene_options)
+                                                  : vision::make_uncluttered_scene(seed, config_.scene_options);
+  pull_colours_together(&scene, config_.object_similarity);
+  load_scene(scene);
 }
 
 void SimWorld::load_scene(const vision::TabletopScene& scene) {
@@ -173,9 +261,18 @@ void SimWorld::load_scene(const vision::TabletopScene& scene) {
   arm_.x_m = std::clamp(arm_.x_m, w.x_min_m, w.x_max_m);
   arm_.y_m = std::clamp(arm_.y_m, w.y_min_m, w.y_max_m);
   arm_.z_m = std::clamp(arm_.z_m, w.z_min_m, w.z_max_m);
-  arm_cmd_ = base_cmd_ = teleop::Twist{};
+  arm_cmd_ = base_cmd_ = arm_vel_ = base_vel_ = teleop::Twist{};
+  pending_.clear();
+  Rng mount(stream_seed(scene_.seed, kMountStream));
+  mount_.dx_m = config_.camera_xy_error_sd_m * mount.gaussian();
+  mount_.dy_m = config_.camera_xy_error_sd_m * mount.gaussian();
+  mount_.droll_rad = config_.camera_roll_error_sd_rad * mount.gaussian();
+  grasps_ = 0;
+  slipped_ = -1;
   closed_ = false;
   held_ = -1;
+  verified_ = false;
+  slip_lift_m_ = -1.0;
   attach_ = Attachment{};
   colliding_ = false;
   clamping_ = false;
@@ -188,7 +285,7 @@ teleop::Twist SimWorld::set_arm_command(const teleop::Twist& in) {
   if (!finite(in)) {
     record(FaultKind::kSpeedLimit, "arm command not finite: ignored (zero)");
     ++counts_.speed_clamps;
-    arm_cmd_ = t;
+    give(true, t);
     return t;
   }
   t.vx = in.vx;
@@ -218,7 +315,7 @@ teleop::Twist SimWorld::set_arm_command(const teleop::Twist& in) {
     }
   }
   arm_clamped_ = clamped;
-  arm_cmd_ = t;
+  give(true, t);
   return t;
 }
 
@@ -227,7 +324,7 @@ teleop::Twist SimWorld::set_base_command(const teleop::Twist& in) {
   if (!finite(in)) {
     record(FaultKind::kSpeedLimit, "base command not finite: ignored (zero)");
     ++counts_.speed_clamps;
-    base_cmd_ = t;
+    give(false, t);
     return t;
   }
   t.vx = in.vx;
@@ -253,11 +350,32 @@ teleop::Twist SimWorld::set_base_command(const teleop::Twist& in) {
     }
   }
   base_clamped_ = clamped;
-  base_cmd_ = t;
+  give(false, t);
   return t;
 }
 
-void SimWorld::zero_commands() { arm_cmd_ = base_cmd_ = teleop::Twist{}; }
+// A command acts command_latency_s after it is given (at once without latency).
+void SimWorld::give(bool arm, const teleop::Twist& t) {
+  if (config_.command_latency_s <= 0.0) {
+    (arm ? arm_cmd_ : base_cmd_) = t;
+    return;
+  }
+  pending_.push_back(Pending{time_s_ + config_.command_latency_s, arm, t});
+}
+
+void SimWorld::apply_due_commands() {
+  std::size_t n = 0;
+  for (; n < pending_.size() && pending_[n].due_s <= time_s_ + kEps; ++n)
+    (pending_[n].arm ? arm_cmd_ : base_cmd_) = pending_[n].twist;
+  pending_.erase(pending_.begin(), pending_.begin() + static_cast<std::ptrdiff_t>(n));
+}
+
+// The driver's stop: what is in flight is dropped too. The velocity still
+// decays with the lag (a real arm does not stop dead).
+void SimWorld::zero_commands() {
+  arm_cmd_ = base_cmd_ = teleop::Twist{};
+  pending_.clear();
+}
 
 ArmPose SimWorld::to_world(const BasePose& b, const ArmPose& a) const {
   const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
@@ -268,8 +386,12 @@ ArmPose SimWorld::arm_pose() const { return to_world(base_, arm_); }
 
 vision::CameraPose SimWorld::camera_pose() const {
   const ArmPose w = arm_pose();
-  return {w.x_m, w.y_m, w.z_m + config_.camera_offset_m, w.roll_rad};
+  const double c = std::cos(w.roll_rad), s = std::sin(w.roll_rad);
+  return {w.x_m + c * mount_.dx_m - s * mount_.dy_m, w.y_m + s * mount_.dx_m + c * mount_.dy_m,
+          w.z_m + config_.camera_offset_m, wrap_pi(w.roll_rad + mount_.droll_rad)};
 }
+
+double SimWorld::lift_m() const { return held_ > 0 ? arm_pose().z_m - close_z_ : 0.0; }
 
 double SimWorld::object_bottom_m(int id) const {
   if (id < 1 || id > static_cast<int>(placed_.size()))
@@ -282,12 +404,13 @@ double SimWorld::grasp_height_m(int id) const {
   return bottom + placed_[static_cast<std::size_t>(id - 1)].thickness_m / 2.0;
 }
 
-double SimWorld::floor_z(const ArmPose& w, int* hit) const {
+double SimWorld::floor_z(const ArmPose& w, int* hit, bool* by_held) const {
   const cv::Point2d tcp(w.x_m, w.y_m);
   const cv::Point2d u(std::cos(w.roll_rad), std::sin(w.roll_rad));  // closing axis = image +x
   std::vector<std::vector<cv::Point2d>> outlines(scene_.objects.size());
   for (std::size_t j = 0; j < scene_.objects.size(); ++j)
-    if (static_cast<int>(j) + 1 != held_) outlines[j] = vision::object_outline_world(scene_.objects[j]);
+    if (static_cast<int>(j) + 1 != held_ && static_cast<int>(j) + 1 != slipped_)
+      outlines[j] = vision::object_outline_world(scene_.objects[j]);
 
   double best = 0.0;  // the table under the fingertips
   int best_id = -1;
@@ -333,7 +456,9 @@ double SimWorld::floor_z(const ArmPose& w, int* hit) const {
         s = scene_.objects[j].height_m;
         sid = static_cast<int>(j) + 1;
       }
+    const double before = best;
     consider(s, attach_.dz, sid);
+    if (by_held != nullptr) *by_held = best != before;
   }
   if (hit != nullptr) *hit = best_id;
   return best;
@@ -358,29 +483,41 @@ void SimWorld::set_arm_pose(const ArmPose& p) {
   arm_.z_m = std::clamp(p.z_m, w.z_min_m, w.z_max_m);
   arm_.roll_rad = wrap_pi(p.roll_rad);
   move_held(arm_pose());
+  check_slip();
+}
+
+BasePose SimWorld::integrate_base(double dt) {
+  BasePose b = base_;
+  const double tau = config_.velocity_lag_s;
+  const double dx = lagged(base_cmd_.vx, tau, dt, &base_vel_.vx);
+  const double dy = lagged(base_cmd_.vy, tau, dt, &base_vel_.vy);
+  const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
+  b.x_m += c * dx - s * dy;
+  b.y_m += s * dx + c * dy;
+  b.yaw_rad = wrap_pi(b.yaw_rad + lagged(base_cmd_.wz, tau, dt, &base_vel_.wz));
+  return b;
+}
+
+// The camera-frame twist at the current roll, in the base frame.
+ArmPose SimWorld::integrate_arm(double dt) {
+  ArmPose a = arm_;
+  const double tau = config_.velocity_lag_s;
+  const double dx = lagged(arm_cmd_.vx, tau, dt, &arm_vel_.vx);
+  const double dy = lagged(arm_cmd_.vy, tau, dt, &arm_vel_.vy);
+  const double c = std::cos(a.roll_rad), s = std::sin(a.roll_rad);
+  a.x_m += c * dx + s * dy;
+  a.y_m += s * dx - c * dy;
+  a.z_m -= lagged(arm_cmd_.vz, tau, dt, &arm_vel_.vz);
+  a.roll_rad = wrap_pi(a.roll_rad - lagged(arm_cmd_.wz, tau, dt, &arm_vel_.wz));
+  return a;
 }
 
 void SimWorld::step(double dt) {
   if (!(dt > 0.0) || !std::isfinite(dt)) throw std::invalid_argument("SimWorld::step: dt must be positive");
+  apply_due_commands();
   time_s_ += dt;
-
-  // Base (REP 103, its own frame).
-  BasePose b = base_;
-  {
-    const double c = std::cos(b.yaw_rad), s = std::sin(b.yaw_rad);
-    b.x_m += (c * base_cmd_.vx - s * base_cmd_.vy) * dt;
-    b.y_m += (s * base_cmd_.vx + c * base_cmd_.vy) * dt;
-    b.yaw_rad = wrap_pi(b.yaw_rad + base_cmd_.wz * dt);
-  }
-  // Arm: camera-frame twist at the current roll, in the base frame.
-  ArmPose a = arm_;
-  {
-    const double c = std::cos(a.roll_rad), s = std::sin(a.roll_rad);
-    a.x_m += (c * arm_cmd_.vx + s * arm_cmd_.vy) * dt;
-    a.y_m += (s * arm_cmd_.vx - c * arm_cmd_.vy) * dt;
-    a.z_m -= arm_cmd_.vz * dt;
-    a.roll_rad = wrap_pi(a.roll_rad - arm_cmd_.wz * dt);
-  }
+  BasePose b = integrate_base(dt);  // REP 103, its own frame
+  ArmPose a = integrate_arm(dt);
   // Workspace and base range.
   const Workspace& ws = config_.workspace;
   bool clamped = false;
@@ -400,10 +537,16 @@ void SimWorld::step(double dt) {
   const ArmPose old_world = arm_pose();
   ArmPose new_world = to_world(b, a);
   int hit = -1;
-  const double floor_new = floor_z(new_world, &hit);
+  bool by_held = false;
+  const double floor_new = floor_z(new_world, &hit, &by_held);
   bool collided = false;
+  bool pressed = false;
   if (new_world.z_m < floor_new - kEps) {
-    collided = true;
+    // Pressing a grasped object further onto what it stands on stops the
+    // arm but is no crash: the lag and latency carry the arm on a little
+    // after the fingers close.
+    pressed = by_held && new_world.z_m <= close_z_ + kEps;
+    collided = !pressed;
     if (old_world.z_m >= floor_new - kEps) {
       a.z_m = floor_new;  // the descent stops at the surface
     } else {
@@ -416,6 +559,7 @@ void SimWorld::step(double dt) {
       a.z_m = z;
     }
   }
+  if (pressed) arm_vel_ = teleop::Twist{};
   if (a.z_m < ws.z_min_m) {  // rounding at the table is not a clamp
     if (a.z_m < ws.z_min_m - kEps) clamped = true;
     a.z_m = ws.z_min_m;
@@ -428,8 +572,12 @@ void SimWorld::step(double dt) {
   base_ = b;
   arm_ = a;
   move_held(arm_pose());
+  check_slip();
+  if (slipped_ > 0 && arm_pose().z_m > scene_.objects[static_cast<std::size_t>(slipped_ - 1)].height_m)
+    slipped_ = -1;  // the fingers are clear of it
 
   if (collided) {
+    arm_vel_ = base_vel_ = teleop::Twist{};  // stopped by the contact
     ++counts_.collision_ticks;
     if (!colliding_) {
       ++counts_.collisions;
@@ -456,27 +604,16 @@ GraspResult SimWorld::set_gripper(bool close) {
     return r;
   }
   if (!close) {
-    // Release: the object drops onto the surface below it.
     closed_ = false;
-    if (held_ > 0) {
-      const std::size_t k = static_cast<std::size_t>(held_ - 1);
-      const auto outline = vision::object_outline_world(scene_.objects[k]);
-      double surface = 0.0;
-      for (std::size_t j = 0; j < scene_.objects.size(); ++j)
-        if (j != k && scene_.objects[j].height_m > surface &&
-            scene_.objects[j].height_m <= placed_[k].bottom_m + kEps &&
-            polygons_overlap(outline, vision::object_outline_world(scene_.objects[j])))
-          surface = scene_.objects[j].height_m;
-      placed_[k].bottom_m = surface;
-      scene_.objects[k].height_m = surface + placed_[k].thickness_m;
-      r.object_id = held_;
-      held_ = -1;
-    }
+    slipped_ = -1;
+    r.object_id = held_;
+    drop_held();
     r.success = true;
     return r;
   }
 
   closed_ = true;
+  ++grasps_;
   const ArmPose w = arm_pose();
   const cv::Point2d tcp(w.x_m, w.y_m);
   // Nearest pickable-looking object by centre distance.
@@ -522,7 +659,10 @@ GraspResult SimWorld::set_gripper(bool close) {
         polygons_overlap(outline, vision::object_outline_world(scene_.objects[j])))
       return fail("object " + std::to_string(best) + " is covered by object " + std::to_string(j + 1));
 
+  decide_slip(best, best_d, mis, std::abs(w.z_m - gh));
+  r.slip_probability = slip_p_;
   held_ = best;
+  close_z_ = w.z_m;
   const double c = std::cos(w.roll_rad), s = std::sin(w.roll_rad);
   const double dx = o.x_m - w.x_m, dy = o.y_m - w.y_m;
   attach_.dx = c * dx + s * dy;
@@ -531,6 +671,52 @@ GraspResult SimWorld::set_gripper(bool close) {
   attach_.dz = placed_[k].bottom_m - w.z_m;
   r.success = true;
   return r;
+}
+
+// The slip draw of this grasp (seeded by the scene and the attempt): whether,
+// and how far into the lift, the object will slip out (SlipModel).
+void SimWorld::decide_slip(int id, double centre_error_m, double angle_error_rad, double height_error_m) {
+  slip_p_ = slip_probability(config_.slip, centre_error_m, angle_error_rad, height_error_m);
+  Rng rng(stream_seed(seed_, kSlipStream, grasps_));
+  const bool slips = rng.uniform() < slip_p_;
+  slip_lift_m_ = slips ? (1.0 - rng.uniform()) * config_.slip.window_m : -1.0;  // (0, window]
+  verified_ = false;
+  std::ostringstream why;
+  why.precision(3);
+  why << "at closing: centring offset " << cm(centre_error_m) << ", angle error " << deg(angle_error_rad)
+      << ", height error " << cm(height_error_m) << "; slip probability " << slip_p_;
+  slip_why_ = "object " + std::to_string(id) + " slipped out of the fingers during the lift (" + why.str() + ")";
+}
+
+void SimWorld::check_slip() {
+  if (held_ < 1 || verified_) return;
+  const double lift = lift_m();
+  if (slip_lift_m_ > 0.0 && lift >= slip_lift_m_) {
+    const int id = held_;
+    drop_held();
+    slipped_ = id;  // it slid out between the fingers: they are still around it
+    ++counts_.grasp_failures;
+    record(FaultKind::kGraspFailed, "grasp failed: " + slip_why_ + ", " + cm(lift) + " into the lift", id);
+    return;
+  }
+  if (lift >= config_.slip.window_m) verified_ = true;
+}
+
+void SimWorld::drop_held() {
+  if (held_ > 0) {
+    const std::size_t k = static_cast<std::size_t>(held_ - 1);
+    const auto outline = vision::object_outline_world(scene_.objects[k]);
+    double surface = 0.0;
+    for (std::size_t j = 0; j < scene_.objects.size(); ++j)
+      if (j != k && scene_.objects[j].height_m > surface && scene_.objects[j].height_m <= placed_[k].bottom_m + kEps &&
+          polygons_overlap(outline, vision::object_outline_world(scene_.objects[j])))
+        surface = scene_.objects[j].height_m;
+    placed_[k].bottom_m = surface;
+    scene_.objects[k].height_m = surface + placed_[k].thickness_m;
+  }
+  held_ = -1;
+  verified_ = false;
+  slip_lift_m_ = -1.0;
 }
 
 void SimWorld::record(FaultKind kind, std::string message, int object_id) {

@@ -55,6 +55,37 @@
 // The held object then moves rigidly with the gripper (and is rendered where
 // it is); opening the gripper drops it onto the surface below it. A failed
 // grasp closes the gripper on nothing and reports why (kGraspFailed).
+//
+// The lift decides the grasp (thesis §6.1: the goal is "positive contact with
+// the object, verified ... by attempting to lift the object"). Closing within
+// the tolerances puts the object in the fingers (held_object()); whether it
+// stays there is decided during the first slip.window_m of the lift: the slip
+// probability grows with the centring offset, the angle error and the height
+// error at closing (slip_probability(), a seeded draw per grasp). A slip drops
+// the object back onto the surface under it, leaves the gripper closed on
+// nothing and is a kGraspFailed fault naming the errors; a hold that survives
+// the window is verified (hold_verified()). A 5 cm lift thus always knows.
+// The fallen object is not in the closed fingers' way until they rise above
+// it (it slid out from between them). Pressing a grasped object further onto
+// what it stood on (the arm coasting on after the close) stops the arm there
+// without a collision; lowering it onto anything higher is one.
+//
+// Actuation. A command acts command_latency_s after it is given, and the
+// velocity follows it with a first-order lag (time constant velocity_lag_s),
+// integrated exactly over each step. The wrist camera is mounted with a
+// seeded calibration error per scene (camera_xy_error_sd_m,
+// camera_roll_error_sd_rad): the rendered camera is offset from where the
+// nominal offset puts it, so centring the target in the image leaves the
+// fingers off centre.
+//
+// Hard faults (is_hard_fault): collisions and failed grasps; the ROS node
+// publishes them as ERROR (thesis §6.2: "failure to successfully grasp the
+// object, collisions of the robot with the workspace or non-target items").
+//
+// The defaults of SimConfig are IDEAL: no latency, no lag, no slip, no camera
+// error, the default scene generator, distinct colours. That is the simulator
+// of the unit tests; the realistic values live in the scene profiles
+// (resources/sim/scene-profiles.yaml, sim/scene_profile.hpp, docs/simulator.md).
 #pragma once
 
 #include <cstdint>
@@ -70,6 +101,20 @@ struct Workspace {  // TCP limits in the base frame
   double x_min_m = -0.40, x_max_m = 0.40;
   double y_min_m = -0.40, y_max_m = 0.40;
   double z_min_m = 0.0, z_max_m = 0.60;
+};
+
+// The chance that a grasp closed within the tolerances slips during the lift:
+//   p = 1 - (1 - base_probability) * 0.5 ^ ((e_c / centre_50_m)^2
+//                                           + (e_a / angle_50_rad)^2 + (e_h / height_50_m)^2)
+// with e_c the centring offset, e_a the angle error and e_h the height error
+// at closing: each *_50 is the error that alone gives a 50% slip (0 = that
+// error does not matter). All zero = nothing slips (the ideal default).
+struct SlipModel {
+  double base_probability = 0.0;  // a perfect grasp still slips this often
+  double centre_50_m = 0.0;
+  double angle_50_rad = 0.0;
+  double height_50_m = 0.0;
+  double window_m = 0.02;  // a slip happens, if at all, within this much lift
 };
 
 struct SimConfig {
@@ -93,6 +138,18 @@ struct SimConfig {
   double angle_tolerance_rad = 0.17453292519943295;  // 10°
   double height_tolerance_m = 0.01;
   bool noise = true;  // camera noise (vision::NoiseOptions defaults), else none
+  // Actuation (ideal: 0 = the command acts at once, at full speed).
+  double command_latency_s = 0.0;  // a velocity command acts this long after it is given
+  double velocity_lag_s = 0.0;     // time constant of the velocity's first-order lag
+  // Grasp physics during the lift (ideal: nothing slips).
+  SlipModel slip;
+  // Camera-to-gripper calibration error, drawn per scene (ideal: none).
+  double camera_xy_error_sd_m = 0.0;      // per axis, Gaussian
+  double camera_roll_error_sd_rad = 0.0;  // Gaussian
+  // Scene generation: clutter density (vision's defaults), and how far the
+  // object colours are pulled towards their mean (0 = as generated, 1 = alike).
+  vision::SceneOptions scene_options;
+  double object_similarity = 0.0;
   // Throws std::invalid_argument "SimConfig.<key>: ..." on the first bad key.
   void validate() const;
 };
@@ -107,6 +164,8 @@ struct BasePose {  // base in the world frame
 
 enum class FaultKind { kCollision, kSpeedLimit, kWorkspaceLimit, kGraspFailed };
 const char* to_string(FaultKind kind);
+// Collisions and failed grasps: the trial must restart (thesis §6.2). Clamps are advice.
+bool is_hard_fault(FaultKind kind);
 
 struct Fault {
   FaultKind kind = FaultKind::kCollision;
@@ -125,8 +184,14 @@ struct FaultCounts {
 
 struct GraspResult {
   bool success = false;
-  int object_id = -1;  // the grasped object (success) or the nearest candidate (failure), 1-based
-  std::string reason;  // why it failed; empty on success
+  int object_id = -1;             // the grasped object (success) or the nearest candidate (failure), 1-based
+  std::string reason;             // why it failed; empty on success
+  double slip_probability = 0.0;  // success: the chance it slips during the lift
+};
+
+// The camera's mounting error of a scene, in the gripper frame (x = image x).
+struct CameraMountError {
+  double dx_m = 0.0, dy_m = 0.0, droll_rad = 0.0;
 };
 
 // What the camera sees now: the scene with every object where it is (a held
@@ -169,7 +234,12 @@ class SimWorld {
   BasePose base_pose() const { return base_; }
   ArmPose arm_local() const { return arm_; }  // TCP, base frame
   bool gripper_closed() const { return closed_; }
-  int held_object() const { return held_; }  // 1-based id, -1 = none
+  int held_object() const { return held_; }  // in the fingers now: 1-based id, -1 = none
+  // The held object survived the slip window of the lift: the grasp succeeded.
+  bool hold_verified() const { return held_ > 0 && verified_; }
+  // How far the TCP is above where the gripper closed on the held object (0 = none held).
+  double lift_m() const;
+  CameraMountError camera_mount_error() const { return mount_; }  // ground truth, for tests
   bool in_collision() const { return colliding_; }
   double time_s() const { return time_s_; }
   std::uint64_t seed() const { return seed_; }
@@ -197,9 +267,17 @@ class SimWorld {
 
   ArmPose to_world(const BasePose& base, const ArmPose& local) const;
   // The lowest TCP z allowed at a world pose (max over gripper parts of the
-  // surface under them); `hit` gets the object that sets it (-1 = table/none).
-  double floor_z(const ArmPose& world, int* hit) const;
+  // surface under them); `hit` gets the object that sets it (-1 = table/none),
+  // `by_held` whether the held object's underside sets it.
+  double floor_z(const ArmPose& world, int* hit, bool* by_held = nullptr) const;
   void move_held(const ArmPose& world);
+  void drop_held();  // onto the surface under it; the gripper stays as it is
+  void decide_slip(int object_id, double centre_error_m, double angle_error_rad, double height_error_m);
+  void check_slip();
+  void give(bool arm, const teleop::Twist& twist);
+  void apply_due_commands();
+  ArmPose integrate_arm(double dt);
+  BasePose integrate_base(double dt);
   void record(FaultKind kind, std::string message, int object_id = -1);
 
   SimConfig config_;
@@ -208,9 +286,25 @@ class SimWorld {
   std::uint64_t seed_ = 0;
   std::uint64_t resets_ = 0;
   BasePose base_;
-  ArmPose arm_;  // base frame
-  teleop::Twist arm_cmd_;
+  ArmPose arm_;            // base frame
+  teleop::Twist arm_cmd_;  // in effect now (after the latency)
   teleop::Twist base_cmd_;
+  teleop::Twist arm_vel_;  // actual velocity (after the lag)
+  teleop::Twist base_vel_;
+  struct Pending {
+    double due_s = 0.0;
+    bool arm = true;
+    teleop::Twist twist;
+  };
+  std::vector<Pending> pending_;  // commands given, not yet in effect; oldest first
+  CameraMountError mount_;
+  std::uint64_t grasps_ = 0;   // grasp attempts since the reset (seeds each slip draw)
+  double close_z_ = 0.0;       // TCP z when the gripper closed on the held object
+  double slip_lift_m_ = -1.0;  // the lift at which the held object slips; < 0 = it does not
+  bool verified_ = false;
+  double slip_p_ = 0.0;
+  int slipped_ = -1;  // the object that slipped out, below the closed fingers until they rise above it
+  std::string slip_why_;
   bool closed_ = false;
   int held_ = -1;
   Attachment attach_;
@@ -226,5 +320,8 @@ class SimWorld {
 // The gripper's closing axis and the object's grasp direction: the angle
 // between them in [0, pi/2] (0 = fingers across the short side).
 double grasp_misalignment_rad(const vision::TabletopObject& object, double roll_rad);
+
+// SlipModel's probability for the errors at closing (metres, radians; >= 0).
+double slip_probability(const SlipModel& model, double centre_error_m, double angle_error_rad, double height_error_m);
 
 }  // namespace vap::sim

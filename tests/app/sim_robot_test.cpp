@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -291,7 +292,7 @@ TEST(SimRobot, BadArgumentsExitTwoAndHelpIsTrue) {
   EXPECT_EQ(run_sim_command("--help", &out), 0) << out;
   for (const char* word :
        {"camera/color/image_raw", "camera/depth/image_raw", "arm/cmd_vel", "gripper/command", "sim/reset", "~seed",
-        "~cluttered", "~rate_hz", "~physics_hz", "~real_time_factor", "Exit status"})
+        "~cluttered", "~rate_hz", "~physics_hz", "~real_time_factor", "~profile", "~profiles_file", "Exit status"})
     EXPECT_NE(out.find(word), std::string::npos) << word;
 
   // No master: a clear runtime failure naming ROS_MASTER_URI.
@@ -308,6 +309,29 @@ TEST(SimRobot, BadArgumentsExitTwoAndHelpIsTrue) {
   EXPECT_EQ(run_sim_command("_cluttered:=maybe", &out), 2) << out;
   EXPECT_EQ(run_sim_command("_seed:=-1", &out), 2) << out;
   EXPECT_EQ(run_sim_command("_real_time_factor:=3", &out), 2) << out;  // needs /use_sim_time
+}
+
+// _profile:=NAME loads a bundled scene profile (resources/sim/scene-profiles.yaml);
+// an unknown name or a bad file is a parameter error (exit 2) that says why.
+TEST(SimRobot, ProfileParameterSelectsASceneProfile) {
+  PrivateRosMaster master;
+  {
+    auto sim = start_sim({"_profile:=cluttered", "_seed:=5"});
+    ASSERT_TRUE(wait_for_sim(*sim)) << "see " << log_path(test_name());
+    std::string out;
+    ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/reset", &out, 15), 0) << out;
+    EXPECT_NE(out.find("scene seed 6"), std::string::npos) << out;
+    EXPECT_NE(out.find("(cluttered)"), std::string::npos) << out;  // the profile's generator
+  }
+  std::string out;
+  EXPECT_EQ(run_sim_command("_profile:=foggy", &out), 2) << out;
+  EXPECT_NE(out.find("foggy: no such profile"), std::string::npos) << out;
+  EXPECT_NE(out.find("uncluttered"), std::string::npos) << out;
+  const std::string bad = ::testing::TempDir() + "bad-profiles.yaml";
+  std::ofstream(bad)
+      << "format: vap-scene-profiles/1\nprofiles:\n  - name: x\n    actuation: {command_latency_s: -1}\n";
+  EXPECT_EQ(run_sim_command("_profile:=x _profiles_file:=" + bad, &out), 2) << out;
+  EXPECT_NE(out.find(bad + ":4: profiles.x.actuation.command_latency_s"), std::string::npos) << out;
 }
 
 TEST(SimRobot, ExitsCleanlyOnSigintAndSigterm) {

@@ -1,11 +1,15 @@
 // The simulated world without ROS (app/sim/sim_world.hpp): kinematics in the
 // camera frame, limits, grasp rules with each tolerance, the held object,
-// collisions and deterministic resets.
+// collisions and deterministic resets; and the non-ideal physics of the scene
+// profiles: the slip during the lift, command latency, velocity lag, the
+// camera's mounting error and object similarity.
 #include "sim/sim_world.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace vap::sim {
 namespace {
@@ -465,6 +469,330 @@ TEST(SimWorld, ConfigValidationNamesTheKey) {
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("SimConfig.v_lim_mps"), std::string::npos);
   }
+}
+
+TEST(SimWorld, ConfigValidationNamesTheNewKeys) {
+  auto message = [](SimConfig c) {
+    try {
+      c.validate();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no throw");
+  };
+  SimConfig c;
+  c.slip.window_m = 0.0;
+  EXPECT_NE(message(c).find("SimConfig.slip.window_m"), std::string::npos) << message(c);
+  c = SimConfig{};
+  c.command_latency_s = -0.1;
+  EXPECT_NE(message(c).find("SimConfig.command_latency_s"), std::string::npos) << message(c);
+  c = SimConfig{};
+  c.object_similarity = 1.5;
+  EXPECT_NE(message(c).find("SimConfig.object_similarity"), std::string::npos) << message(c);
+  c = SimConfig{};
+  c.scene_options.min_objects = 9;
+  c.scene_options.max_objects = 2;
+  EXPECT_NE(message(c).find("SimConfig.scene_options"), std::string::npos) << message(c);
+}
+
+// --- The non-ideal physics ---
+
+// The box of one_box() grasped with the TCP `dx` along its long side from
+// its centre, aligned and at its grasp height.
+GraspResult grasp_box(SimWorld& w, double dx) {
+  w.set_arm_pose({dx, 0.0, w.grasp_height_m(1), kPi / 2.0});  // fingers across the 4 cm side
+  return w.set_gripper(true);
+}
+
+vision::TabletopScene one_box_seeded(std::uint64_t seed) {
+  vision::TabletopScene s = one_box();
+  s.seed = seed;
+  return s;
+}
+
+TEST(SimWorld, DefaultsAreIdealSoNothingSlipsLagsOrIsOffset) {
+  const SimConfig c;
+  EXPECT_EQ(c.command_latency_s, 0.0);
+  EXPECT_EQ(c.velocity_lag_s, 0.0);
+  EXPECT_EQ(c.slip.base_probability, 0.0);
+  EXPECT_EQ(c.slip.centre_50_m, 0.0);
+  EXPECT_EQ(c.slip.angle_50_rad, 0.0);
+  EXPECT_EQ(c.slip.height_50_m, 0.0);
+  EXPECT_EQ(c.camera_xy_error_sd_m, 0.0);
+  EXPECT_EQ(c.camera_roll_error_sd_rad, 0.0);
+  EXPECT_EQ(c.object_similarity, 0.0);
+  // A grasp near the edge of the centring tolerance holds through the lift.
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    SimWorld w(quiet_config());
+    w.load_scene(one_box_seeded(seed));
+    const GraspResult r = grasp_box(w, 0.014);
+    ASSERT_TRUE(r.success) << r.reason;
+    EXPECT_EQ(r.slip_probability, 0.0);
+    w.set_arm_pose({0.014, 0.0, w.arm_pose().z_m + 0.05, kPi / 2.0});
+    EXPECT_EQ(w.held_object(), 1);
+    EXPECT_TRUE(w.hold_verified());
+    const vision::CameraPose cam = w.camera_pose();
+    EXPECT_EQ(cam.x_m, w.arm_pose().x_m);
+    EXPECT_EQ(cam.y_m, w.arm_pose().y_m);
+  }
+}
+
+TEST(SimWorld, SlipProbabilityFollowsTheDocumentedFormula) {
+  SlipModel m;
+  m.centre_50_m = 0.01;
+  m.angle_50_rad = 0.1;
+  m.height_50_m = 0.008;
+  // By hand: p = 1 - (1 - p0) * 0.5^(sum of squared ratios).
+  EXPECT_NEAR(slip_probability(m, 0.0, 0.0, 0.0), 0.0, 1e-12);
+  EXPECT_NEAR(slip_probability(m, 0.01, 0.0, 0.0), 0.5, 1e-12);
+  EXPECT_NEAR(slip_probability(m, 0.0, 0.1, 0.0), 0.5, 1e-12);
+  EXPECT_NEAR(slip_probability(m, 0.01, 0.1, 0.0), 0.75, 1e-12);
+  EXPECT_NEAR(slip_probability(m, 0.0, 0.0, 0.016), 0.9375, 1e-12);  // ratio 2: 1 - 0.5^4
+  m.base_probability = 0.2;
+  EXPECT_NEAR(slip_probability(m, 0.0, 0.0, 0.0), 0.2, 1e-12);
+  EXPECT_NEAR(slip_probability(m, 0.01, 0.0, 0.0), 0.6, 1e-12);  // 1 - 0.8 * 0.5
+  // A zero *_50 switches its error off.
+  SlipModel off;
+  EXPECT_NEAR(slip_probability(off, 0.05, 1.0, 0.05), 0.0, 1e-12);
+}
+
+TEST(SimWorld, ASlipHappensEarlyInTheLiftAndIsAGraspFault) {
+  SimConfig c = quiet_config();
+  c.slip.base_probability = 1.0;  // it always slips
+  c.slip.window_m = 0.02;
+  SimWorld w(c);
+  w.load_scene(one_box());
+  const double bottom = w.object_bottom_m(1);
+  const GraspResult r = grasp_box(w, 0.0);
+  ASSERT_TRUE(r.success) << r.reason;  // in the fingers ...
+  EXPECT_EQ(w.held_object(), 1);
+  EXPECT_FALSE(w.hold_verified());  // ... not yet verified
+  EXPECT_NEAR(r.slip_probability, 1.0, 1e-12);
+  w.take_faults();
+  const double z0 = w.arm_pose().z_m;
+  w.set_arm_command(arm_twist(0.0, 0.0, -0.05));  // lift 5 cm in 1 s
+  double slipped_at = -1.0;
+  for (int i = 0; i < 100 && slipped_at < 0.0; ++i) {
+    w.step(0.01);
+    if (w.held_object() < 0) slipped_at = w.arm_pose().z_m - z0;
+  }
+  ASSERT_GT(slipped_at, 0.0) << "never slipped";
+  run(w, 0.5);  // the lift goes on: the closed fingers rise out of the fallen object, no collision
+  EXPECT_EQ(w.fault_counts().collisions, 0u);
+  EXPECT_LE(slipped_at, 0.02 + 0.0005 + 1e-9);  // within the window (steps of 0.5 mm)
+  EXPECT_FALSE(w.hold_verified());
+  EXPECT_TRUE(w.gripper_closed());                   // closed on nothing now
+  EXPECT_NEAR(w.object_bottom_m(1), bottom, 1e-12);  // fell back onto the table
+  EXPECT_EQ(w.fault_counts().grasp_failures, 1u);
+  const std::vector<Fault> faults = w.take_faults();
+  ASSERT_TRUE(has_fault(faults, FaultKind::kGraspFailed));
+  for (const Fault& f : faults)
+    if (f.kind == FaultKind::kGraspFailed) {
+      EXPECT_NE(f.message.find("slipped"), std::string::npos) << f.message;
+      EXPECT_NE(f.message.find("centring offset"), std::string::npos) << f.message;
+      EXPECT_EQ(f.object_id, 1);
+    }
+  EXPECT_TRUE(is_hard_fault(FaultKind::kGraspFailed));
+}
+
+TEST(SimWorld, AHoldThatSurvivesTheWindowIsVerified) {
+  SimWorld w(quiet_config());
+  w.load_scene(one_box());
+  ASSERT_TRUE(grasp_box(w, 0.0).success);
+  const double z0 = w.arm_pose().z_m;
+  w.set_arm_pose({0.0, 0.0, z0 + 0.01, kPi / 2.0});
+  EXPECT_NEAR(w.lift_m(), 0.01, 1e-12);
+  EXPECT_FALSE(w.hold_verified());  // half way through the 2 cm window
+  w.set_arm_pose({0.0, 0.0, z0 + 0.025, kPi / 2.0});
+  EXPECT_TRUE(w.hold_verified());
+  w.set_gripper(false);
+  EXPECT_FALSE(w.hold_verified());
+  EXPECT_EQ(w.lift_m(), 0.0);
+}
+
+// The lag carries the arm on after the fingers close: pressing the grasped
+// object onto the table stops the arm there, and is no collision.
+TEST(SimWorld, PressingAGraspedObjectOntoItsSupportIsNoCollision) {
+  SimWorld w(quiet_config());
+  w.load_scene(one_box());
+  ASSERT_TRUE(grasp_box(w, 0.0).success);
+  const double z0 = w.arm_pose().z_m;
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.02));  // on down
+  run(w, 0.5);
+  EXPECT_NEAR(w.arm_pose().z_m, z0, 1e-9);
+  EXPECT_EQ(w.fault_counts().collisions, 0u);
+  EXPECT_FALSE(w.in_collision());
+  EXPECT_EQ(w.held_object(), 1);
+}
+
+TEST(SimWorld, LoweringAGraspedObjectOntoAnotherIsACollision) {
+  vision::TabletopScene two = one_box();
+  two.objects.push_back(two.objects[0]);
+  two.objects[1].x_m = 0.3;
+  SimWorld w(quiet_config());
+  w.load_scene(two);
+  ASSERT_TRUE(grasp_box(w, 0.0).success);
+  const double z0 = w.arm_pose().z_m;
+  w.set_arm_pose({0.0, 0.0, z0 + 0.10, kPi / 2.0});
+  w.set_arm_pose({0.3, 0.0, z0 + 0.10, kPi / 2.0});  // over the other box
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.1));
+  run(w, 1.0);
+  EXPECT_EQ(w.fault_counts().collisions, 1u);
+  EXPECT_NEAR(w.object_bottom_m(1), 0.04, 1e-9);  // resting on the other box's top
+}
+
+TEST(SimWorld, SlipFrequencyMatchesTheModelAndIsSeeded) {
+  SimConfig c = quiet_config();
+  c.slip.centre_50_m = 0.01;  // an offset of 1 cm slips half the time
+  const int n = 400;
+  int slips = 0;
+  std::vector<int> first;
+  for (int rep = 0; rep < 2; ++rep) {
+    for (int seed = 1; seed <= n; ++seed) {
+      SimWorld w(c);
+      w.load_scene(one_box_seeded(static_cast<std::uint64_t>(seed)));
+      const GraspResult r = grasp_box(w, 0.01);
+      ASSERT_TRUE(r.success) << r.reason;
+      ASSERT_NEAR(r.slip_probability, 0.5, 1e-9);
+      w.set_arm_pose({0.01, 0.0, w.arm_pose().z_m + 0.05, kPi / 2.0});
+      const int held = w.held_object();
+      if (rep == 0) {
+        first.push_back(held);
+        slips += held < 0 ? 1 : 0;
+      } else {
+        EXPECT_EQ(held, first[static_cast<std::size_t>(seed - 1)]) << "seed " << seed;  // reproducible
+      }
+    }
+  }
+  // Binomial(400, 0.5): sd 10; 4 sd either side.
+  EXPECT_GT(slips, n / 2 - 40);
+  EXPECT_LT(slips, n / 2 + 40);
+}
+
+TEST(SimWorld, CommandLatencyDelaysTheMotion) {
+  SimConfig c = quiet_config();
+  c.command_latency_s = 0.1;
+  SimWorld w(c);
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  const teleop::Twist used = w.set_arm_command(arm_twist(0.1, 0.0, 0.0));
+  EXPECT_DOUBLE_EQ(used.vx, 0.1);  // accepted now ...
+  run(w, 0.1);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.0, 1e-12);  // ... acting 0.1 s later
+  run(w, 0.2);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.02, 1e-9);
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.0));  // the stop is late too
+  run(w, 0.1);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.03, 1e-9);
+  run(w, 0.1);
+  EXPECT_NEAR(w.arm_pose().x_m, 0.03, 1e-9);
+}
+
+TEST(SimWorld, VelocityFollowsAFirstOrderLag) {
+  SimConfig c = quiet_config();
+  c.velocity_lag_s = 0.2;
+  SimWorld w(c);
+  w.set_arm_pose({0.0, 0.0, 0.3, 0.0});
+  const double v = 0.1, tau = 0.2, t = 0.5;
+  w.set_arm_command(arm_twist(v, 0.0, 0.0));
+  run(w, t);
+  // x(t) = v (t - tau (1 - e^(-t/tau))) for a step from rest.
+  const double x_t = v * (t - tau * (1.0 - std::exp(-t / tau)));
+  EXPECT_NEAR(w.arm_pose().x_m, x_t, 1e-9);
+  EXPECT_LT(w.arm_pose().x_m, v * t);  // behind the ideal arm
+  // Commanded to stop, it coasts: v(t) tau more in the limit.
+  w.set_arm_command(arm_twist(0.0, 0.0, 0.0));
+  run(w, 3.0);
+  const double v_t = v * (1.0 - std::exp(-t / tau));
+  EXPECT_NEAR(w.arm_pose().x_m, x_t + v_t * tau, 1e-6);
+}
+
+TEST(SimWorld, CameraMountErrorIsSeededPerSceneAndTurnsWithTheWrist) {
+  SimConfig c = quiet_config();
+  c.camera_xy_error_sd_m = 0.003;
+  c.camera_roll_error_sd_rad = 0.02;
+  SimWorld w(c);
+  double sum2 = 0.0, roll2 = 0.0;
+  const int n = 300;
+  for (int seed = 1; seed <= n; ++seed) {
+    w.reset(static_cast<std::uint64_t>(seed));
+    const CameraMountError e = w.camera_mount_error();
+    sum2 += e.dx_m * e.dx_m + e.dy_m * e.dy_m;
+    roll2 += e.droll_rad * e.droll_rad;
+    // Where the camera is: the TCP plus the error in the gripper frame.
+    w.set_arm_pose({0.0, 0.0, 0.3, kPi / 2.0});  // gripper x = world +y
+    const vision::CameraPose cam = w.camera_pose();
+    ASSERT_NEAR(cam.x_m, -e.dy_m, 1e-12);
+    ASSERT_NEAR(cam.y_m, e.dx_m, 1e-12);
+    ASSERT_NEAR(std::remainder(cam.roll_rad - kPi / 2.0, 2.0 * kPi), e.droll_rad, 1e-12);
+  }
+  // Sample sd against the configured one (chi-square with 600 and 300 dof: within 10% and 15%).
+  EXPECT_NEAR(std::sqrt(sum2 / (2.0 * n)), 0.003, 0.0003);
+  EXPECT_NEAR(std::sqrt(roll2 / n), 0.02, 0.003);
+  // The same scene seed, the same error; another seed, another error.
+  w.reset(5);
+  const CameraMountError a = w.camera_mount_error();
+  w.reset(6);
+  const CameraMountError b = w.camera_mount_error();
+  w.reset(5);
+  EXPECT_EQ(w.camera_mount_error().dx_m, a.dx_m);
+  EXPECT_NE(a.dx_m, b.dx_m);
+}
+
+TEST(SimWorld, MountErrorBiasesCentringOnTheImage) {
+  // Centring the object under the camera (what vision-based centring does)
+  // leaves the fingers off by the mount error.
+  SimConfig c = quiet_config();
+  c.camera_xy_error_sd_m = 0.004;
+  SimWorld w(c);
+  w.load_scene(one_box_seeded(11));
+  const CameraMountError e = w.camera_mount_error();
+  ASSERT_GT(std::hypot(e.dx_m, e.dy_m), 1e-4);
+  w.set_arm_pose({-e.dx_m, -e.dy_m, 0.3, 0.0});  // camera over the box centre at roll 0
+  EXPECT_NEAR(w.camera_pose().x_m, 0.0, 1e-12);
+  EXPECT_NEAR(w.camera_pose().y_m, 0.0, 1e-12);
+  EXPECT_NEAR(std::hypot(w.arm_pose().x_m, w.arm_pose().y_m), std::hypot(e.dx_m, e.dy_m), 1e-12);
+}
+
+TEST(SimWorld, SceneOptionsAndObjectSimilarityShapeTheScenes) {
+  SimConfig c = quiet_config();
+  c.scene_options.min_objects = 5;
+  c.scene_options.max_objects = 5;
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    SimWorld w(c);
+    w.reset(seed);
+    EXPECT_EQ(w.scene().objects.size(), 5u) << "seed " << seed;
+  }
+  // Similarity 0: the generator's colours; 1: all alike; 0.5: half the spread.
+  auto spread = [](const vision::TabletopScene& scene) {  // the widest channel's range
+    double widest = 0.0;
+    for (int ch = 0; ch < 3; ++ch) {
+      double lo = 255, hi = 0;
+      for (const auto& o : scene.objects) {
+        lo = std::min(lo, static_cast<double>(o.color_bgr[ch]));
+        hi = std::max(hi, static_cast<double>(o.color_bgr[ch]));
+      }
+      widest = std::max(widest, hi - lo);
+    }
+    return widest;
+  };
+  const vision::TabletopScene generated = vision::make_uncluttered_scene(3);
+  SimConfig s = quiet_config(3);
+  SimWorld same(s);
+  ASSERT_EQ(same.scene().objects.size(), generated.objects.size());
+  for (std::size_t i = 0; i < generated.objects.size(); ++i)
+    EXPECT_EQ(same.scene().objects[i].color_bgr, generated.objects[i].color_bgr);
+  s.object_similarity = 1.0;
+  EXPECT_LE(spread(SimWorld(s).scene()), 1.0);
+  s.object_similarity = 0.5;
+  ASSERT_GT(spread(generated), 20.0);
+  EXPECT_NEAR(spread(SimWorld(s).scene()), spread(generated) / 2.0, 1.5);
+}
+
+TEST(SimWorld, CollisionsAndFailedGraspsAreTheHardFaults) {
+  EXPECT_TRUE(is_hard_fault(FaultKind::kCollision));
+  EXPECT_TRUE(is_hard_fault(FaultKind::kGraspFailed));
+  EXPECT_FALSE(is_hard_fault(FaultKind::kSpeedLimit));
+  EXPECT_FALSE(is_hard_fault(FaultKind::kWorkspaceLimit));
 }
 
 }  // namespace

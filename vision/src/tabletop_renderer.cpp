@@ -8,22 +8,23 @@
 #include <string>
 #include <utility>
 
+#include "vision/splitmix.hpp"
+
 namespace vap::vision {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kEllipseVertices = 72;
 
-// SplitMix64: small, fast, and the same on every platform; distributions are
-// our own so scenes do not depend on the standard library.
+// SplitMix64 (splitmix.hpp); the distributions are our own so that scenes do
+// not depend on the standard library.
 class Rng {
  public:
   explicit Rng(std::uint64_t seed) : state_(seed) {}
   std::uint64_t next() {
-    std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-    return z ^ (z >> 31);
+    const std::uint64_t z = splitmix64(state_);
+    state_ += kSplitMixGamma;
+    return z;
   }
   double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
