@@ -3,7 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <functional>
 #include <limits>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <utility>
 #include <vector>
@@ -96,6 +98,16 @@ void PickBehaviorConfig::validate() const {
   require(at_height_m > 0.0, "at_height_m", "must be positive");
   require(min_object_height_m >= 0.0, "min_object_height_m", "must be >= 0");
   require(finger_offset_m >= 0.0, "finger_offset_m", "must be >= 0");
+  require(finger_radius_m >= 0.0, "finger_radius_m", "must be >= 0");
+  require(palm_radius_m >= 0.0, "palm_radius_m", "must be >= 0");
+  require(finger_length_m > 0.0, "finger_length_m", "must be positive");
+  require(pile_ring_m > 0.0, "pile_ring_m", "must be positive");
+  require(pile_tolerance_m >= 0.0, "pile_tolerance_m", "must be >= 0");
+  require(support_gap_px >= 0, "support_gap_px", "must be >= 0");
+  require(support_ring_m > 0.0, "support_ring_m", "must be positive");
+  require(support_min_share > 0.0 && support_min_share <= 1.0, "support_min_share", "must be in (0, 1]");
+  require(recheck_range_m > 0.0, "recheck_range_m", "must be positive");
+  require(max_candidate_retries >= 0, "max_candidate_retries", "must be >= 0");
   require(stall_m > 0.0, "stall_m", "must be positive");
   require(stall_s > 0.0, "stall_s", "must be positive");
   require(association_gate_px > 0.0, "association_gate_px", "must be positive");
@@ -125,6 +137,10 @@ void PickBehavior::reset() {
   clear_target();
   lost_frames_ = 0;
   lift_remaining_m_ = 0.0;
+  rechecked_ = false;
+  retries_ = 0;
+  excluded_px_.reset();
+  last_pose_.reset();
 }
 
 void PickBehavior::clear_target() {
@@ -164,6 +180,10 @@ void PickBehavior::begin(PickGoal goal) {
   ez_estimate_.reset();
   reacquiring_ = have_target_;
   lift_remaining_m_ = 0.0;
+  rechecked_ = false;
+  retries_ = 0;
+  excluded_px_.reset();
+  last_pose_.reset();  // the first step's displacement is not counted either way
   switch (goal) {
     case PickGoal::kSelect:
       phase_ = PickPhase::kSelect;  // always selects anew
@@ -217,61 +237,111 @@ AutonomousStep PickBehavior::fail(const std::string& why, double now_s, std::str
   return s;
 }
 
-std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d px, bool nearest) const {
+std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d px, double r_px, double q) const {
   if (depth.empty() || depth.type() != CV_16UC1) return std::nullopt;
-  const int r = config_.depth_window_px;
+  const bool disc = r_px >= 0.0;
+  const int r = disc ? static_cast<int>(std::ceil(r_px)) : config_.depth_window_px;
   const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
   std::vector<std::uint16_t> values;
   int total = 0;
   for (int y = std::max(0, v - r); y <= std::min(depth.rows - 1, v + r); ++y)
     for (int x = std::max(0, u - r); x <= std::min(depth.cols - 1, u + r); ++x) {
+      if (disc && (x - u) * (x - u) + (y - v) * (y - v) > r_px * r_px + 0.5) continue;
       ++total;
       const std::uint16_t mm = depth.at<std::uint16_t>(y, x);
       const double m = mm / 1000.0;
       if (mm != 0 && m >= config_.depth_min_m && m <= config_.depth_max_m) values.push_back(mm);
     }
   if (total == 0 || values.size() * 3 < static_cast<std::size_t>(total)) return std::nullopt;  // < 1/3 usable
-  if (nearest) return *std::min_element(values.begin(), values.end()) / 1000.0;
-  auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid / 1000.0;
+  auto nth = values.begin() + static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(values.size() - 1)));
+  std::nth_element(values.begin(), nth, values.end());
+  return *nth / 1000.0;
 }
 
-std::optional<PickBehavior::FingerSurfaces> PickBehavior::finger_surfaces(const vision::DetectedObject& o,
-                                                                          const cv::Mat& depth, double plane_m,
-                                                                          double top_m) const {
-  const double a = o.grasp_angle_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
-  const double r_px = config_.finger_offset_m * config_.intrinsics.fx / top_m;
-  FingerSurfaces f{std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
-  for (const double side : {-1.0, 1.0}) {
-    const cv::Point2d p = o.centroid_px + side * r_px * cv::Point2d(std::cos(a), -std::sin(a));
-    const std::optional<double> d = depth_at(depth, p, true);  // the highest surface a finger could meet
-    if (!d) return std::nullopt;
-    f.lowest_m = std::min(f.lowest_m, plane_m - *d);
-    f.highest_m = std::max(f.highest_m, plane_m - *d);
+std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const vision::VisionResult& vision, int label,
+                                                                     const cv::Mat& depth, double plane_m,
+                                                                     double top_m) const {
+  if (label <= 0 || depth.empty() || depth.type() != CV_16UC1 || vision.labels.size() != depth.size() ||
+      static_cast<std::size_t>(label) > vision.objects.size())
+    return std::nullopt;
+  const double px_per_m = config_.intrinsics.fx / top_m;
+  const double support_out = config_.support_gap_px + config_.support_ring_m * px_per_m;
+  const double pile_out = config_.pile_ring_m * px_per_m;
+  const int pad = static_cast<int>(std::ceil(std::max(support_out, pile_out))) + 1;
+  const cv::Rect box = vision.objects[static_cast<std::size_t>(label - 1)].bbox;
+  const cv::Rect roi = cv::Rect(box.x - pad, box.y - pad, box.width + 2 * pad, box.height + 2 * pad) &
+                       cv::Rect(0, 0, depth.cols, depth.rows);
+  if (roi.empty()) return std::nullopt;
+  // Distance of every pixel to the mask (0 on it): one pass instead of dilations.
+  cv::Mat outside = vision.labels(roi) != label, dist;
+  cv::distanceTransform(outside, dist, cv::DIST_L2, cv::DIST_MASK_5);
+  const double h_top = plane_m - top_m;
+  Surroundings s{-std::numeric_limits<double>::infinity(), std::nullopt};
+  std::vector<double> low;  // support-ring heights below the object's top
+  int usable = 0;
+  for (int y = 0; y < roi.height; ++y)
+    for (int x = 0; x < roi.width; ++x) {
+      const float d = dist.at<float>(y, x);
+      const std::uint16_t mm = depth.at<std::uint16_t>(roi.y + y, roi.x + x);
+      if (d <= static_cast<float>(config_.support_gap_px) || mm == 0 || mm / 1000.0 < config_.depth_min_m) continue;
+      const double h = plane_m - mm / 1000.0;
+      if (d <= pile_out) s.highest_m = std::max(s.highest_m, h);
+      if (d > support_out) continue;
+      ++usable;
+      if (h < h_top - config_.min_object_height_m) low.push_back(h);
+    }
+  if (usable == 0) return std::nullopt;
+  // The highest 5 mm bin holding support_min_share of the ring (thesis §6.1:
+  // the grasp height is the middle of the object's side, so its support matters).
+  constexpr double kBinM = 0.005;
+  std::sort(low.begin(), low.end(), std::greater<>());
+  const auto needed = static_cast<std::size_t>(std::ceil(config_.support_min_share * usable));
+  for (std::size_t i = 0; i < low.size();) {
+    std::size_t j = i;
+    while (j < low.size() && low[i] - low[j] < kBinM) ++j;
+    if (j - i >= needed && low[i] > config_.min_object_height_m) {
+      s.support_m = (low[i] + low[j - 1]) / 2.0;
+      break;
+    }
+    i = j;
   }
-  return f;
+  return s;
 }
 
-bool PickBehavior::fingers_clear(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m,
-                                 double top_m) const {
-  const std::optional<FingerSurfaces> f = finger_surfaces(o, depth, plane_m, top_m);
-  if (!f) return true;  // unknown (out of view, holes): not held against it
-  const double h = plane_m - top_m;
-  const double bottom = std::clamp(f->lowest_m, 0.0, h);
-  const double grasp_height = bottom + (h - bottom) / 2.0;
-  return f->highest_m < grasp_height - config_.finger_clearance_m;
+std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
+                                            double thickness_m) const {
+  const double fx = config_.intrinsics.fx;
+  const double grasp_m = top_m + thickness_m / 2.0;  // camera to the fingertips at the grasp height
+  const auto mm = [](double m) { return std::to_string(static_cast<int>(std::lround(m * 1000.0))); };
+  // A finger's column, seen between the top's range and the grasp height's
+  // (perspective: the nearer, the farther out from the axis it appears).
+  const double a = angle_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
+  const double r_top = config_.finger_offset_m * fx / top_m, r_grasp = config_.finger_offset_m * fx / grasp_m;
+  const double window = config_.finger_radius_m * fx / top_m + (r_top - r_grasp) / 2.0;
+  for (const double side : {-1.0, 1.0}) {
+    const cv::Point2d p = o_px + side * (r_top + r_grasp) / 2.0 * cv::Point2d(std::cos(a), -std::sin(a));
+    const std::optional<double> d = depth_at(depth, p, window, 0.05);  // the highest surface a finger could meet
+    if (d && *d < grasp_m + config_.finger_clearance_m)
+      return "finger over a surface " + mm(grasp_m - *d) + " mm above the grasp height";
+  }
+  const double palm_m = grasp_m - config_.finger_length_m;  // camera to the palm at the grasp height
+  const std::optional<double> d = depth_at(depth, o_px, config_.palm_radius_m * fx / top_m, 0.05);
+  if (d && *d < palm_m + config_.finger_clearance_m)
+    return "palm over a surface " + mm(palm_m - *d) + " mm above the palm at the grasp height";
+  return "";
 }
 
 PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& vision, const cv::Mat& depth) {
   Measurement m;
   if (!have_target_) return m;
   double best = reacquiring_ ? config_.reacquire_gate_px : config_.association_gate_px;
-  for (const vision::DetectedObject& o : vision.objects) {
+  for (std::size_t i = 0; i < vision.objects.size(); ++i) {
+    const vision::DetectedObject& o = vision.objects[i];
     const double d = cv::norm(o.centroid_px - last_centroid_px_);
     if (d <= best) {
       best = d;
       m.found = true;
+      m.label = static_cast<int>(i) + 1;
       m.centroid_px = o.centroid_px;
       m.grasp_angle_deg = o.grasp_angle_deg;
     }
@@ -289,11 +359,21 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
   const std::optional<double> plane = vision.distances.plane_m;
   double best = std::numeric_limits<double>::infinity();
   const vision::DetectedObject* chosen = nullptr;
-  for (const vision::DetectedObject& o : vision.objects) {
+  for (std::size_t i = 0; i < vision.objects.size(); ++i) {
+    const vision::DetectedObject& o = vision.objects[i];
+    if (excluded_px_ && cv::norm(o.centroid_px - *excluded_px_) <= config_.association_gate_px) continue;
     const std::optional<double> top = depth_at(depth, o.centroid_px);
     if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
+    // Rank: room for the gripper, then on top of the pile, then the nearest
+    // to the image centre (each rank 1e6 px behind the one before).
     double d = cv::norm(o.centroid_px - centre);
-    if (plane && top && !fingers_clear(o, depth, *plane, *top)) d += 1e6;  // only when nothing else
+    if (plane && top) {
+      const std::optional<Surroundings> around = surroundings(vision, static_cast<int>(i) + 1, depth, *plane, *top);
+      const double h = *plane - *top;
+      const double support = around && around->support_m ? *around->support_m : 0.0;
+      if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - support).empty()) d += 2e6;
+      if (around && around->highest_m > h + config_.pile_tolerance_m) d += 1e6;
+    }
     if (d < best) {
       best = d;
       chosen = &o;
@@ -302,21 +382,13 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
   return chosen;
 }
 
-void PickBehavior::collect_height(const Measurement& m, const cv::Mat& depth, double plane_m) {
+void PickBehavior::collect_height(const Measurement& m, const vision::VisionResult& vision, const cv::Mat& depth,
+                                  double plane_m) {
   if (height_m_ || !m.top_m) return;  // kept once the descent fixed it
   height_sum_ += plane_m - *m.top_m;
   ++height_samples_;
-  vision::DetectedObject o;
-  o.centroid_px = m.centroid_px;
-  o.grasp_angle_deg = m.grasp_angle_deg;
-  if (const auto f = finger_surfaces(o, depth, plane_m, *m.top_m)) {
-    // What it stands on: the lower finger surface; but a higher one that
-    // the fingers would meet above half the height is taken as the
-    // support (a stacked object overhanging it), not as a neighbour.
-    const double h = plane_m - *m.top_m;
-    const double b =
-        f->highest_m > h / 2.0 && f->highest_m < h - config_.min_object_height_m ? f->highest_m : f->lowest_m;
-    bottom_sum_ += std::max(0.0, b);
+  if (const std::optional<Surroundings> around = surroundings(vision, m.label, depth, plane_m, *m.top_m)) {
+    bottom_sum_ += around->support_m.value_or(0.0);
     ++bottom_samples_;
   }
 }
@@ -333,13 +405,28 @@ void PickBehavior::observe(const vision::VisionResult& vision, const cv::Mat& de
   measure(vision, depth);  // follows the target (keeps the last centroid when unseen)
 }
 
-void PickBehavior::dead_reckon(const teleop::Twist& sent) {
-  // What reached the robot reduces the error it was sent against.
-  estimate_.ex -= sent.vx;
-  estimate_.ey -= sent.vy;
-  estimate_.eroll -= sent.wz;
-  if (ez_estimate_) *ez_estimate_ -= sent.vz;
-  if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -sent.vz;  // -vz = up
+teleop::Twist PickBehavior::displacement(const teleop::Twist& sent, const std::optional<ArmPoseSample>& pose) {
+  const std::optional<ArmPoseSample> before = std::exchange(last_pose_, pose);
+  if (!pose || !before) return sent;
+  // World to camera frame (sim_world.hpp): +vx = world (cos roll, sin roll),
+  // +vy = world (sin roll, -cos roll), +vz = world -z, d(roll)/dt = -wz.
+  const double dx = pose->x_m - before->x_m, dy = pose->y_m - before->y_m;
+  const double c = std::cos(before->roll_rad), s = std::sin(before->roll_rad);
+  teleop::Twist moved;
+  moved.vx = dx * c + dy * s;
+  moved.vy = dx * s - dy * c;
+  moved.vz = -(pose->z_m - before->z_m);
+  moved.wz = -std::remainder(pose->roll_rad - before->roll_rad, 2.0 * kPi);
+  return moved;
+}
+
+void PickBehavior::dead_reckon(const teleop::Twist& moved) {
+  // How far the arm moved reduces the error it moved against.
+  estimate_.ex -= moved.vx;
+  estimate_.ey -= moved.vy;
+  estimate_.eroll -= moved.wz;
+  if (ez_estimate_) *ez_estimate_ -= moved.vz;
+  if (phase_ == PickPhase::kLift) lift_remaining_m_ -= -moved.vz;  // -vz = up
 }
 
 std::string PickBehavior::timeout_failure(double now_s) const {
@@ -362,13 +449,14 @@ void PickBehavior::sight(const Measurement& m, double range_m) {
 }
 
 AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s,
-                                  const teleop::Twist& sent) {
+                                  const teleop::Twist& sent, const std::optional<ArmPoseSample>& pose) {
   last_objects_ = vision.objects;
+  const teleop::Twist moved = displacement(sent, pose);
   if (start_s_ < 0.0) {  // the goal's first step: its errors are measured anew
     start_s_ = now_s;
     phase_start_s_ = now_s;
   } else {
-    dead_reckon(sent);
+    dead_reckon(moved);
   }
   AutonomousStep out;
   out.note = std::exchange(note_, {});
@@ -421,6 +509,7 @@ PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vi
   const vision::DetectedObject* chosen = choose(vision, depth);
   if (chosen == nullptr) return p;
   new_target(chosen->centroid_px);
+  excluded_px_.reset();
   Measurement m;
   m.centroid_px = chosen->centroid_px;
   m.grasp_angle_deg = chosen->grasp_angle_deg;
@@ -442,7 +531,7 @@ PickBehavior::PhaseStep PickBehavior::step_centre_align(const vision::VisionResu
   const Measurement m = measure(vision, depth);
   if (m.found) {
     lost_frames_ = 0;
-    if (plane) collect_height(m, depth, *plane);
+    if (plane) collect_height(m, vision, depth, *plane);
     sight(m, sighting_range_m(m.top_m, plane));
   } else if (++lost_frames_ > config_.max_lost_frames) {
     p.failure = "target lost while " + std::string(to_string(phase_));
@@ -480,6 +569,7 @@ bool PickBehavior::centre_align_progress(const teleop::ArmError& error, double n
       (height_m_ || height_samples_ >= config_.min_height_samples)) {
     fix_object_height();
     enter(PickPhase::kDescend, now_s);
+    rechecked_ = false;
     stall_ref_s_ = now_s;
     stall_ref_m_ = std::numeric_limits<double>::infinity();
   }
@@ -490,6 +580,11 @@ PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& v
                                                    double now_s, AutonomousStep& out) {
   PhaseStep p;
   const Measurement m = measure(vision, depth);
+  p.failure = recheck_clearance(m, depth, now_s);
+  if (!p.failure.empty() || phase_ != PickPhase::kDescend) {
+    p.still = true;
+    return p;
+  }
   const double h = *height_m_;
   const double target_top_m = config_.camera_offset_m - h / 2.0;  // camera to top at the grasp height
   // The top: the target's, or (not detected) what is under the camera.
@@ -525,6 +620,21 @@ PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& v
     p.still = true;
   }
   return p;
+}
+
+std::string PickBehavior::recheck_clearance(const Measurement& m, const cv::Mat& depth, double now_s) {
+  if (rechecked_ || !m.found || !m.top_m || *m.top_m > config_.recheck_range_m) return "";
+  rechecked_ = true;
+  const std::string problem = clearance_problem(m.centroid_px, m.grasp_angle_deg, depth, *m.top_m, *height_m_);
+  if (problem.empty()) return "";
+  if (goal_ != PickGoal::kFullPick || retries_ >= config_.max_candidate_retries)
+    return "descent would collide: " + problem;
+  // Another candidate (an option, off by default): select again without this one.
+  ++retries_;
+  excluded_px_ = m.centroid_px;
+  note_ = "candidate rejected (" + problem + "): selecting another";
+  enter(PickPhase::kSelect, now_s);
+  return "";
 }
 
 std::string PickBehavior::descent_stall(double ez, double now_s) {

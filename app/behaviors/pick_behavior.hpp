@@ -8,8 +8,8 @@
 // What it uses. Only vision: VisionResult objects (centroid, grasp angle),
 // distances.plane_m (camera to table) and the aligned depth frame (16UC1 mm,
 // for the camera-to-top distance of the target), plus the arm displacement
-// actually sent to the robot between steps (dead reckoning, see below). No arm
-// pose feedback.
+// actually sent to the robot between steps (dead reckoning, see below), and,
+// when the station has it, the measured arm pose (ArmPoseSample: arm/pose).
 //
 // Geometry (sim_world.hpp, teleop/command.hpp). The camera looks down the
 // gripper's axis, camera_offset_m above the tool centre point (TCP), so the
@@ -19,15 +19,32 @@
 // The fingers close along image x, so an object is aligned when its on-screen
 // grasp angle a is 0 or 180°; a changes at da/dt = +wz, so eroll = -a wrapped
 // to (-90°, 90°]. The object's height is h = plane - Z (measured while high
-// above it and then kept). What it stands on is read beside it, under the
-// fingers: the lower of the two surfaces there (depth), or the higher one when
-// it is above h/2 (a stacked object overhanging its support; the fingers would
-// meet it anyway), b (0: the table); its thickness is t = h - b, its grasp
-// height b + t/2, where the camera-to-top distance is camera_offset_m - t/2:
+// above it and then kept). What it stands on, b (0: the table), is read from
+// the depth in a narrow ring around its mask (VisionResult::labels): a stacked
+// object's support shows where it sticks out, as the highest flat surface
+// there below the object's top (a histogram of the ring's heights; the side
+// walls seen in perspective spread over many bins and form no peak). Its
+// thickness is t = h - b, its grasp height b + t/2 (the middle of its side,
+// thesis §6.1), where the camera-to-top distance is camera_offset_m - t/2:
 // ez = Z - (offset - t/2).
 //
-// Dead reckoning. Every error is kept as an estimate that the displacement sent
-// to the robot moves between measurements (de = -sent travel, per axis; the
+// Clutter (thesis §6.2: collisions with non-target items are hard faults).
+// The selector ranks the candidates: first those whose fingers and palm have
+// room at the grasp height (see PickBehaviorConfig), among them the ones on
+// top of the pile (no surface higher than their top in a ring around the
+// mask: nothing rests on them, nothing beside them is taller), then the
+// nearest to the image centre. From high up, perspective puts the finger
+// positions only roughly where they will be; so the descent re-checks the
+// finger and palm clearance close up (camera within recheck_range_m of the
+// target's top, the camera above it) and stops before touching anything:
+// "descent would collide: ...". Trying another candidate then is
+// max_candidate_retries (off by default: thesis §6.2, autonomous modules do
+// not retry).
+//
+// Dead reckoning. Every error is kept as an estimate that the displacement of
+// the arm moves between measurements: measured (the arm pose's change between
+// two steps, turned into the camera frame) when both steps had a pose, else
+// the displacement sent to the robot (de = -sent travel, per axis; the
 // rotation of the (ex, ey) vector by the roll is neglected: it is mm-sized).
 // The travel is what left the station after safety (ControlStatus::arm_travel),
 // not what the behaviour asked for: a command zeroed by the e-stop or a
@@ -36,13 +53,16 @@
 // the view), ex, ey and eroll come from the estimate; when its depth sample is
 // unusable (holes, out of the depth range), ez does; during the descent an
 // undetected target's depth is read at the image centre (it is under the
-// camera). The lift (lift_m up after closing) is dead reckoned throughout.
+// camera). The lift (lift_m up after closing) is dead reckoned throughout. A
+// real arm lags its commands and a blocked one does not move at all: the pose
+// tells what happened, the sent travel only what was asked.
 //
 // Phases: kSelect (nearest object to the image centre with room for the
 // fingers, see PickBehaviorConfig) -> kCentre (ex, ey) ->
 // kAlign (and eroll) -> kDescend (and ez) -> kClose (gripper closed, wait) ->
 // kLift -> kDone; kFailed with a reason on a phase or total timeout, when
-// the target is lost before the descent, or when the descent is blocked.
+// the target is lost before the descent, when the close-up re-check finds no
+// room for the gripper, or when the descent is blocked.
 //
 // Goals (issue 6, deliverable 5): the executive runs the five bin-picking
 // subtasks of thesis §6.1 one at a time, autonomously or by the operator, in
@@ -93,6 +113,13 @@
 
 namespace vap::behaviors {
 
+// The measured tool centre point (TCP) in the world frame (the table frame:
+// x, y on the table, z up; roll = the world angle of the image +x axis, from
+// world +x towards world +y), as the robot's arm/pose reports it.
+struct ArmPoseSample {
+  double x_m = 0.0, y_m = 0.0, z_m = 0.0, roll_rad = 0.0;
+};
+
 enum class PickPhase { kSelect, kCentre, kAlign, kDescend, kClose, kLift, kDone, kFailed };
 const char* to_string(PickPhase phase);
 
@@ -117,12 +144,38 @@ struct PickBehaviorConfig {
   double aligned_rad = 0.03490658503988659;        // |eroll| below this (2°)
   double at_height_m = 0.004;                      // and |ez| below this; also the lift's tolerance
   double min_object_height_m = 0.008;              // thinner detections (paper, cards) are not chosen
-  // Selection prefers objects whose fingers have room: at finger_offset_m
-  // either side along the grasp direction, the surface (from depth) must be at
-  // least finger_clearance_m below the grasp height (else the open fingers
-  // would land on a neighbour). With no such object, the nearest is taken.
+  // Selection prefers objects whose fingers have room: under each finger disc
+  // (finger_radius_m, at finger_offset_m either side along the grasp
+  // direction) the highest surface (from depth) must be at least
+  // finger_clearance_m below the grasp height, and under the palm
+  // (palm_radius_m around the axis, finger_length_m above the fingertips) at
+  // least that much below the palm (else the open gripper would land on a
+  // neighbour). With no such object, the nearest is taken. The geometry is
+  // the simulated gripper's (sim/sim_world.hpp); the radius has a margin for
+  // the position error of a finger seen from high up.
   double finger_offset_m = 0.05;  // half the gripper opening
+  double finger_radius_m = 0.010;
   double finger_clearance_m = 0.005;
+  double palm_radius_m = 0.025;
+  double finger_length_m = 0.05;
+  // Top of the pile: no surface higher than the object's top by more than
+  // pile_tolerance_m (depth noise) within pile_ring_m of its mask.
+  double pile_ring_m = 0.02;
+  double pile_tolerance_m = 0.005;
+  // The support (see the file comment): the ring from support_gap_px to
+  // support_gap_px + support_ring_m around the mask (the gap skips the mask's
+  // ragged edge); a flat surface counts when at least support_min_share of
+  // the ring's usable samples lie within its 5 mm bin.
+  int support_gap_px = 3;
+  double support_ring_m = 0.015;
+  double support_min_share = 0.08;
+  // The descent re-checks the clearance once the camera is this close to the
+  // target's top (or at its start when already closer).
+  double recheck_range_m = 0.30;
+  // After a failed clearance re-check, this many other candidates may be
+  // tried (full pick only). 0: off (thesis §6.2: autonomous modules do not
+  // retry after a failure).
+  int max_candidate_retries = 0;
   // kDescend fails as blocked when ez has not dropped by stall_m in stall_s.
   double stall_m = 0.005;
   double stall_s = 1.0;
@@ -175,8 +228,10 @@ class PickBehavior {
   // are measured anew). Once the goal is done or failed, steps return that
   // phase and no motion (the gripper as the goal left it) until the next
   // begin().
-  AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s,
-                      const teleop::Twist& sent);
+  // `pose`: the arm's measured pose now, if the robot reports one; between two
+  // steps with a pose, its change replaces `sent` (see "Dead reckoning").
+  AutonomousStep step(const vision::VisionResult& vision, const cv::Mat& depth, double now_s, const teleop::Twist& sent,
+                      const std::optional<ArmPoseSample>& pose = std::nullopt);
   // A frame while no goal steps (the operator drives, or the goal is paused):
   // follows the target by centroid, commands nothing, changes no estimate or
   // timer. Also remembers the objects for set_target().
@@ -206,25 +261,36 @@ class PickBehavior {
  private:
   struct Measurement {
     bool found = false;
+    int label = 0;  // in VisionResult::labels (objects index + 1)
     cv::Point2d centroid_px;
     double grasp_angle_deg = 0.0;
     std::optional<double> top_m;  // camera to the object's top
   };
 
-  // Median (nearest: smallest) usable depth in the window at px, metres.
-  std::optional<double> depth_at(const cv::Mat& depth, cv::Point2d px, bool nearest = false) const;
-  struct FingerSurfaces {
-    double lowest_m = 0.0, highest_m = 0.0;  // above the table, under the two fingers
+  // The q-quantile of the usable depth samples (metres) in the disc of radius
+  // r_px at px (q = 0.5: the median; small q: the highest surface there, robust
+  // to a few noisy samples); nullopt when fewer than a third are usable. r_px < 0:
+  // the square window of depth_window_px.
+  std::optional<double> depth_at(const cv::Mat& depth, cv::Point2d px, double r_px = -1.0, double q = 0.5) const;
+  // What surrounds an object's mask, heights above the table (see the file comment).
+  struct Surroundings {
+    double highest_m = 0.0;           // within pile_ring_m
+    std::optional<double> support_m;  // the flat surface it stands on; nullopt: the table
   };
-  std::optional<FingerSurfaces> finger_surfaces(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m,
-                                                double top_m) const;
-  bool fingers_clear(const vision::DetectedObject& o, const cv::Mat& depth, double plane_m, double top_m) const;
+  std::optional<Surroundings> surroundings(const vision::VisionResult& vision, int label, const cv::Mat& depth,
+                                           double plane_m, double top_m) const;
+  // "" when the open fingers and the palm have room at the grasp height of an
+  // object seen at o_px (grasp angle angle_deg), top_m away and thickness_m
+  // thick; else what is in the way. Unknown depth (out of view, holes) is not
+  // held against it.
+  std::string clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
+                                double thickness_m) const;
   Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth);
-  // The selector: the nearest object to the image centre with room for the
-  // fingers (then any), or nullptr.
+  // The selector (see the file comment), or nullptr. Skips the object at
+  // excluded_px_ (a rejected candidate).
   const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
   void new_target(cv::Point2d centroid_px);  // forgets the measured height and the estimates
-  void collect_height(const Measurement& m, const cv::Mat& depth, double plane_m);
+  void collect_height(const Measurement& m, const vision::VisionResult& vision, const cv::Mat& depth, double plane_m);
   void fix_object_height();  // from the samples collected high up, once
   void enter(PickPhase phase, double now_s);
   void finish(double now_s);  // the goal's criterion holds: kDone
@@ -237,7 +303,10 @@ class PickBehavior {
     bool still = false;
     std::string failure;  // non-empty: the goal fails with it
   };
-  void dead_reckon(const teleop::Twist& sent);
+  // The displacement since the previous step, camera frame: measured by the
+  // pose when both steps had one, else `sent`.
+  teleop::Twist displacement(const teleop::Twist& sent, const std::optional<ArmPoseSample>& pose);
+  void dead_reckon(const teleop::Twist& moved);
   std::string timeout_failure(double now_s) const;   // "" within the phase and total timeouts
   void sight(const Measurement& m, double range_m);  // ex, ey, eroll from a sighting range_m away
   PhaseStep step_select(const vision::VisionResult& vision, const cv::Mat& depth, double now_s, AutonomousStep& out);
@@ -245,6 +314,10 @@ class PickBehavior {
   bool centre_align_progress(const teleop::ArmError& error, double now_s);  // true: the goal is done
   PhaseStep step_descend(const vision::VisionResult& vision, const cv::Mat& depth, double now_s, AutonomousStep& out);
   std::string descent_stall(double ez, double now_s);  // "" while ez keeps dropping
+  // The close-up clearance check (once per descent): "" when clear (or not
+  // close yet), else the failure; with retries left, the next candidate is
+  // selected instead (phase kSelect, "" returned).
+  std::string recheck_clearance(const Measurement& m, const cv::Mat& depth, double now_s);
   PhaseStep step_close(double now_s);
   PhaseStep step_lift(double now_s);
 
@@ -265,7 +338,7 @@ class PickBehavior {
   std::optional<double> height_m_;  // thickness (kept once measured high up)
   double height_sum_ = 0.0;         // of the top above the table
   int height_samples_ = 0;
-  double bottom_sum_ = 0.0;  // of the support height (lower finger surface; 0 = the table)
+  double bottom_sum_ = 0.0;  // of the support height (around the mask; 0 = the table)
   int bottom_samples_ = 0;
   // Last measured errors, dead reckoned with the travel sent since then (ex,
   // ey, eroll from the last sighting; ez from the last good depth sample).
@@ -275,6 +348,10 @@ class PickBehavior {
   double lift_remaining_m_ = 0.0;
   double stall_ref_m_ = 0.0;  // kDescend: ez at stall_ref_s_
   double stall_ref_s_ = 0.0;
+  bool rechecked_ = false;                  // the descent's close-up clearance check ran
+  int retries_ = 0;                         // candidates rejected in this goal
+  std::optional<cv::Point2d> excluded_px_;  // the rejected candidate, for the next selection
+  std::optional<ArmPoseSample> last_pose_;  // at the goal's previous step
 };
 
 }  // namespace vap::behaviors

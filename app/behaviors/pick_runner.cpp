@@ -87,7 +87,7 @@ void PickRunner::step_goal(const vision::VisionResult& result, const cv::Mat& de
   last_step_stamp_s_ = stamp_s;
   const teleop::Twist travel = loop_.status().arm_travel;
   const AutonomousStep step =
-      behavior_.step(result, depth_mm, stamp_s - paused_s_, travel_between(travel_at_step_, travel));
+      behavior_.step(result, depth_mm, stamp_s - paused_s_, travel_between(travel_at_step_, travel), arm_pose_);
   travel_at_step_ = travel;
   ++status_.steps;
   status_.phase = step.phase;
@@ -112,6 +112,11 @@ teleop::AutonomousCommand PickRunner::hold_command(teleop::Clock::time_point tak
   command.gripper = behavior_.gripper();
   command.vision_stamp = taken;
   return command;
+}
+
+void PickRunner::set_arm_pose(const std::optional<ArmPoseSample>& pose) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  arm_pose_ = pose;
 }
 
 void PickRunner::cancel() {

@@ -15,7 +15,8 @@
 // loop's ControlStatus::arm_travel since the goal's previous step (the arm
 // twists that left the loop after safety), never the goal's own commands, so
 // motion zeroed by the e-stop or a watchdog moves none of its estimates (a
-// lift under an e-stop is not "done").
+// lift under an e-stop is not "done"). With the arm's measured pose
+// (set_arm_pose(), from the link), the measured displacement is used instead.
 //
 // Pause (an e-stop, or the operator's choice after one still pending): the
 // goal keeps its phase, target and estimates and does not step; frames only
@@ -81,6 +82,10 @@ class PickRunner {
   // behaviour's clock); taken when it was taken for processing.
   void on_frame(const vision::VisionResult& result, const cv::Mat& depth, double stamp_s,
                 teleop::Clock::time_point taken);
+  // The arm's measured pose (the robot's arm/pose; nullopt: none), given to
+  // the goal's next steps (PickBehavior::step: measured displacement instead
+  // of the sent travel alone).
+  void set_arm_pose(const std::optional<ArmPoseSample>& pose);
   // Ends a running goal as failed ("cancelled"), paused or not, and hands the
   // loop back.
   void cancel();
@@ -113,6 +118,7 @@ class PickRunner {
   std::optional<double> last_step_stamp_s_;  // the goal's last step, frame time
   bool resumed_ = false;                     // the next step is the first after a pause
   double paused_s_ = 0.0;                    // frame time left out of the behaviour's clock
+  std::optional<ArmPoseSample> arm_pose_;    // the newest measured pose
 };
 
 }  // namespace vap::behaviors

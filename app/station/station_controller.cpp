@@ -477,7 +477,10 @@ LinkSnapshot StationController::snapshot(const LinkStatus& link) const {
   s.camera = link.camera;
   s.robot_faults = link.robot.faults;
   s.last_fault = link.robot.last_fault;
-  if (link.robot.have_pose) s.robot_roll = link.robot.roll;
+  if (link.robot.have_pose) {
+    s.robot_roll = link.robot.roll;
+    s.arm_pose = behaviors::ArmPoseSample{link.robot.x, link.robot.y, link.robot.z, link.robot.roll};
+  }
   return s;
 }
 

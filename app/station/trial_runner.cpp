@@ -129,7 +129,7 @@ std::string TrialRunner::start_trial() {
 
 void TrialRunner::drain_executive_events() {
   for (const planner::ExecutiveEvent& e : executive_.take_events()) {
-    std::cout << "event " << describe(e) << std::endl;
+    if (options_.log_events) std::cout << "event " << describe(e) << std::endl;
     if (recording_ != nullptr) recording_->record(e);
   }
 }
@@ -191,6 +191,7 @@ bool TrialRunner::ensure_pick_runner(const LinkSnapshot& link) {
   behaviors::PickBehaviorConfig pc = options_.pick;
   pc.intrinsics = *link.camera;
   auto runner = std::make_unique<behaviors::PickRunner>(pc, loop_, std::nullopt);
+  runner->set_arm_pose(link.arm_pose);
   if (pending_target_) runner->set_target(*pending_target_);
   pending_target_.reset();
   set_pick_runner(std::move(runner));
@@ -453,6 +454,7 @@ void TrialRunner::check_module_outcome(const LinkSnapshot& link) {
 
 void TrialRunner::tick(const LinkSnapshot& link) {
   link_ = link;
+  if (pick_) pick_->set_arm_pose(link.arm_pose);
   handle_control_events(link);
   if (executive_.state().phase != Phase::Running) return;
   start_goal(link);

@@ -58,6 +58,9 @@ struct LinkSnapshot {
   std::uint64_t robot_faults = 0;                  // counted since the link started
   std::string last_fault;
   std::optional<double> robot_roll;  // arm/pose roll (rad); nullopt before the first pose
+  // The whole arm/pose (TCP, world frame); nullopt before the first pose. The
+  // pick runner's goals measure the arm's displacement with it.
+  std::optional<behaviors::ArmPoseSample> arm_pose;
 };
 
 // Where the session events go (the station: session::AsyncRecorder; tests: a
@@ -81,6 +84,9 @@ const char* to_string(EstopChoice choice);  // "resume", "fail", "abort"
 struct TrialRunnerOptions {
   behaviors::PickBehaviorConfig pick;  // intrinsics come from the link snapshot
   BehaviorOverrides behavior_overrides;
+  // Each executive event as a line "event ..." on stdout (the station's log);
+  // off where many runners share a process (vap-study's worker threads).
+  bool log_events = true;
 };
 
 // One module of the current trial, for the task strip.

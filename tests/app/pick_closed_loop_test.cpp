@@ -1,8 +1,8 @@
 // Closed loop without ROS (issue 5): the simulated world, the vision pipeline on
 // its rendered (noisy) camera frames, the pick behaviour and the arm controller
 // at 30 Hz with one frame of delay (the command of tick k uses the frame
-// rendered at tick k - 1). A scene counts when the world reports the object
-// held after the lift. Scenes run on two worker threads.
+// rendered at tick k - 1), the arm pose reported as arm/pose would be. A scene
+// counts when the world reports the object held after the lift. Scenes run on two worker threads.
 //
 // PickClosedLoop: the whole pick (PickGoal::kFullPick), also as the station
 // runs it (LoopPick: a PickRunner on a real ControlLoop, stepped on a simulated
@@ -80,7 +80,7 @@ class SimPick {
     for (; k_ < end; ++k_) {
       const double now = k_ / kRateHz;
       if (previous_) {
-        s = pick_.step(*previous_, previous_depth_, now, std::exchange(sent_, {}));
+        s = pick_.step(*previous_, previous_depth_, now, std::exchange(sent_, {}), arm_pose());
         command(s.arm, s.gripper == teleop::Gripper::kClosed);
         trace(s, now);
         if (s.phase == PickPhase::kDone || s.phase == PickPhase::kFailed) {
@@ -155,6 +155,11 @@ class SimPick {
 
   sim::SimWorld& world() { return world_; }
   const sim::SimWorld& world() const { return world_; }
+  // The TCP pose as the robot reports it on arm/pose (world frame).
+  behaviors::ArmPoseSample arm_pose() const {
+    const sim::ArmPose p = world_.arm_pose();
+    return {p.x_m, p.y_m, p.z_m, p.roll_rad};
+  }
   behaviors::PickBehavior& pick() { return pick_; }
   const vision::VisionResult* last_vision() const { return previous_ ? &*previous_ : nullptr; }
   double time_s() const { return time_s_; }
@@ -293,6 +298,7 @@ class LoopPick {
   }
   void tick() {
     const int k = scene_.tick();
+    runner_.set_arm_pose(scene_.arm_pose());
     if (scene_.frame()) runner_.on_frame(*scene_.frame(), scene_.frame_depth(), k / kRateHz, clock(k - 1));
     joystick_.set_now(clock(k));
     loop_.step(clock(k));
@@ -478,18 +484,21 @@ TEST(PickClosedLoop, PausedEstopLongerThanThePhaseTimeoutWhileCentringThenComple
 }
 
 // Cluttered scenes hold covered objects, distractors and neighbours in the
-// fingers' way, so fewer are picked (6 of these 20 seeds when this was
-// written; the floor leaves room for small changes). But every miss must say
-// why: the behaviour failed for a reason it detected (a blocked descent, the
-// target lost, no depth), or it finished and the world refused the grasp (the
-// reason the simulator gives). Never by a timeout (stuck without knowing why,
+// fingers' way, so fewer are picked: 6 of these 20 seeds with the nearest
+// object chosen and its support read under the fingers, 9 with the top of the
+// pile ranked first, the support read around the mask and the close-up
+// re-check (the floor leaves room for small changes). But every miss must say
+// why: the behaviour failed for a reason it detected (a blocked descent, a
+// collision foreseen close up, the target lost, no depth), or it finished and
+// the world refused the grasp (the reason the simulator gives). Never by a timeout (stuck without knowing why,
 // e.g. a phase that never saw its criterion), never by running on until the
 // harness gives up, and never as a "done" that holds nothing unexplained.
 TEST(PickClosedLoop, ClutteredScenesFailOnlyForNamedReasons) {
   const std::vector<SceneOutcome> outcomes = run_scenes("pick", true, 20, full_pick);
   RecordProperty("cluttered_held_of_20", count_held(outcomes));
-  EXPECT_GE(count_held(outcomes), 4);
-  const std::vector<std::string> detected = {"descent blocked ", "target lost while ", "no depth for the descent"};
+  EXPECT_GE(count_held(outcomes), 7);
+  const std::vector<std::string> detected = {"descent blocked ", "descent would collide: ", "target lost while ",
+                                             "no depth for the descent"};
   for (const SceneOutcome& o : outcomes) {
     if (o.held) continue;
     SCOPED_TRACE("seed " + std::to_string(o.seed) + ": " + o.reason);
@@ -615,6 +624,7 @@ struct SynthObject {
 Synthetic frame(std::vector<SynthObject> objects, double plane_m = 0.5, double top_m = 0.47) {
   Synthetic s;
   s.depth = cv::Mat(480, 640, CV_16UC1, cv::Scalar(plane_m * 1000.0));
+  s.vision.labels = cv::Mat(480, 640, CV_32SC1, cv::Scalar(0));
   s.vision.distances.plane_m = plane_m;
   int id = 0;
   for (const SynthObject& o : objects) {
@@ -624,9 +634,18 @@ Synthetic frame(std::vector<SynthObject> objects, double plane_m = 0.5, double t
     d.grasp_angle_deg = o.angle_deg;
     d.bbox = cv::Rect(static_cast<int>(o.px.x) - 20, static_cast<int>(o.px.y) - 20, 40, 40);
     s.depth(d.bbox & cv::Rect(0, 0, 640, 480)).setTo(cv::Scalar(top_m * 1000.0));
+    s.vision.labels(d.bbox & cv::Rect(0, 0, 640, 480)).setTo(cv::Scalar(id));
     s.vision.objects.push_back(d);
   }
   return s;
+}
+
+// Something seen in depth only (a neighbour that segmentation did not
+// report, a support under the object): its top depth_m from the camera.
+void add_block(Synthetic& s, const cv::Rect& box, double depth_m, bool under_objects = false) {
+  cv::Mat top = s.depth(box).clone();
+  s.depth(box).setTo(cv::Scalar(depth_m * 1000.0));
+  if (under_objects) top.copyTo(s.depth(box), s.vision.labels(box) > 0);  // the objects stay on top
 }
 
 constexpr double kDt = 1.0 / 30.0;
@@ -764,6 +783,111 @@ TEST(PickSubtasks, DescendMeasuresTheHeightHighUpAndIsDoneAtTheGraspHeight) {
   s = pick.step(low.vision, low.depth, i * kDt, {});
   EXPECT_EQ(s.phase, PickPhase::kDone);
   EXPECT_EQ(s.gripper, teleop::Gripper::kOpen);
+}
+
+// Top of the pile first: the object nearest the centre has a taller block
+// beside its mask (not under a finger, not under the palm), so the free one
+// is chosen; without the block the nearest is.
+TEST(PickSubtasks, SelectPrefersAnObjectOnTopOfThePile) {
+  Synthetic f = frame({{{340, 240}}, {{450, 300}}});  // tops 0.47 m away: 3 cm tall
+  for (const bool block : {false, true}) {
+    if (block) add_block(f, cv::Rect(330, 200, 20, 12), 0.45);  // 5 cm tall, 8 px above the first's mask
+    behaviors::PickBehavior pick(unit_config());
+    pick.begin(PickGoal::kSelect);
+    ASSERT_EQ(pick.step(f.vision, f.depth, 0.0, {}).phase, PickPhase::kDone);
+    EXPECT_EQ(*pick.target_px(), block ? cv::Point2d(450, 300) : cv::Point2d(340, 240));
+  }
+}
+
+// A stacked object: a 3 cm box on a 3 cm support that sticks out all round.
+// Its thickness is the box's, not the height of its top above the table.
+TEST(PickSubtasks, TheThicknessOfAStackedObjectExcludesItsSupport) {
+  Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.44);     // top 6 cm above the table
+  add_block(high, cv::Rect(270, 190, 100, 100), 0.47, true);  // the support's top: 3 cm
+  behaviors::PickBehavior pick(unit_config());
+  pick.begin(PickGoal::kSelect);
+  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
+  pick.begin(PickGoal::kDescend);
+  AutonomousStep s;
+  for (int i = 1; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
+  ASSERT_EQ(s.phase, PickPhase::kDescend);
+  ASSERT_TRUE(pick.object_height_m());
+  EXPECT_NEAR(*pick.object_height_m(), 0.03, 0.003);
+}
+
+// Close up, a neighbour under a finger that the view from high up did not
+// show: the descent stops before touching it and says so.
+TEST(PickSubtasks, TheDescentRechecksTheFingersCloseUpAndStopsBeforeACollision) {
+  behaviors::PickBehavior pick(unit_config());
+  pick.begin(PickGoal::kSelect);
+  const Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.47);  // 3 cm thick, centred, aligned
+  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
+  pick.begin(PickGoal::kDescend);
+  AutonomousStep s;
+  int i = 1;
+  for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
+  ASSERT_EQ(s.phase, PickPhase::kDescend);
+  // The camera 0.235 m above the table: a finger, 5 cm right of the axis, is
+  // seen about 145 px right of the centre; the neighbour there is 3.5 cm tall,
+  // 2 cm above the grasp height (1.5 cm).
+  Synthetic close = frame({{{320, 240}, 0.0}}, 0.235, 0.205);
+  add_block(close, cv::Rect(440, 215, 50, 50), 0.20);
+  s = pick.step(close.vision, close.depth, i * kDt, {});
+  EXPECT_EQ(s.phase, PickPhase::kFailed);
+  EXPECT_EQ(s.failure.rfind("descent would collide: finger", 0), 0u) << s.failure;
+  EXPECT_TRUE(s.arm.is_zero());
+  // Without the neighbour the same close-up frame goes on down.
+  pick.begin(PickGoal::kDescend);
+  const Synthetic clear = frame({{{320, 240}, 0.0}}, 0.235, 0.205);
+  for (int k = 0; k < 3; ++k) s = pick.step(clear.vision, clear.depth, (i + 1 + k) * kDt, {});
+  EXPECT_EQ(s.phase, PickPhase::kDescend) << s.failure;
+  EXPECT_GT(s.arm.vz, 0.0);
+}
+
+// The option to try another candidate (off by default): the full pick that
+// finds no room close up selects the next object instead of failing.
+TEST(PickSubtasks, WithRetriesARejectedCandidateMakesTheFullPickSelectAnother) {
+  behaviors::PickBehaviorConfig config = unit_config();
+  config.max_candidate_retries = 1;
+  behaviors::PickBehavior pick(config);
+  const Synthetic high = frame({{{320, 240}, 0.0}, {{500, 300}, 0.0}}, 0.5, 0.47);
+  AutonomousStep s;
+  int i = 0;
+  for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
+  ASSERT_EQ(s.phase, PickPhase::kDescend);
+  ASSERT_EQ(*pick.target_px(), cv::Point2d(320, 240));
+  Synthetic close = frame({{{320, 240}, 0.0}, {{560, 400}, 0.0}}, 0.235, 0.205);
+  add_block(close, cv::Rect(440, 215, 50, 50), 0.20);  // under the first one's right finger
+  s = pick.step(close.vision, close.depth, i++ * kDt, {});
+  EXPECT_EQ(s.phase, PickPhase::kSelect) << s.failure;
+  EXPECT_TRUE(s.arm.is_zero());
+  s = pick.step(close.vision, close.depth, i++ * kDt, {});
+  EXPECT_EQ(s.phase, PickPhase::kCentre) << s.failure;
+  EXPECT_NE(s.note.find("candidate rejected"), std::string::npos) << s.note;
+  EXPECT_EQ(*pick.target_px(), cv::Point2d(560, 400));
+}
+
+// With the arm pose, the displacement is measured: the lift is done when the
+// arm has risen lift_m, whatever was sent (a lagging or blocked arm).
+TEST(PickSubtasks, TheArmPoseReplacesTheSentTravelInDeadReckoning) {
+  const Synthetic f = frame({});
+  for (const bool arm_moves : {true, false}) {
+    SCOPED_TRACE(arm_moves ? "the pose rises, nothing is sent" : "1 cm sent per step, the pose stays");
+    behaviors::PickBehavior pick(unit_config());
+    pick.begin(PickGoal::kGraspLift);
+    behaviors::ArmPoseSample pose{0.1, -0.05, 0.03, 1.0};
+    AutonomousStep s;
+    double t = 0.0;
+    for (; s.phase != PickPhase::kLift && t < 1.0; t += kDt) s = pick.step(f.vision, f.depth, t, {}, pose);
+    ASSERT_EQ(s.phase, PickPhase::kLift);
+    teleop::Twist up_1cm;
+    up_1cm.vz = -0.01;
+    for (int i = 0; i < 5; ++i, t += kDt) {
+      if (arm_moves) pose.z_m += 0.01;
+      s = pick.step(f.vision, f.depth, t, arm_moves ? teleop::Twist{} : up_1cm, pose);
+    }
+    EXPECT_EQ(s.phase, arm_moves ? PickPhase::kDone : PickPhase::kLift);
+  }
 }
 
 TEST(PickSubtasks, GraspLiftClosesWaitsLiftsAndKeepsTheGripperClosed) {

@@ -398,3 +398,52 @@ TEST_F(TrialRunnerTest, TheYawGestureTurnsTheRollToTheConfirmedAngle) {
   EXPECT_NEAR(*link.robot_roll, roll0 + proposal, 2.0 * kPi / 180.0);
   EXPECT_FALSE(loop.status().autonomous);  // handed back
 }
+
+// The arm pose of the link snapshot reaches the autonomous goal: the lift is
+// judged by how far the arm rose, not by what was sent. An arm that rises with
+// the commands completes the grasp; one that stays where it is (blocked, or
+// lagging without end) never "lifts", however long the lift is commanded.
+TEST_F(TrialRunnerTest, TheAutonomousLiftIsJudgedByTheArmPoseOfTheLink) {
+  const char* const grasp_task = R"(format: vap-task/1
+name: grasp-test
+cost_unit: s
+subtasks:
+  - id: grasp
+    behavior: grasp_lift
+    autonomous: {p: 0.9, cost: 2.0}
+    manual:     {p: 0.8, cost: 4.0}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - id: S
+      next: [{to: n_grasp}]
+    - id: n_grasp
+      subtask: grasp
+      next: [{to: G}]
+      on_failure: {cost: 3}
+    - id: G
+)";
+  for (const bool arm_follows : {true, false}) {
+    SCOPED_TRACE(arm_follows ? "the arm rises" : "the arm stays");
+    make(vap::planner::parse_task(grasp_task, "grasp-test.yaml"));
+    runner->set_plan({Mode::Autonomous}, {1, "vap"});
+    link.arm_pose = vap::behaviors::ArmPoseSample{0.1, 0.0, 0.04, 0.3};
+    const double z0 = link.arm_pose->z_m;
+    ASSERT_EQ(runner->start_trial(), "");
+    double stamp_s = 0.0;
+    for (int i = 0; i < 1000 && state().phase == Phase::Running; ++i) {
+      runner->on_frame({}, {}, stamp_s += 0.02, now);
+      step();
+      if (arm_follows) link.arm_pose->z_m -= sink.commands.back().arm.vz * 0.02;  // -vz = up
+    }
+    ASSERT_EQ(state().phase, Phase::Ended);
+    if (arm_follows) {
+      EXPECT_EQ(state().outcome, vap::planner::TrialOutcome::Success);
+      EXPECT_NEAR(link.arm_pose->z_m - z0, vap::behaviors::PickBehaviorConfig{}.lift_m, 0.005);
+    } else {
+      EXPECT_NE(state().outcome, vap::planner::TrialOutcome::Success);
+      EXPECT_NE(runner->last_failure().find("timeout in lift"), std::string::npos) << runner->last_failure();
+    }
+  }
+}
