@@ -1,0 +1,532 @@
+#include "operator/sim_operator.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include "operator/human_model.hpp"
+#include "vision/splitmix.hpp"
+
+namespace vap::simop {
+namespace {
+
+using teleop::ControlMode;
+
+constexpr double kPi = 3.14159265358979323846;
+// MacKenzie 1992: the effective target width of a pointing movement is 4.133
+// standard deviations of its end points (96 % of the clicks on the target).
+constexpr double kEffectiveWidthSd = 4.133;
+// A second look that disagrees with the first by more than this many
+// tolerances is a mistake the operator may notice (docs/simulated-operator.md).
+constexpr double kNoticeTolerances = 3.0;
+constexpr double kFollowGatePx = 100.0;      // the object it follows moved at most this far between looks
+constexpr double kClearanceCapPx = 60.0;     // farther neighbours do not make an object more attractive
+constexpr double kCentrePreference = 0.2;    // px of clearance worth one px nearer the centre
+constexpr double kTypicalThicknessM = 0.03;  // guessed before the read-outs tell the object's height
+constexpr double kMinThicknessM = 0.005;     // a smaller difference of read-outs: both saw the table
+constexpr double kMaxThicknessM = 0.25;
+constexpr double kLiftTolerances = 3.0;  // the lift is judged more loosely than the height
+constexpr int kMaxClicks = 3;
+// Each look adds a jitter of this fraction of the judgement's spread to the
+// attempt's systematic misjudgement; the operator aims no finer than twice
+// that jitter (it cannot see finer).
+constexpr double kLookJitter = 0.25;
+
+
+cv::Point2d image_centre(const OperatorView& v) {
+  const cv::Size size = v.colour.empty() ? v.image_size : v.colour.size();
+  return {size.width / 2.0, size.height / 2.0};
+}
+
+// The table is the farthest surface the side read-outs see.
+std::optional<double> side_reading(const OperatorView& v) {
+  if (v.left_m && v.right_m) return std::max(*v.left_m, *v.right_m);
+  return v.left_m ? v.left_m : v.right_m;
+}
+
+std::optional<ControlMode> mode_needed(const std::string& behavior, const OperatorParams& p) {
+  if (behavior == "xy_positioning") return ControlMode::kArmXY;
+  if (behavior == "yaw_rotation") return p.prefers_yaw_select ? ControlMode::kYawSelect : ControlMode::kArmRoll;
+  if (behavior == "height") return ControlMode::kArmZ;
+  return std::nullopt;  // object selection: none; grasp_lift: after the gripper (work_grasp)
+}
+
+double box_gap_px(const cv::Rect& a, const cv::Rect& b) {
+  const double dx = std::max({0, a.x - (b.x + b.width), b.x - (a.x + a.width)});
+  const double dy = std::max({0, a.y - (b.y + b.height), b.y - (a.y + a.height)});
+  return std::hypot(dx, dy);
+}
+
+}  // namespace
+
+SimOperator::SimOperator(Subject subject, std::uint64_t seed)
+    : subject_(std::move(subject)), seed_(seed), rng_(vision::split_seed(seed, 0)) {
+  begin_trial(1);
+}
+
+void SimOperator::begin_trial(int practice) {
+  factor_ = simop::practice_factor(subject_.params, practice);
+  rng_.seed(vision::split_seed(seed_, static_cast<std::uint64_t>(std::max(1, practice))));
+  behavior_.clear();
+  attempt_ = -1;
+  stage_ = Stage::kIdle;
+  key_ = Key::kNone;
+  key_free_s_ = 0.0;
+  moving_ = false;
+  chosen_px_.reset();
+  // The internal model of the modes' rates is kept: it is part of practice.
+}
+
+double SimOperator::gauss(double sd) {
+  if (!(sd > 0.0)) return 0.0;
+  return std::normal_distribution<double>(0.0, sd)(rng_);
+}
+
+// Misjudgement shrinks with practice like the times do (thesis §6.3: success
+// rates improve from trial 2 to 3).
+SimOperator::Judgement SimOperator::judge() {
+  const OperatorParams& p = subject_.params;
+  Judgement j;
+  j.xy_px = {gauss(p.position_noise_px * factor_), gauss(p.position_noise_px * factor_)};
+  j.angle_deg = gauss(p.angle_noise_deg * factor_);
+  j.depth_m = gauss(p.depth_noise_m * factor_);
+  return j;
+}
+
+void SimOperator::start_attempt(const OperatorView& view) {
+  behavior_ = view.manual_behavior;
+  attempt_ = view.module_attempt;
+  stage_ = Stage::kReact;
+  attempt_start_s_ = view.time_s;
+  stage_until_s_ = view.time_s + reaction_time_s(subject_.params, factor_, rng_);
+  step_ = 0;
+  clicks_ = 0;
+  judgement_ = judge();
+  moving_ = false;
+  saturated_ = false;
+  rest_until_s_ = 0.0;
+  last_error_.reset();
+  thickness_sum_m_ = 0.0;
+  thickness_looks_ = 0;
+  lift_ref_m_.reset();
+  pending_click_.reset();
+}
+
+OperatorAction SimOperator::act(const OperatorView& view) {
+  OperatorAction out;
+  if (view.manual_behavior.empty()) {
+    behavior_.clear();
+    stage_ = Stage::kIdle;
+    moving_ = false;
+    hold_keys(view.time_s, out);
+    return out;
+  }
+  if (view.manual_behavior != behavior_ || view.module_attempt != attempt_) start_attempt(view);
+  if (!view.estop) advance(view, out);
+  hold_keys(view.time_s, out);
+  return out;
+}
+
+void SimOperator::advance(const OperatorView& view, OperatorAction& out) {
+  const double now = view.time_s;
+  const bool trying = stage_ == Stage::kMode || stage_ == Stage::kWork || stage_ == Stage::kVerify;
+  if (trying && now - attempt_start_s_ > subject_.params.give_up_s * factor_) stage_ = Stage::kSoftError;
+  switch (stage_) {
+    case Stage::kReact:
+      if (now >= stage_until_s_) stage_ = Stage::kMode;
+      break;
+    case Stage::kMode: {
+      const std::optional<ControlMode> needed = mode_needed(behavior_, subject_.params);
+      if (!needed || ensure_mode(view, *needed)) stage_ = Stage::kWork;
+      break;
+    }
+    case Stage::kWork:
+      if (!view.motion_held) work(view, out);
+      break;
+    case Stage::kVerify:
+      if (now < stage_until_s_) break;
+      if (behavior_ == "object_selection") {
+        verify_select(view);
+      } else if (behavior_ == "grasp_lift") {
+        stage_ = Stage::kConfirm;  // it saw the lift; whether the object came along is the lift's verdict
+      } else {
+        verify_steered(view);
+      }
+      break;
+    case Stage::kConfirm:
+    case Stage::kSoftError:
+      if (key_busy(now)) break;
+      press(stage_ == Stage::kConfirm ? Key::kTrigger : Key::kSoftError, now);
+      stage_ = Stage::kWait;
+      break;
+    case Stage::kIdle:
+    case Stage::kWait:
+      break;
+  }
+}
+
+void SimOperator::press(Key key, double now_s) {
+  key_ = key;
+  key_until_s_ = now_s + subject_.params.press_hold_s;
+  key_free_s_ = key_until_s_ + subject_.params.release_s;
+}
+
+void SimOperator::hold_keys(double now_s, OperatorAction& out) {
+  if (key_ != Key::kNone && now_s >= key_until_s_) key_ = Key::kNone;
+  out.trigger = key_ == Key::kTrigger;
+  out.mode_cycle = key_ == Key::kModeCycle;
+  out.gripper_toggle = key_ == Key::kGripper;
+  out.soft_error = key_ == Key::kSoftError;
+  if (pending_click_) out.click_px = std::exchange(pending_click_, std::nullopt);
+}
+
+// The mode button walks the allowed modes in an order the operator does not
+// need to know: press, glance at the indicator, press again until it shows
+// the mode wanted (teleop::ModeCycler).
+bool SimOperator::ensure_mode(const OperatorView& view, ControlMode needed) {
+  if (view.mode == needed) return true;
+  const double now = view.time_s;
+  if (key_busy(now) || now < stage_until_s_) return false;
+  press(Key::kModeCycle, now);
+  stage_until_s_ = key_free_s_ + subject_.params.look_s * factor_;
+  return false;
+}
+
+void SimOperator::work(const OperatorView& view, OperatorAction& out) {
+  const double now = view.time_s;
+  bool done = false;
+  if (behavior_ == "object_selection") {
+    work_select(view);
+  } else if (behavior_ == "xy_positioning" || behavior_ == "yaw_rotation" || behavior_ == "height") {
+    done = steer(steer_kind(), perceive(steer_kind(), view, judgement_), now, out);
+  } else if (behavior_ == "grasp_lift") {
+    work_grasp(view, out);
+  } else {
+    stage_ = Stage::kConfirm;  // a subtask without a model: the operator reports it done
+  }
+  if (done) {  // a second look before the trigger
+    stage_ = Stage::kVerify;
+    stage_until_s_ = now + subject_.params.look_s * factor_;
+  }
+}
+
+// ------------------------------------------------------------ object selection
+
+// The operator picks the object with the most room around it (the fingers
+// need it, thesis §6.1 cluttered picking), nearer the centre on a tie, then
+// points the mouse from the image centre to it: Fitts's law over the distance
+// with the object's smaller side as the target width.
+void SimOperator::work_select(const OperatorView& view) {
+  const double now = view.time_s;
+  const OperatorParams& p = subject_.params;
+  const cv::Point2d centre = image_centre(view);
+  if (step_ == 0) {
+    const vision::DetectedObject* best = nullptr;
+    double best_score = -std::numeric_limits<double>::infinity();
+    for (const vision::DetectedObject& o : view.objects) {
+      double clearance = kClearanceCapPx;
+      for (const vision::DetectedObject& other : view.objects) {
+        if (&other != &o) clearance = std::min(clearance, box_gap_px(o.bbox, other.bbox));
+      }
+      const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
+      const double score = clearance - kCentrePreference * cv::norm(seen - centre) + gauss(p.position_noise_px);
+      if (score > best_score) {
+        best_score = score;
+        best = &o;
+      }
+    }
+    if (best == nullptr) return;  // nothing on screen yet: keeps looking
+    aim_px_ = best->centroid_px + judgement_.xy_px;
+    aim_width_px_ = std::max(2.0, static_cast<double>(std::min(best->bbox.width, best->bbox.height)));
+    stage_until_s_ = now + fitts_duration_s(p, cv::norm(aim_px_ - centre), aim_width_px_, factor_);
+    step_ = 1;
+  } else if (step_ == 1 && now >= stage_until_s_) {
+    const double sd = aim_width_px_ / kEffectiveWidthSd;
+    pending_click_ = aim_px_ + cv::Point2d(gauss(sd), gauss(sd));
+    chosen_px_ = aim_px_;
+    ++clicks_;
+    stage_ = Stage::kVerify;
+    stage_until_s_ = now + reaction_time_s(p, factor_, rng_);
+  }
+}
+
+// The HUD's target box tells whether the click took: none -> click again;
+// on another object than the one aimed at -> a mistake it may notice (E).
+void SimOperator::verify_select(const OperatorView& view) {
+  const OperatorParams& p = subject_.params;
+  if (!view.target_px) {
+    if (clicks_ >= kMaxClicks) {
+      stage_ = Stage::kSoftError;
+      return;
+    }
+    stage_ = Stage::kWork;
+    step_ = 1;
+    stage_until_s_ = view.time_s + fitts_duration_s(p, 0.0, aim_width_px_, factor_);
+    return;
+  }
+  const double off = cv::norm(*view.target_px - aim_px_);
+  const bool wrong = off > aim_width_px_ / 2.0 + 2.0 * p.position_noise_px;
+  std::bernoulli_distribution notice(p.notice_probability);
+  stage_ = wrong && notice(rng_) ? Stage::kSoftError : Stage::kConfirm;
+  chosen_px_ = *view.target_px;
+}
+
+// ------------------------------------------------------------------ grasp
+
+// Gripper button (unless the indicator already shows it closed), a look at
+// the closed fingers (a reaction time: does it hold?), ARM Z, lift by lift_m
+// as the side read-outs tell (the table recedes), a look at the lifted object
+// (a reaction time), trigger. Whether the object came along is the lift's
+// verdict (thesis §6.1: the goal is verified by the lift), not the operator's.
+void SimOperator::work_grasp(const OperatorView& view, OperatorAction& out) {
+  const double now = view.time_s;
+  if (step_ == 0) {
+    if (view.gripper_closed) {
+      step_ = 2;
+    } else if (!key_busy(now) && now >= stage_until_s_) {
+      press(Key::kGripper, now);
+      stage_until_s_ = key_free_s_ + reaction_time_s(subject_.params, factor_, rng_);
+      step_ = 1;
+    }
+  } else if (step_ == 1) {
+    if (now >= stage_until_s_) step_ = view.gripper_closed ? 2 : 0;
+  } else if (step_ == 2) {
+    if (ensure_mode(view, ControlMode::kArmZ)) step_ = 3;
+  } else if (steer(Steer::kZ, perceive_lift(view), now, out)) {
+    stage_ = Stage::kVerify;
+    stage_until_s_ = now + reaction_time_s(subject_.params, factor_, rng_);
+  }
+}
+
+std::optional<SimOperator::Percept> SimOperator::perceive_lift(const OperatorView& view) {
+  const OperatorParams& p = subject_.params;
+  const std::optional<double> reading = side_reading(view) ? side_reading(view) : view.centre_m;
+  if (!reading) return std::nullopt;
+  const double jitter = kLookJitter * p.depth_noise_m * factor_;
+  const double seen = *reading + gauss(jitter);
+  if (!lift_ref_m_) lift_ref_m_ = seen;
+  // Positive error = "go down", as for the height (Steer::kZ).
+  return Percept{{(seen - *lift_ref_m_) - p.lift_m, 0.0},
+                 kLiftTolerances * std::max(p.height_tolerance_m, 2.0 * jitter)};
+}
+
+// ------------------------------------------------------------------ percepts
+
+const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& view, cv::Point2d px,
+                                                          double gate_px) const {
+  const vision::DetectedObject* nearest = nullptr;
+  double best = gate_px;
+  for (const vision::DetectedObject& o : view.objects) {
+    const double d = cv::norm(o.centroid_px - px);
+    if (d < best) {
+      best = d;
+      nearest = &o;
+    }
+  }
+  return nearest;
+}
+
+// The HUD's target when it shows one, else the object it chose (or, with
+// none chosen, the one nearest the centre) followed from look to look.
+std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) {
+  if (view.target_px) return chosen_px_ = *view.target_px;
+  const vision::DetectedObject* o =
+      chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx)
+                 : nearest_object(view, image_centre(view), std::numeric_limits<double>::infinity());
+  if (o == nullptr) return std::nullopt;
+  return chosen_px_ = o->centroid_px;
+}
+
+std::optional<double> SimOperator::target_angle_deg(const OperatorView& view) {
+  if (view.target_grasp_deg) return view.target_grasp_deg;
+  const std::optional<cv::Point2d> t = follow_target(view);
+  const vision::DetectedObject* o = t ? nearest_object(view, *t, kFollowGatePx) : nullptr;
+  if (o == nullptr) return std::nullopt;
+  return o->grasp_angle_deg;
+}
+
+SimOperator::Steer SimOperator::steer_kind() const {
+  if (behavior_ == "xy_positioning") return Steer::kXY;
+  if (behavior_ == "height") return Steer::kZ;
+  return subject_.params.prefers_yaw_select ? Steer::kYawSelect : Steer::kRoll;
+}
+
+// Each look: the attempt's systematic misjudgement `j` plus a jitter (kLookJitter).
+std::optional<SimOperator::Percept> SimOperator::perceive(Steer kind, const OperatorView& view, const Judgement& j) {
+  const OperatorParams& p = subject_.params;
+  if (kind == Steer::kZ) return perceive_height(view, j);
+  if (kind == Steer::kXY) {
+    const std::optional<cv::Point2d> t = follow_target(view);
+    if (!t) return std::nullopt;
+    const double jitter = kLookJitter * p.position_noise_px * factor_;
+    const cv::Point2d e = *t - image_centre(view) + j.xy_px + cv::Point2d(gauss(jitter), gauss(jitter));
+    return Percept{e, std::max(p.xy_tolerance_px, 2.0 * jitter)};
+  }
+  const std::optional<double> a = target_angle_deg(view);
+  if (!a) return std::nullopt;
+  const double jitter = kLookJitter * p.angle_noise_deg * factor_;
+  const double seen = *a + j.angle_deg + gauss(jitter);
+  const double tolerance = std::max(p.angle_tolerance_deg, 2.0 * jitter);
+  if (kind == Steer::kRoll) return Percept{{wrap_half_turn_deg(seen), 0.0}, tolerance};
+  if (!view.yaw_proposal_rad) return std::nullopt;  // the gesture's line is not up yet
+  return Percept{{wrap_half_turn_deg(*view.yaw_proposal_rad * 180.0 / kPi - seen), 0.0}, tolerance};
+}
+
+// The fingertips are at the grasp height (half the object's side, thesis
+// §6.1 P_4) when the centre read-out (the object's top) shows
+// fingertip_offset_m - thickness/2. The thickness is the side read-out (the
+// table: the farther of the two) minus the centre one, averaged over the
+// attempt's looks. A look whose centre read-out shows the table too (its
+// region missed a small object) is judged by the side read-outs: the
+// fingertips are there when they show fingertip_offset_m + thickness/2.
+std::optional<SimOperator::Percept> SimOperator::perceive_height(const OperatorView& view, const Judgement& j) {
+  const OperatorParams& p = subject_.params;
+  const double jitter = kLookJitter * p.depth_noise_m * factor_;
+  std::optional<double> side = side_reading(view);
+  std::optional<double> centre = view.centre_m;
+  if (side) side = *side + gauss(jitter);
+  if (centre) centre = *centre + gauss(jitter);
+  const bool on_object = !side || (centre && *side - *centre > kMinThicknessM);
+  if (side && centre && on_object && *side - *centre < kMaxThicknessM) {
+    thickness_sum_m_ += *side - *centre;
+    ++thickness_looks_;
+  }
+  const double thickness = thickness_looks_ > 0 ? thickness_sum_m_ / thickness_looks_ : kTypicalThicknessM;
+  const double tolerance = std::max(p.height_tolerance_m, 2.0 * jitter);
+  if (centre && on_object) {
+    return Percept{{*centre - (p.fingertip_offset_m - thickness / 2.0 + j.depth_m), 0.0}, tolerance};
+  }
+  if (side) return Percept{{*side - (p.fingertip_offset_m + thickness / 2.0 + j.depth_m), 0.0}, tolerance};
+  return std::nullopt;
+}
+
+// ------------------------------------------------------------------ steering
+
+double& SimOperator::rate(Steer kind) {
+  switch (kind) {
+    case Steer::kXY:
+      return rate_xy_px_s_;
+    case Steer::kZ:
+      return rate_z_m_s_;
+    case Steer::kRoll:
+      return rate_roll_deg_s_;
+    case Steer::kYawSelect:
+      break;
+  }
+  return rate_yaw_deg_s_;
+}
+
+// Intermittent control (Craik 1947; Gawthrop, Loram, Lakie & Gollee 2011):
+// the operator samples the error, makes one open-loop sub-movement of Fitts
+// duration towards it, releases the stick and pauses (dwell_s) before the
+// next sample; a sub-movement at full deflection is followed by the next
+// without a pause (the stick stays pushed) while the error still needs it.
+bool SimOperator::steer(Steer kind, const std::optional<Percept>& percept, double now_s, OperatorAction& out) {
+  if (moving_ && now_s >= move_until_s_) {
+    moving_ = false;
+    // Near the goal the operator lets go and looks before a fine correction:
+    // while the arm moves the view lags it.
+    if (!saturated_ || !percept || !needs_full_deflection(kind, *percept)) {
+      deflection_ = {};
+      rest_until_s_ = now_s + subject_.params.dwell_s * factor_;
+    }
+  }
+  if (!moving_ && now_s >= rest_until_s_) {
+    if (!percept) {
+      deflection_ = {};
+    } else {
+      learn_rate(kind, *percept);
+      if (cv::norm(percept->error) < percept->tolerance) {
+        deflection_ = {};
+        return true;
+      }
+      plan_submovement(kind, *percept, now_s);
+    }
+  }
+  if (kind == Steer::kXY) {
+    out.x = deflection_.x;
+    out.y = deflection_.y;
+  } else if (kind == Steer::kZ) {
+    out.y = deflection_.x;
+  } else {
+    out.twist = deflection_.x;
+  }
+  return false;
+}
+
+// Noisy proportional steering with overshoot: the deflection asks for the
+// rate that would cover the perceived error (1 + overshoot) in the
+// sub-movement's time, by the operator's internal model of the mode's rate,
+// times its steering gain and a multiplicative noise (Meyer et al. 1988:
+// aimed movements are a primary sub-movement and corrections).
+double SimOperator::wanted_deflection(Steer kind, const Percept& percept, double overshoot) {
+  const OperatorParams& p = subject_.params;
+  const double d = cv::norm(percept.error);
+  return p.steering_gain * d * (1.0 + overshoot) / fitts_duration_s(p, d, percept.tolerance, factor_) / rate(kind);
+}
+
+bool SimOperator::needs_full_deflection(Steer kind, const Percept& percept) {
+  return cv::norm(percept.error) >= percept.tolerance &&
+         wanted_deflection(kind, percept, subject_.params.overshoot) >= 1.0;
+}
+
+void SimOperator::plan_submovement(Steer kind, const Percept& percept, double now_s) {
+  const OperatorParams& p = subject_.params;
+  const double d = cv::norm(percept.error);
+  const double duration = fitts_duration_s(p, d, percept.tolerance, factor_);
+  const double overshoot = std::max(-0.5, p.overshoot + gauss(p.overshoot / 2.0));
+  double r = wanted_deflection(kind, percept, overshoot) * std::max(0.0, 1.0 + gauss(p.steering_noise));
+  saturated_ = r >= 1.0;
+  r = std::min(r, 1.0);
+  const cv::Point2d u = percept.error / d;
+  // The stick component that reduces each error (teleop::manual_motion):
+  // XY: right moves the image right, forward moves it up; Z: forward is up;
+  // roll: clockwise twist turns the grasp line counter-clockwise (da/dt =
+  // +wz); YAW SELECT: clockwise twist turns the proposed line clockwise.
+  if (kind == Steer::kXY) {
+    deflection_ = {deflection_for(r * u.x, p.stick_deadzone), deflection_for(-r * u.y, p.stick_deadzone)};
+  } else if (kind == Steer::kZ) {
+    deflection_ = {deflection_for(-r * u.x, p.stick_deadzone), 0.0};
+  } else {
+    const double sign = kind == Steer::kRoll ? -1.0 : 1.0;
+    deflection_ = {deflection_for(sign * r * u.x, p.twist_deadzone), 0.0};
+  }
+  planned_effect_ = r * duration;
+  last_error_ = percept.error;
+  moving_ = true;
+  move_until_s_ = now_s + duration;
+}
+
+// The internal model of a mode's rate follows what the last sub-movement
+// achieved along its direction (halfway, geometrically, at most a factor 4 at
+// once): operators calibrate their control gain from feedback (McRuer & Jex
+// 1967's crossover model adapts to the plant). Only a sub-movement followed
+// by a pause teaches: after one at full deflection the arm is still moving
+// (and the view lags it), so what it achieved is not yet seen.
+void SimOperator::learn_rate(Steer kind, const Percept& percept) {
+  if (!last_error_ || planned_effect_ < 0.05 || saturated_) {
+    last_error_.reset();
+    return;
+  }
+  const double d = cv::norm(*last_error_);
+  const double achieved = (*last_error_ - percept.error).dot(*last_error_ / d);
+  last_error_.reset();
+  if (achieved <= 0.0) return;
+  double& r = rate(kind);
+  const double observed = achieved / planned_effect_;
+  r = std::clamp(std::sqrt(r * observed), r / 4.0, r * 4.0);
+}
+
+// The second look before confirming: a fresh judgement; a disagreement of
+// more than kNoticeTolerances tolerances is a mistake noticed with
+// notice_probability (E), otherwise the operator confirms.
+void SimOperator::verify_steered(const OperatorView& view) {
+  const Steer kind = steer_kind();
+  const std::optional<Percept> second = perceive(kind, view, judge());
+  std::bernoulli_distribution notice(subject_.params.notice_probability);
+  const bool off = second && cv::norm(second->error) > kNoticeTolerances * second->tolerance;
+  stage_ = off && notice(rng_) ? Stage::kSoftError : Stage::kConfirm;
+}
+
+}  // namespace vap::simop

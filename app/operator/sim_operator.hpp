@@ -1,0 +1,220 @@
+// The simulated operator: does the manual modules of the bin-picking task
+// through the inputs a person uses (joystick axes and buttons, clicks on the
+// HUD, the E key for "I made a mistake, again") from what a person sees (the
+// camera frame and the HUD's overlays), with a human's limits: reaction time,
+// corrective sub-movements, noisy steering, misjudged depth and angle, and
+// practice. docs/simulated-operator.md gives the model and its sources.
+//
+// No ground truth: everything it knows of the world comes from OperatorView,
+// which holds only what the station's screen shows.
+//
+// Per manual module (OperatorView::manual_behavior, thesis §6.1 P_1..P_5):
+//  - object_selection: looks for an object (the most isolated one, nearest
+//    the centre), points at it (Fitts's law), clicks, checks the HUD's target
+//    box, then pulls the trigger (or presses E when it sees it took the wrong
+//    object);
+//  - xy_positioning: mode button to ARM XY, steers the target to the image
+//    centre (the reticle: the gripper is under it), trigger;
+//  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level,
+//    trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
+//    proposed line onto the grasp line, trigger, and the robot turns;
+//  - height: ARM Z, lowers until the centre read-out says the fingertips are
+//    at half the object's height (thickness = side read-out - centre read-out;
+//    the fingertips are fingertip_offset_m below the camera; the side
+//    read-outs alone while the centre one shows the table);
+//  - grasp_lift: gripper button, ARM Z, lifts until the side read-outs grew
+//    by lift_m, trigger.
+// Before a trigger that ends a steered module it takes a second look with a
+// fresh judgement; when that disagrees with the first by more than the
+// notice threshold it notices (notice_probability) and presses E.
+//
+// Buttons are held like a person's presses (press_hold_s, then released at
+// least release_s before the next one): the rig turns the held state into
+// press/release edges. The stick values are the physical deflection (+y
+// pushed forward) before the station's axis shaping (deadzone): the operator
+// pushes past the deadzone it has learnt (stick_deadzone, twist_deadzone).
+#pragma once
+
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <optional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "teleop/joystick_state.hpp"
+#include "teleop/modes.hpp"
+#include "vision/pipeline.hpp"
+
+namespace vap::simop {
+
+// One subject's traits (drawn by population.hpp). Times in seconds. The
+// defaults are the population's average practised subject (calibrated against
+// thesis table 6.2, docs/simulated-operator.md).
+struct OperatorParams {
+  double reaction_median_s = 0.45;  // log-normal reaction time: median and
+  double reaction_sigma = 0.25;     //   sigma of its log
+  double fitts_a_s = 0.10;          // sub-movement duration a + b log2(2D/W + 1)
+  double fitts_b_s = 0.12;
+  double steering_gain = 1.0;       // deflection against what its internal model of the rate asks for
+  double steering_noise = 0.10;     // multiplicative noise on each deflection
+  double overshoot = 0.10;          // fraction by which a sub-movement overshoots
+  double position_noise_px = 3.0;   // perceptual noise of a position on screen
+  double angle_noise_deg = 3.0;     // of an angle on screen
+  double depth_noise_m = 0.004;     // of a distance read off the HUD
+  double notice_probability = 0.6;  // chance of noticing a mistake before confirming it
+  double learning_rate = 1.0;       // power law of practice: time - T_practised ∝ trial^-rate
+  double first_trial_factor = 1.5;  // trial 1 against a practised operator
+  // Added by the model (docs/simulated-operator.md).
+  double dwell_s = 0.15;              // pause between sub-movements (intermittent control)
+  double look_s = 0.25;               // a glance at an indicator after a press
+  double press_hold_s = 0.12;         // how long a button is held
+  double release_s = 0.10;            // released at least this long between presses
+  double xy_tolerance_px = 5.0;       // "centred" for this subject
+  double angle_tolerance_deg = 3.0;   // "level"
+  double height_tolerance_m = 0.003;  // "at the height"
+  double lift_m = 0.05;               // how far it lifts
+  double fingertip_offset_m = 0.20;   // camera to fingertips, as the subject was told
+  double give_up_s = 20.0;            // a module attempt this long without success: E
+  bool prefers_yaw_select = false;    // yaw by the YAW SELECT gesture instead of ARM ROLL
+  double stick_deadzone = 0.10;       // the stick's deadzones as the subject has learnt them
+  double twist_deadzone = 0.15;
+};
+
+struct Subject {
+  std::string id;  // "s01", ...
+  OperatorParams params;
+};
+
+// What the station's screen shows at one tick.
+struct OperatorView {
+  double time_s = 0.0;
+  cv::Mat colour;                                          // the camera frame on the HUD (BGR8); may be empty
+  std::vector<vision::DetectedObject> objects;             // the HUD's object boxes
+  std::optional<cv::Point2d> target_px;                    // the HUD's tracked target, if any
+  std::optional<double> target_grasp_deg;                  // its grasp line on screen
+  std::optional<double> centre_m, left_m, right_m;         // the HUD's distance read-outs
+  double roll_rad = 0.0;                                   // the roll dial
+  std::optional<double> yaw_proposal_rad;                  // the yaw gesture's proposed line
+  teleop::ControlMode mode = teleop::ControlMode::kArmXY;  // the mode indicator
+  bool gripper_closed = false;                             // the gripper indicator
+  bool estop = false;
+  bool motion_held = false;  // the HUD says motion is zeroed
+  // The task strip: which manual module the operator is asked to do
+  // (its task-file behaviour, e.g. "height"); empty when none is asked.
+  std::string manual_behavior;
+  int module_attempt = 0;  // increments at every manual module start (retries too)
+  // The camera frame's size (the reticle is at its centre); used when
+  // `colour` is empty.
+  cv::Size image_size{640, 480};
+};
+
+// What the operator does at one tick.
+struct OperatorAction {
+  double x = 0.0, y = 0.0, twist = 0.0;                              // stick, [-1, 1], as JoystickState
+  bool trigger = false, mode_cycle = false, gripper_toggle = false;  // held now
+  std::optional<cv::Point2d> click_px;                               // a click on the HUD (object selection)
+  bool soft_error = false;                                           // the E key: this module again (held like a key)
+};
+
+class SimOperator {
+ public:
+  SimOperator(Subject subject, std::uint64_t seed);
+  // A new trial; practice = how many trials this subject has done before + 1.
+  void begin_trial(int practice);
+  OperatorAction act(const OperatorView& view);
+  const Subject& subject() const { return subject_; }
+  // The speed factor of the current trial (power law of practice, >= 1).
+  double practice_factor() const { return factor_; }
+
+ private:
+  enum class Stage { kIdle, kReact, kMode, kWork, kVerify, kConfirm, kWait, kSoftError };
+  enum class Key { kNone, kTrigger, kModeCycle, kGripper, kSoftError };
+  // What a steered module's look tells: the error in the mode's units (px on
+  // screen, m of depth, deg of angle) and the tolerance the operator aims for.
+  struct Percept {
+    cv::Point2d error;
+    double tolerance = 1.0;
+  };
+  enum class Steer { kXY, kZ, kRoll, kYawSelect };
+
+  // One judgement of the scene: the systematic misjudgement of positions,
+  // angles and depths during a module attempt (thesis §6.2: failed manual
+  // grasps); a second look is a new judgement.
+  struct Judgement {
+    cv::Point2d xy_px;
+    double angle_deg = 0.0;
+    double depth_m = 0.0;
+  };
+
+  void start_attempt(const OperatorView& view);
+  Judgement judge();
+  void press(Key key, double now_s);
+  void hold_keys(double now_s, OperatorAction& out);
+  bool key_busy(double now_s) const { return now_s < key_free_s_; }
+  bool ensure_mode(const OperatorView& view, teleop::ControlMode needed);
+  void advance(const OperatorView& view, OperatorAction& out);
+  void work(const OperatorView& view, OperatorAction& out);
+  void work_select(const OperatorView& view);
+  Steer steer_kind() const;
+  void verify_select(const OperatorView& view);
+  void work_grasp(const OperatorView& view, OperatorAction& out);
+  void verify_steered(const OperatorView& view);
+  // One tick of intermittent steering on `percept`; true when it judges the
+  // error within tolerance (the stick is then released).
+  bool steer(Steer kind, const std::optional<Percept>& percept, double now_s, OperatorAction& out);
+  void plan_submovement(Steer kind, const Percept& percept, double now_s);
+  // The effective deflection that covers the percept's error (1 + overshoot)
+  // in a Fitts-timed sub-movement, by the internal model of the rate.
+  double wanted_deflection(Steer kind, const Percept& percept, double overshoot);
+  bool needs_full_deflection(Steer kind, const Percept& percept);
+  void learn_rate(Steer kind, const Percept& percept);
+  std::optional<Percept> perceive(Steer kind, const OperatorView& view, const Judgement& j);
+  std::optional<Percept> perceive_lift(const OperatorView& view);
+  std::optional<cv::Point2d> follow_target(const OperatorView& view);
+  const vision::DetectedObject* nearest_object(const OperatorView& view, cv::Point2d px, double gate_px) const;
+  std::optional<double> target_angle_deg(const OperatorView& view);
+  std::optional<Percept> perceive_height(const OperatorView& view, const Judgement& j);
+  double gauss(double sd);
+  double& rate(Steer kind);
+
+  Subject subject_;
+  std::uint64_t seed_ = 0;
+  std::mt19937_64 rng_;
+  double factor_ = 1.0;
+
+  // The module attempt being done.
+  std::string behavior_;
+  int attempt_ = -1;
+  Stage stage_ = Stage::kIdle;
+  double stage_until_s_ = 0.0;  // the current stage waits until then
+  double attempt_start_s_ = 0.0;
+  int step_ = 0;         // the step inside a module's work
+  Judgement judgement_;  // of this attempt
+  int clicks_ = 0;       // object selection: clicks in this attempt
+  // Buttons.
+  Key key_ = Key::kNone;
+  double key_until_s_ = 0.0;
+  double key_free_s_ = 0.0;
+  std::optional<cv::Point2d> pending_click_;
+  // The sub-movement in progress.
+  bool moving_ = false;
+  bool saturated_ = false;  // full deflection: the next sub-movement follows without a pause
+  double move_until_s_ = 0.0;
+  double rest_until_s_ = 0.0;
+  cv::Point2d deflection_;                 // stick x/y or (twist, 0) while moving
+  double planned_effect_ = 0.0;            // effective deflection x duration of the last sub-movement
+  std::optional<cv::Point2d> last_error_;  // percept at the start of the last sub-movement
+  // The subject's internal model of each mode's rate (error units per second
+  // at full effective deflection); learnt across modules and trials.
+  double rate_xy_px_s_ = 130.0, rate_z_m_s_ = 0.05, rate_roll_deg_s_ = 34.0, rate_yaw_deg_s_ = 86.0;
+  // Memory of the scene.
+  std::optional<cv::Point2d> chosen_px_;  // the object it chose, followed frame to frame
+  double thickness_sum_m_ = 0.0;          // of this attempt's looks (side read-out - centre read-out)
+  int thickness_looks_ = 0;
+  std::optional<double> lift_ref_m_;
+  cv::Point2d aim_px_;         // object selection: where it points
+  double aim_width_px_ = 0.0;  // and the target's width there
+};
+
+}  // namespace vap::simop
