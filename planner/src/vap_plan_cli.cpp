@@ -22,7 +22,7 @@ namespace {
 
 constexpr const char* kUsage =
     R"(Usage: vap-plan TASK.yaml [--json] [--eval PLAN] [--exact-limit N] [--no-exact]
-                 [--sessions DIR... [--samples N] [--seed N]]
+                 [--sessions DIR... [--blame all|last] [--samples N] [--seed N]]
 
 Plans levels of autonomy for a task file (format vap-task/1; see docs/task-files.md).
 
@@ -33,7 +33,8 @@ marked, the VAP levels (subtasks ranked by autonomous success probability),
 and the exact optimum over all 2^K plans with the greedy gap.
 
 With --sessions the modules' p and cost are first estimated from recorded
-sessions exactly as `vap-stats --into` does (blame rule all), and the plans
+sessions exactly as `vap-stats --into` does (blame rule all unless --blame
+says otherwise), and the plans
 are made on the estimated task; every VAP+ level (or the --eval plan) gets a
 95% interval of its expected cost by Monte Carlo over the estimates'
 uncertainty, and each level the share of draws in which it is the cheapest
@@ -49,6 +50,8 @@ Options:
   --no-exact         skip the exact search ("exact": null)
   --sessions DIR...  session folders (or events.jsonl files) to estimate the
                      modules from; every argument up to the next option
+  --blame RULE       the estimates' blame rule, all (default) or last, as
+                     vap-stats --blame (docs/sessions.md); needs --sessions
   --samples N        Monte Carlo draws of the intervals, 100 to 1000000
                      (default 2000; needs --sessions)
   --seed N           seed of the draws, 0 to 2^64-1 (default 1; the same seed
@@ -66,6 +69,7 @@ struct Options {
   AnalysisOptions analysis;
   std::vector<std::string> sessions;  // empty: plan on the task file's own numbers
   UncertaintyOptions uncertainty;
+  StatsOptions stats;  // --blame
 };
 
 struct UsageError {
@@ -87,7 +91,7 @@ bool is_option(const std::string& a) { return !a.empty() && a[0] == '-' && a != 
 
 Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   Options o;
-  bool sessions = false, samples = false, seed = false;
+  bool sessions = false, samples = false, seed = false, blame = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&](const char* name) {
@@ -110,6 +114,11 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       sessions = true;
       while (i + 1 < args.size() && !is_option(args[i + 1])) o.sessions.push_back(args[++i]);
       if (o.sessions.empty()) throw UsageError{"--sessions needs at least one session folder or events file"};
+    } else if (a == "--blame") {
+      blame = true;
+      const std::string rule = value("--blame");
+      if (rule != "all" && rule != "last") throw UsageError{"--blame must be all or last, got '" + rule + "'"};
+      o.stats.blame = rule == "all" ? Blame::All : Blame::Last;
     } else if (a == "--samples") {
       samples = true;
       o.uncertainty.samples = static_cast<int>(whole_number(a, value("--samples"), 100, 1000000, "100 to 1000000"));
@@ -124,7 +133,7 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     }
   }
   if (!help && o.task.empty()) throw UsageError{"no task file given"};
-  if ((samples || seed) && !sessions) throw UsageError{"--samples and --seed need --sessions"};
+  if ((samples || seed || blame) && !sessions) throw UsageError{"--samples, --seed and --blame need --sessions"};
   return o;
 }
 
@@ -172,7 +181,7 @@ Estimated estimate_from_sessions(const Options& o, std::ostream& err) {
   const Task task = parse_task(text, o.task);
   const SessionData data = read_sessions(o.sessions);
   for (const SessionWarning& w : data.warnings) err << w.text() << "\n";
-  const StatsReport report = compute_stats(data, StatsOptions{}, &task);
+  const StatsReport report = compute_stats(data, o.stats, &task);
   if (report.all.trials == 0) err << "vap-plan: warning: the sessions hold no counted trial: nothing is estimated\n";
   const IntoResult into = write_estimates_into(text, task, report.all.modules);
   for (const auto& m : into.unknown) {

@@ -661,7 +661,9 @@ TEST_F(VapPlanSessions, BadSessionArgumentsExitWith2) {
     expect_usage_error({task_, "--sessions", manual_, "--samples", n}, "--samples must be a whole number from 100");
   }
   expect_usage_error({task_, "--sessions", manual_, "--seed", "-1"}, "--seed must be a whole number from 0");
-  expect_usage_error({task_, "--samples", "500"}, "--samples and --seed need --sessions");
+  expect_usage_error({task_, "--samples", "500"}, "--samples, --seed and --blame need --sessions");
+  expect_usage_error({task_, "--blame", "last"}, "--samples, --seed and --blame need --sessions");
+  expect_usage_error({task_, "--sessions", manual_, "--blame", "first"}, "--blame must be all or last, got 'first'");
   const std::string missing = (dir_ / "missing").string();
   const ProcessResult r = run({task_, "--sessions", missing});
   EXPECT_EQ(r.exit_code, 2);
