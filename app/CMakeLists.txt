@@ -25,9 +25,10 @@ include(cmake/ros1.cmake)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 
 # The simulated world without ROS: robot state, physics, rendering.
-add_library(vap_sim STATIC sim/sim_world.cpp)
+find_package(yaml-cpp REQUIRED)
+add_library(vap_sim STATIC sim/sim_world.cpp sim/scene_profile.cpp)
 target_include_directories(vap_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(vap_sim PUBLIC vap::vision vap::teleop PRIVATE vap::warnings)
+target_link_libraries(vap_sim PUBLIC vap::vision vap::teleop PRIVATE yaml-cpp vap::warnings)
 
 # roscpp's XML-RPC server binds every interface whatever ROS_IP says; each
 # ROS executable links its own loopback-aware bind (see the file), so nodes on
@@ -35,6 +36,7 @@ target_link_libraries(vap_sim PUBLIC vap::vision vap::teleop PRIVATE vap::warnin
 set(VAP_XMLRPC_BIND ${CMAKE_CURRENT_SOURCE_DIR}/link/xmlrpc_loopback_bind.cpp)
 add_executable(vap-sim-robot vap_sim_robot_main.cpp sim/sim_node.cpp ${VAP_XMLRPC_BIND})
 target_link_libraries(vap-sim-robot PRIVATE vap_sim vap::ros1 vap::warnings)
+target_compile_definitions(vap-sim-robot PRIVATE VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
 # roslaunch finds a node only inside a ROS package: the build tree holds one,
 # <build>/ros/vap_station (the manifest plus a link to each node), for
 # ROS_PACKAGE_PATH (resources/launch/sim_robot.launch).
@@ -80,3 +82,26 @@ target_sources(vap-station PRIVATE ${PROJECT_SOURCE_DIR}/resources/station.qrc)
 target_link_libraries(vap-station PRIVATE vap_station_ui vap::warnings)
 add_custom_command(TARGET vap-station POST_BUILD
   COMMAND ${CMAKE_COMMAND} -E create_symlink $<TARGET_FILE:vap-station> ${VAP_ROS_PACKAGE_DIR}/vap-station)
+
+# --- Studies: the simulated operator and vap-study ---
+# The simulated operator (no ROS, no Qt): what a person sees in, joystick and
+# clicks out.
+add_library(vap_operator STATIC operator/sim_operator.cpp operator/population.cpp operator/human_model.cpp)
+target_include_directories(vap_operator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_operator PUBLIC vap::vision vap::teleop PRIVATE vap::warnings)
+
+# A study in lockstep (rig, protocol, phases); no ROS, no Qt.
+add_library(vap_study STATIC study/trial_rig.cpp study/rig_joystick.cpp study/protocol.cpp study/study.cpp)
+target_include_directories(vap_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_study PUBLIC vap_sim vap_trial vap_session vap_operator vap_behaviors vap::planner
+                                PRIVATE yaml-cpp nlohmann_json::nlohmann_json vap::warnings)
+
+# study.json, report.md and the cost curves (Qt Charts, offscreen).
+find_package(Qt6 REQUIRED COMPONENTS Charts Gui Widgets)
+add_library(vap_study_report STATIC study/report.cpp)
+target_include_directories(vap_study_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_study_report PUBLIC Qt6::Charts Qt6::Gui Qt6::Widgets
+                                       PRIVATE nlohmann_json::nlohmann_json vap::warnings)
+
+add_executable(vap-study vap_study_main.cpp)
+target_link_libraries(vap-study PRIVATE vap_study vap_study_report vap::warnings)

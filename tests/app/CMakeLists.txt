@@ -6,6 +6,7 @@ add_executable(app_tests
   ros_link_test.cpp
   sim_robot_test.cpp
   sim_world_test.cpp
+  scene_profile_test.cpp
   station_cli_test.cpp
   station_exe_test.cpp
   recorder_test.cpp
@@ -84,3 +85,23 @@ add_test(NAME SimSession.LaunchFileStartsSimulatorAndStation
 set_tests_properties(SimSession.LaunchFileStartsSimulatorAndStation PROPERTIES TIMEOUT 180
   ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
 add_subdirectory(bench)
+
+# The simulated operator's model (no ROS, no Qt).
+add_executable(operator_tests sim_operator_test.cpp)
+target_link_libraries(operator_tests PRIVATE vap_operator vap_sim GTest::gtest_main vap::warnings)
+target_compile_definitions(operator_tests PRIVATE VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources")
+gtest_discover_tests(operator_tests DISCOVERY_TIMEOUT 60)
+
+# Studies in lockstep: the rig, protocols, the study runner and its report,
+# and vap-study itself.
+add_executable(study_tests trial_rig_test.cpp protocol_test.cpp study_test.cpp report_test.cpp)
+target_link_libraries(study_tests PRIVATE vap_study vap_study_report nlohmann_json::nlohmann_json GTest::gtest_main
+                                  vap::warnings)
+target_compile_definitions(study_tests PRIVATE
+  VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources"
+  VAP_STUDY_EXE="$<TARGET_FILE:vap-study>"
+  VAP_STATS_EXE="$<TARGET_FILE:vap-stats>"
+  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>")
+add_dependencies(study_tests vap-study vap-stats vap-plan)
+gtest_discover_tests(study_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 900)

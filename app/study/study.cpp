@@ -1,0 +1,486 @@
+#include "study/study.hpp"
+
+#include <boost/math/distributions/students_t.hpp>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <filesystem>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+#include <utility>
+
+#include "operator/population.hpp"
+#include "planner/analysis.hpp"
+#include "planner/assumptions.hpp"
+#include "planner/atomic_file.hpp"
+#include "planner/evaluator.hpp"
+#include "planner/task_loader.hpp"
+#include "planner/uncertainty.hpp"
+#include "study/trial_rig.hpp"
+#include "vision/splitmix.hpp"
+
+namespace vap::study {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+std::string clock_text(double seconds) {
+  const long s = std::lround(std::max(seconds, 0.0));
+  char buf[32];
+  if (s >= 3600) {
+    std::snprintf(buf, sizeof buf, "%ld:%02ld:%02ld", s / 3600, s / 60 % 60, s % 60);
+  } else {
+    std::snprintf(buf, sizeof buf, "%ld:%02ld", s / 60, s % 60);
+  }
+  return buf;
+}
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+}  // namespace
+
+std::string progress_line(const Progress& p) {
+  std::ostringstream os;
+  os << "vap-study: " << p.phase << ": trial " << p.done << "/" << p.total << ", elapsed " << clock_text(p.elapsed_s)
+     << ", remaining ~" << clock_text(p.remaining_s);
+  return os.str();
+}
+
+Protocol sized_protocol(Protocol protocol, const StudyOptions& options) {
+  if (options.quick) {
+    protocol.subjects = kQuickSubjects;
+    protocol.calibration.trials_per_mode = kQuickTrialsPerMode;
+    protocol.validation.trials_per_level = kQuickTrialsPerLevel;
+  }
+  if (options.subjects) protocol.subjects = *options.subjects;
+  if (options.trials_per_mode) protocol.calibration.trials_per_mode = *options.trials_per_mode;
+  if (options.trials_per_level) protocol.validation.trials_per_level = *options.trials_per_level;
+  if (options.seed) protocol.seed = *options.seed;
+  if (protocol.subjects < 1 || protocol.calibration.trials_per_mode < 1 || protocol.validation.trials_per_level < 1)
+    throw std::invalid_argument("a study needs at least one subject, one trial per mode and one trial per level");
+  CalibrationSpec& c = protocol.calibration;
+  c.estimate_from_trial = std::min(c.estimate_from_trial, c.trials_per_mode);
+  return protocol;
+}
+
+std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
+  using vision::splitmix64;  // its finaliser applied to each part in turn
+  return splitmix64(splitmix64(splitmix64(splitmix64(seed) ^ a) ^ b) ^ c);
+}
+
+// ---- Estimation and prediction
+
+namespace {
+
+// Each subject's all-manual trials before `from_trial` are practice (thesis
+// table 6.2 reports the third trial); all-autonomous trials always count.
+std::vector<const planner::TrialRecord*> estimation_trials(const planner::SessionData& data, int from_trial) {
+  std::vector<const planner::TrialRecord*> kept;
+  std::map<std::pair<std::string, int>, int> seen;  // (events file, level) -> trials so far
+  for (const planner::TrialRecord& t : data.trials) {
+    if (t.outcome == planner::TrialOutcome::Aborted) continue;
+    const int ordinal = ++seen[{t.file, t.level}];
+    if (t.level == 0 && ordinal < from_trial) continue;
+    kept.push_back(&t);
+  }
+  return kept;
+}
+
+}  // namespace
+
+EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::string>& session_dirs,
+                            const std::string& out_path) {
+  const planner::SessionData data = planner::read_sessions(session_dirs);
+  EstimatedTask out;
+  for (const planner::TrialRecord& t : data.trials) out.trials += t.outcome != planner::TrialOutcome::Aborted;
+  const std::vector<const planner::TrialRecord*> used =
+      estimation_trials(data, protocol.calibration.estimate_from_trial);
+  out.trials_used = static_cast<int>(used.size());
+  // Blame only the module that faulted: in the task graph a failure already
+  // sends the trial back to the start at the reset's cost, so each module's p
+  // must be its own success rate when it runs (an execution's outcome). The
+  // thesis's rule `all` (§6.2.1) would also count the earlier successes of
+  // the attempt as failures, charging their repetition a second time.
+  const planner::Estimates estimates = planner::estimate(used, planner::Blame::Last, &protocol.task);
+  out.evidence = estimates.modules;
+
+  std::ostringstream header;
+  header << "vap-study: p and cost estimated from " << out.trials_used << " of " << out.trials
+         << " calibration trials (blame last, all-manual trials from each subject's trial "
+         << protocol.calibration.estimate_from_trial << " on); task file " << protocol.task_path;
+  const std::string text = planner::read_task_text(protocol.task_path);
+  const planner::IntoResult into = planner::write_estimates_into(text, protocol.task, out.evidence, header.str());
+  const std::string why = planner::write_file_atomic(out_path, into.text);
+  if (!why.empty()) throw std::runtime_error("cannot write " + why);
+  out.task = planner::parse_task(into.text, out_path);
+  return out;
+}
+
+std::vector<LevelResult> predict_levels(const Protocol& protocol, const EstimatedTask& estimated, int samples,
+                                        std::uint64_t seed) {
+  const planner::Task& task = estimated.task;
+  planner::Evaluator evaluator(task);
+  std::vector<planner::LevelPlan> plans;
+  if (protocol.validation.planner == StudyPlanner::Vap) {
+    plans = planner::vap_levels(task, planner::vap_ranking(task), evaluator);
+  } else {
+    for (const planner::VapPlusLevel& l : planner::vap_plus(task, evaluator).levels) plans.push_back(l);
+  }
+  std::vector<LevelResult> levels;
+  for (const int level : protocol.validation.levels) {
+    const planner::LevelPlan& lp = plans.at(static_cast<std::size_t>(level));
+    const planner::Plan plan = planner::plan_with_autonomous(task, lp.autonomous);
+    LevelResult r;
+    r.level = level;
+    for (const int s : lp.autonomous) r.autonomous.push_back(task.subtasks[s].id);
+    r.predicted = planner::evaluate_plan(task, plan).expected_cost;
+    planner::UncertaintyOptions u;
+    u.samples = samples;
+    u.seed = derive_seed(seed, 0x1e7e1, static_cast<std::uint64_t>(level));
+    const planner::CostInterval ci = planner::predicted_cost_interval(task, plan, estimated.evidence, u);
+    r.predicted_ci = {ci.low, ci.high};
+    levels.push_back(std::move(r));
+  }
+  return levels;
+}
+
+RangeCi t_interval(double mean, double variance, int n) {
+  if (n < 2 || !std::isfinite(variance)) return {mean, mean};
+  const boost::math::students_t t(n - 1);
+  const double half = boost::math::quantile(t, 0.975) * std::sqrt(variance / n);
+  return {mean - half, mean + half};
+}
+
+void measure_levels(const std::vector<std::string>& session_dirs, const planner::Task& task,
+                    std::vector<LevelResult>& levels) {
+  if (session_dirs.empty()) return;
+  const planner::SessionData data = planner::read_sessions(session_dirs);
+  const planner::StatsReport stats = planner::compute_stats(data, {}, &task);
+  for (LevelResult& r : levels) {
+    for (const planner::LevelSummary& s : stats.all.levels) {
+      if (s.level != r.level) continue;
+      r.trials = s.trials;
+      r.successes = s.successes;
+      r.measured_mean = s.duration_mean;
+      r.measured_ci = t_interval(s.duration_mean, s.duration_var, s.trials);
+    }
+  }
+}
+
+void summarise(StudyResult& result) {
+  double sum = 0.0, best_predicted = planner::kInfeasible, best_measured = planner::kInfeasible;
+  int measured = 0;
+  result.predicted_optimum = result.measured_optimum = -1;
+  for (LevelResult& r : result.levels) {
+    if (r.predicted < best_predicted) {
+      best_predicted = r.predicted;
+      result.predicted_optimum = r.level;
+    }
+    // No error without a measurement, or against an infeasible prediction
+    // (a module estimated never to succeed): NaN, written as null.
+    r.error_pct = std::numeric_limits<double>::quiet_NaN();
+    if (r.trials == 0 || !std::isfinite(r.predicted)) continue;
+    // Relative to the measured cost, as thesis tables 6.3 and 6.4 give it.
+    r.error_pct = 100.0 * (r.measured_mean - r.predicted) / r.measured_mean;
+    sum += std::abs(r.error_pct);
+    ++measured;
+    if (r.measured_mean < best_measured) {
+      best_measured = r.measured_mean;
+      result.measured_optimum = r.level;
+    }
+  }
+  result.mean_abs_error_pct = measured > 0 ? sum / measured : 0.0;
+}
+
+// ---- Running the phases
+
+namespace {
+
+// One subject's trials of one phase, recorded in one session folder.
+struct SubjectWork {
+  int subject = 0;           // index into the population
+  std::string session;       // relative to the output folder
+  RigConfig config;
+  std::vector<TrialSpec> trials;
+};
+
+// Runs phases over subjects on worker threads; tracks progress and stops.
+class PhaseRunner {
+ public:
+  PhaseRunner(const StudyOptions& options, std::vector<simop::Subject> subjects, std::uint64_t seed)
+      : options_(options), subjects_(std::move(subjects)), seed_(seed), start_(Clock::now()) {}
+
+  // Runs every subject's trials; returns false when stopped before the end.
+  bool run(const std::string& phase, std::uint64_t phase_id, const std::vector<SubjectWork>& work,
+           StudyResult& result);
+  bool stopped() const { return (options_.stop && options_.stop->load()) || failed_.load(); }
+  double elapsed_s() const { return seconds_since(start_); }
+
+ private:
+  void run_subject(const SubjectWork& w, std::uint64_t phase_id);
+  void trial_done(const TrialResult& r);
+
+  const StudyOptions& options_;
+  std::vector<simop::Subject> subjects_;
+  std::uint64_t seed_;
+  Clock::time_point start_;
+  std::mutex mutex_;
+  std::string phase_;
+  int done_ = 0, total_ = 0;
+  double phase_wall_ = 0.0, simulated_ = 0.0;
+  Clock::time_point phase_start_;
+  std::atomic<bool> failed_{false};
+  std::exception_ptr error_;
+};
+
+void PhaseRunner::trial_done(const TrialResult& r) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  ++done_;
+  simulated_ += r.duration_s;
+  if (!options_.progress) return;
+  const double phase_elapsed = seconds_since(phase_start_);
+  Progress p;
+  p.phase = phase_;
+  p.done = done_;
+  p.total = total_;
+  p.elapsed_s = elapsed_s();
+  p.remaining_s = phase_elapsed / done_ * (total_ - done_);
+  options_.progress(p);
+}
+
+void PhaseRunner::run_subject(const SubjectWork& w, std::uint64_t phase_id) {
+  try {
+    TrialRig rig(w.config, subjects_.at(static_cast<std::size_t>(w.subject)),
+                 derive_seed(seed_, phase_id, static_cast<std::uint64_t>(w.subject)));
+    for (const TrialSpec& spec : w.trials) {
+      if (stopped()) break;
+      trial_done(rig.run_trial(spec));
+    }
+    rig.close();
+  } catch (...) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    if (!error_) error_ = std::current_exception();
+    failed_ = true;
+  }
+}
+
+bool PhaseRunner::run(const std::string& phase, std::uint64_t phase_id, const std::vector<SubjectWork>& work,
+                      StudyResult& result) {
+  phase_ = phase;
+  done_ = total_ = 0;
+  simulated_ = 0.0;
+  for (const SubjectWork& w : work) total_ += static_cast<int>(w.trials.size());
+  phase_start_ = Clock::now();
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t i = next++; i < work.size() && !stopped(); i = next++) run_subject(work[i], phase_id);
+  };
+  std::vector<std::thread> threads;
+  const int jobs = std::max(1, std::min<int>(options_.jobs, static_cast<int>(work.size())));
+  for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
+  for (std::thread& t : threads) t.join();
+  result.simulated_s += simulated_;
+  if (error_) std::rethrow_exception(error_);
+  return !stopped();
+}
+
+std::string subject_dir(const std::string& phase, const simop::Subject& s) { return phase + "/" + s.id; }
+
+RigConfig rig_config(const Protocol& protocol, const planner::Task& task, const std::string& task_path,
+                     const std::string& session_dir, const std::string& condition, const StudyOptions& options) {
+  RigConfig c;
+  c.task = task;
+  c.task_path = task_path;
+  c.profile = protocol.profile;
+  c.session_dir = session_dir;
+  c.condition = condition;
+  c.max_trial_s = protocol.max_trial_s;
+  c.stop = options.stop;
+  return c;
+}
+
+// Each subject alternates an all-manual and an all-autonomous trial; with
+// rotate_branches, branch choices rotate over all of the phase's trials of a
+// mode, so even one trial per subject samples every transition (thesis §5.2).
+std::vector<SubjectWork> calibration_work(const Protocol& protocol, const std::vector<simop::Subject>& subjects,
+                                          const StudyOptions& options) {
+  const planner::Task& task = protocol.task;
+  const std::vector<int> switchable = task.switchable();
+  const int per_mode = protocol.calibration.trials_per_mode;
+  std::vector<SubjectWork> work;
+  for (int s = 0; s < protocol.subjects; ++s) {
+    SubjectWork w;
+    w.subject = s;
+    w.session = subject_dir("calibration", subjects[static_cast<std::size_t>(s)]);
+    w.config = rig_config(protocol, task, protocol.task_path, (fs::path(options.out_dir) / w.session).string(),
+                          "calibration", options);
+    for (int k = 0; k < per_mode; ++k) {
+      for (const bool autonomous : {false, true}) {
+        TrialSpec spec;
+        spec.plan = autonomous ? planner::plan_with_autonomous(task, switchable) : planner::all_manual_plan(task);
+        spec.info = {autonomous ? static_cast<int>(switchable.size()) : 0, "fixed"};
+        spec.scene_seed = derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s),
+                                      static_cast<std::uint64_t>(2 * k + autonomous));
+        spec.branch_rotation = protocol.calibration.rotate_branches ? s * per_mode + k : -1;  // -1: the policy
+        spec.practice = k + 1;
+        w.trials.push_back(std::move(spec));
+      }
+    }
+    work.push_back(std::move(w));
+  }
+  return work;
+}
+
+// Trial j of every level runs on the same scene (common random numbers:
+// the levels' differences are not blurred by scene luck), and the trials go
+// round the subjects.
+std::vector<SubjectWork> validation_work(const Protocol& protocol, const std::vector<simop::Subject>& subjects,
+                                         const EstimatedTask& estimated, const std::vector<LevelResult>& levels,
+                                         const std::string& estimated_path, const StudyOptions& options) {
+  std::vector<SubjectWork> work(static_cast<std::size_t>(protocol.subjects));
+  for (int s = 0; s < protocol.subjects; ++s) {
+    SubjectWork& w = work[static_cast<std::size_t>(s)];
+    w.subject = s;
+    w.session = subject_dir("validation", subjects[static_cast<std::size_t>(s)]);
+    w.config = rig_config(protocol, estimated.task, estimated_path, (fs::path(options.out_dir) / w.session).string(),
+                          "validation", options);
+  }
+  int next = 0;
+  for (const LevelResult& level : levels) {
+    std::vector<int> autonomous;
+    for (const std::string& id : level.autonomous) autonomous.push_back(estimated.task.subtask_index(id));
+    for (int j = 0; j < protocol.validation.trials_per_level; ++j) {
+      TrialSpec spec;
+      spec.plan = planner::plan_with_autonomous(estimated.task, autonomous);
+      spec.info = {level.level, to_string(protocol.validation.planner)};
+      spec.scene_seed = derive_seed(protocol.seed, 2, static_cast<std::uint64_t>(j));
+      spec.branch_rotation = -1;  // each level's plan as planned, with its policy
+      spec.practice = protocol.validation_practice();
+      work[static_cast<std::size_t>(next++ % protocol.subjects)].trials.push_back(std::move(spec));
+    }
+  }
+  std::vector<SubjectWork> busy;
+  for (SubjectWork& w : work) {
+    if (!w.trials.empty()) busy.push_back(std::move(w));
+  }
+  return busy;
+}
+
+// The sessions of `work` that were recorded (a stopped study may not have
+// reached every subject), relative to the output folder.
+std::vector<std::string> recorded_sessions(const std::string& out_dir, const std::vector<SubjectWork>& work) {
+  std::vector<std::string> names;
+  for (const SubjectWork& w : work) {
+    if (fs::exists(fs::path(out_dir) / w.session / "events.jsonl")) names.push_back(w.session);
+  }
+  return names;
+}
+
+std::vector<std::string> under(const std::string& out_dir, const std::vector<std::string>& names) {
+  std::vector<std::string> paths;
+  for (const std::string& n : names) paths.push_back((fs::path(out_dir) / n).string());
+  return paths;
+}
+
+std::string mode_name(planner::Mode mode) { return planner::to_string(mode); }
+
+std::vector<AssumptionFinding> findings(const planner::Task& task, const std::vector<std::string>& sessions) {
+  const planner::SessionData data = planner::read_sessions(sessions);
+  std::vector<const planner::TrialRecord*> trials;
+  for (const planner::TrialRecord& t : data.trials) trials.push_back(&t);
+  const planner::AssumptionReport report = planner::check_assumptions(task, trials);
+  std::vector<AssumptionFinding> out;
+  for (const planner::ModeContextTest& m : report.mode_context) {
+    std::ostringstream os;
+    os << "after manual " << m.after_manual_success << " ok / " << m.after_manual_failure << " failed, after autonomous "
+       << m.after_autonomous_success << " ok / " << m.after_autonomous_failure << " failed"
+       << (m.testable ? "" : " (not testable: one context only)");
+    out.push_back({m.subtask + " (" + mode_name(m.mode) + ")", "mode-context (Fisher)", m.p_value, m.violated,
+                   os.str()});
+  }
+  for (const planner::FailureModelCheck& f : report.failure_model) {
+    std::ostringstream os;
+    os << f.soft_errors << " soft errors, " << f.hard_faults << " hard faults"
+       << (f.message.empty() ? "" : ": " + f.message);
+    out.push_back({f.subtask + " (" + mode_name(f.mode) + ")", "failure model", 1.0, f.violated, os.str()});
+  }
+  return out;
+}
+
+void prepare_out_dir(const std::string& dir) {
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_empty(dir, ec))
+    throw std::invalid_argument("--out " + dir + " is not empty: give a new or empty folder");
+  fs::create_directories(fs::path(dir) / "calibration", ec);
+  if (!ec) fs::create_directories(fs::path(dir) / "validation", ec);
+  if (ec) throw std::runtime_error("cannot create " + dir + ": " + ec.message());
+}
+
+StudyResult initial_result(const Protocol& protocol, const StudyOptions& options) {
+  StudyResult r;
+  r.task = protocol.task.name;
+  r.protocol = protocol.path;
+  r.profile = protocol.profile.name;
+  r.mode = "fast";
+  r.seed = protocol.seed;
+  r.quick = options.quick;
+  return r;
+}
+
+void mark_stopped(StudyResult& result, const std::string& phase) {
+  result.complete = false;
+  result.stopped = "during " + phase;
+}
+
+}  // namespace
+
+StudyResult run_study(const Protocol& protocol, const StudyOptions& options) {
+  prepare_out_dir(options.out_dir);
+  StudyResult result = initial_result(protocol, options);
+  const std::vector<simop::Subject> subjects = simop::draw_population(protocol.population_seed, protocol.subjects);
+  PhaseRunner runner(options, subjects, protocol.seed);
+
+  const std::vector<SubjectWork> calibration = calibration_work(protocol, subjects, options);
+  const bool calibrated = runner.run("calibration", 1, calibration, result);
+  result.calibration_sessions = recorded_sessions(options.out_dir, calibration);
+  const std::vector<std::string> calibration_paths = under(options.out_dir, result.calibration_sessions);
+  const std::string estimated_path = (fs::path(options.out_dir) / "estimated-task.yaml").string();
+  EstimatedTask estimated;
+  if (!calibration_paths.empty()) {
+    estimated = estimate_task(protocol, calibration_paths, estimated_path);
+    result.calibration_trials = estimated.trials;
+    result.estimated_task = "estimated-task.yaml";
+  }
+  if (!calibrated) {
+    mark_stopped(result, "calibration");
+    result.elapsed_s = runner.elapsed_s();
+    return result;
+  }
+  result.levels = predict_levels(protocol, estimated, options.interval_samples, protocol.seed);
+
+  const std::vector<SubjectWork> validation =
+      validation_work(protocol, subjects, estimated, result.levels, estimated_path, options);
+  if (!runner.run("validation", 2, validation, result)) mark_stopped(result, "validation");
+  result.validation_sessions = recorded_sessions(options.out_dir, validation);
+  const std::vector<std::string> validation_paths = under(options.out_dir, result.validation_sessions);
+  measure_levels(validation_paths, estimated.task, result.levels);
+  summarise(result);
+
+  std::vector<std::string> all = calibration_paths;
+  all.insert(all.end(), validation_paths.begin(), validation_paths.end());
+  result.assumptions = findings(estimated.task, all);
+  result.elapsed_s = runner.elapsed_s();
+  return result;
+}
+
+}  // namespace vap::study

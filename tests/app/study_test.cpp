@@ -1,0 +1,400 @@
+// The study runner: its steps on hand-made data (estimation from recorded
+// sessions, prediction, intervals, summary), and vap-study itself run as a
+// binary on a tiny real study, checked with the real vap-plan and vap-stats.
+
+#include "study/study.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "planner/session_stats.hpp"
+#include "planner/task_loader.hpp"
+#include "study/protocol.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+namespace study = vap::study;
+namespace planner = vap::planner;
+
+namespace {
+
+const std::string kResources = VAP_RESOURCES_DIR;
+
+std::string read_file(const fs::path& p) {
+  std::ifstream in(p);
+  std::ostringstream os;
+  os << in.rdbuf();
+  return os.str();
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+  fs::create_directories(p.parent_path());
+  std::ofstream(p) << text;
+}
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() /
+           ("vap-study-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+};
+
+// One switchable subtask; a failure pays 1 and restarts.
+const char* const kOnePickTask = R"(format: vap-task/1
+name: one-pick
+cost_unit: s
+subtasks:
+  - id: pick
+    autonomous: {p: 0.9, cost: 1}
+    manual: {p: 0.9, cost: 1}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - id: S
+      next: [{to: n_pick}]
+    - id: n_pick
+      subtask: pick
+      next: [{to: G}]
+      on_failure: {cost: 1, goto: S}
+    - id: G
+)";
+
+std::string trial(int n, int level, const std::vector<std::pair<std::string, double>>& runs) {
+  const char* mode = level == 0 ? "manual" : "autonomous";
+  std::ostringstream os;
+  double t = 10.0 * n, total = 0.0;
+  os << R"({"event":"trial_start","t":)" << t << R"(,"trial":)" << n << R"(,"level":)" << level
+     << R"(,"planner":"fixed","plan":{"pick":")" << mode << "\"}}\n";
+  for (const auto& [outcome, duration] : runs) {
+    t += duration;
+    total += duration;
+    os << R"({"event":"module_end","t":)" << t << R"(,"trial":)" << n << R"(,"node":"n_pick","subtask":"pick","mode":")"
+       << mode << R"(","outcome":")" << outcome << R"(","duration":)" << duration << "}\n";
+  }
+  os << R"({"event":"trial_end","t":)" << t << R"(,"trial":)" << n << R"(,"outcome":"success","duration":)" << total
+     << "}\n";
+  return os.str();
+}
+
+// A hand-made calibration: one subject, two all-manual trials (the first is
+// practice: 10 s, then a soft error of 4 s and a success of 6 s) and two
+// all-autonomous ones (2 s and 4 s).
+study::Protocol one_pick_protocol(const fs::path& dir, int estimate_from_trial) {
+  write_file(dir / "one-pick.yaml", kOnePickTask);
+  write_file(dir / "calibration" / "s01" / "events.jsonl",
+             trial(1, 0, {{"success", 10}}) + trial(2, 1, {{"success", 2}}) +
+                 trial(3, 0, {{"soft_error", 4}, {"success", 6}}) + trial(4, 1, {{"success", 4}}));
+  study::Protocol p;
+  p.task_path = (dir / "one-pick.yaml").string();
+  p.task = planner::load_task_file(p.task_path);
+  p.calibration.trials_per_mode = 2;
+  p.calibration.estimate_from_trial = estimate_from_trial;
+  p.validation.levels = {0, 1};
+  return p;
+}
+
+const planner::Module& module(const planner::Task& task, planner::Mode mode) {
+  return *task.subtasks.at(0).module(mode);
+}
+
+struct Outcome {
+  int code = -1;
+  std::string out, err;
+};
+
+// Runs a command line through the shell; its exit code and output.
+Outcome run(const std::string& command, const fs::path& dir) {
+  const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
+  const int status = std::system((command + " >" + out.string() + " 2>" + err.string()).c_str());
+  Outcome r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = read_file(out);
+  r.err = read_file(err);
+  return r;
+}
+
+}  // namespace
+
+TEST(StudySteps, EstimatesSkipThePracticeTrialsOfTheManualMode) {
+  TempDir tmp;
+  const study::Protocol p = one_pick_protocol(tmp.path, 2);
+  ASSERT_EQ(planner::read_sessions({(tmp.path / "calibration" / "s01").string()}).trials.size(), 4u);
+  const std::string out = (tmp.path / "estimated-task.yaml").string();
+  const study::EstimatedTask e = study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, out);
+  EXPECT_EQ(e.trials, 4);
+  EXPECT_EQ(e.trials_used, 3);  // the first all-manual trial is practice
+  // Manual: the soft error (4 s) and the success (6 s) of trial 3.
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 0.5);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 5.0);
+  // Autonomous: both trials count.
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Autonomous).p, 1.0);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Autonomous).cost, 3.0);
+  // The file on disk is the task the study plans on.
+  const planner::Task reread = planner::load_task_file(out);
+  EXPECT_DOUBLE_EQ(module(reread, planner::Mode::Manual).cost, 5.0);
+}
+
+TEST(StudySteps, EstimatesFromTheFirstTrialUseEveryTrial) {
+  TempDir tmp;
+  const study::Protocol p = one_pick_protocol(tmp.path, 1);
+  const study::EstimatedTask e =
+      study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, (tmp.path / "e.yaml").string());
+  EXPECT_EQ(e.trials_used, 4);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 20.0 / 3.0);
+}
+
+TEST(StudySteps, PredictionsAreTheEstimatedTasksExpectedCosts) {
+  TempDir tmp;
+  const study::Protocol p = one_pick_protocol(tmp.path, 2);
+  const study::EstimatedTask e =
+      study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, (tmp.path / "e.yaml").string());
+  const std::vector<study::LevelResult> levels = study::predict_levels(p, e, 500, 3);
+  ASSERT_EQ(levels.size(), 2u);
+  // One module that restarts after failing at cost R: E = c/p + R (1-p)/p.
+  EXPECT_EQ(levels[0].level, 0);
+  EXPECT_TRUE(levels[0].autonomous.empty());
+  EXPECT_NEAR(levels[0].predicted, 5.0 / 0.5 + 1.0 * 0.5 / 0.5, 1e-9);
+  EXPECT_EQ(levels[1].autonomous, std::vector<std::string>{"pick"});
+  EXPECT_NEAR(levels[1].predicted, 3.0, 1e-9);
+  for (const study::LevelResult& l : levels) {
+    EXPECT_LE(l.predicted_ci.low, l.predicted) << l.level;
+    EXPECT_GE(l.predicted_ci.high, l.predicted) << l.level;
+  }
+  EXPECT_LT(levels[0].predicted_ci.low, levels[0].predicted_ci.high);  // two manual runs leave it uncertain
+}
+
+TEST(StudySteps, TIntervalUsesStudentsQuantile) {
+  // t(0.975, 4) = 2.776 (any table of Student's t); half width t * s / sqrt(n).
+  const study::RangeCi ci = study::t_interval(10.0, 4.0, 5);
+  EXPECT_NEAR(ci.low, 10.0 - 2.7764 * 2.0 / std::sqrt(5.0), 1e-3);
+  EXPECT_NEAR(ci.high, 10.0 + 2.7764 * 2.0 / std::sqrt(5.0), 1e-3);
+  const study::RangeCi one = study::t_interval(7.0, std::nan(""), 1);
+  EXPECT_EQ(one.low, 7.0);
+  EXPECT_EQ(one.high, 7.0);
+}
+
+TEST(StudySteps, SummaryErrorsAndOptima) {
+  study::StudyResult r;
+  auto level = [](int l, double predicted, int trials, double measured) {
+    study::LevelResult x;
+    x.level = l;
+    x.predicted = predicted;
+    x.trials = trials;
+    x.measured_mean = measured;
+    return x;
+  };
+  r.levels = {level(0, 30, 2, 33), level(1, 25, 2, 24), level(2, 28, 2, 30), level(3, 20, 0, 0),
+              level(4, std::numeric_limits<double>::infinity(), 2, 50)};
+  study::summarise(r);
+  EXPECT_NEAR(r.levels[0].error_pct, 100.0 * 3 / 33, 1e-9);
+  EXPECT_NEAR(r.levels[1].error_pct, -100.0 / 24, 1e-9);
+  EXPECT_NEAR(r.levels[2].error_pct, 100.0 * 2 / 30, 1e-9);
+  EXPECT_NEAR(r.mean_abs_error_pct, (100.0 * 3 / 33 + 100.0 / 24 + 100.0 * 2 / 30) / 3, 1e-9);
+  EXPECT_TRUE(std::isnan(r.levels[3].error_pct));  // not measured
+  EXPECT_TRUE(std::isnan(r.levels[4].error_pct));  // infeasible prediction: no error, not in the mean
+  EXPECT_EQ(r.predicted_optimum, 3);  // predicted even where nothing was measured
+  EXPECT_EQ(r.measured_optimum, 1);
+}
+
+TEST(StudySteps, QuickAndOverridesResizeTheProtocol) {
+  study::Protocol p;
+  p.calibration.estimate_from_trial = 3;
+  study::StudyOptions o;
+  o.quick = true;
+  study::Protocol q = study::sized_protocol(p, o);
+  EXPECT_EQ(q.subjects, 5);
+  EXPECT_EQ(q.calibration.trials_per_mode, 3);
+  EXPECT_EQ(q.validation.trials_per_level, 5);
+  EXPECT_EQ(q.calibration.estimate_from_trial, 3);
+  o.subjects = 2;
+  o.trials_per_mode = 1;
+  o.trials_per_level = 1;
+  o.seed = 42;
+  q = study::sized_protocol(p, o);
+  EXPECT_EQ(q.subjects, 2);
+  EXPECT_EQ(q.calibration.trials_per_mode, 1);
+  EXPECT_EQ(q.calibration.estimate_from_trial, 1);  // capped: there is no third trial
+  EXPECT_EQ(q.validation.trials_per_level, 1);
+  EXPECT_EQ(q.seed, 42u);
+}
+
+TEST(StudySteps, DerivedSeedsDependOnEveryPart) {
+  EXPECT_EQ(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 2, 3, 4));
+  EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(2, 2, 3, 4));
+  EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 3, 3, 4));
+  EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 2, 4, 4));
+  EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 2, 3, 5));
+  EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 2, 4, 3));
+}
+
+TEST(StudySteps, ProgressLine) {
+  study::Progress p;
+  p.phase = "validation";
+  p.done = 3;
+  p.total = 10;
+  p.elapsed_s = 42;
+  p.remaining_s = 3725;
+  EXPECT_EQ(study::progress_line(p), "vap-study: validation: trial 3/10, elapsed 0:42, remaining ~1:02:05");
+}
+
+// ---- vap-study, the binary
+
+TEST(StudyCli, RefusesWithoutFastAndSaysSoInItsHelp) {
+  TempDir tmp;
+  const std::string protocol = kResources + "/studies/bin-picking-uncluttered.yaml";
+  const Outcome refused = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --out " + (tmp.path / "o").string(), tmp.path);
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("ROS mode is not built yet; use --fast"), std::string::npos) << refused.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "o"));
+
+  const Outcome help = run(std::string(VAP_STUDY_EXE) + " --help", tmp.path);
+  EXPECT_EQ(help.code, 0);
+  EXPECT_NE(help.out.find("ROS mode is not built yet"), std::string::npos) << help.out;
+  EXPECT_NE(help.out.find("130"), std::string::npos) << help.out;
+}
+
+TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
+  TempDir tmp;
+  write_file(tmp.path / "p.yaml", "format: vap-study/1\nsubjects: 3\n");
+  const Outcome bad = run(std::string(VAP_STUDY_EXE) + " " + (tmp.path / "p.yaml").string() + " --fast --out " +
+                          (tmp.path / "o").string(),
+                      tmp.path);
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_EQ(bad.err.rfind((tmp.path / "p.yaml").string() + ":1: task: missing", 0), 0u) << bad.err;
+
+  write_file(tmp.path / "full" / "x", "");
+  const Outcome full = run(std::string(VAP_STUDY_EXE) + " " + kResources + "/studies/bin-picking-uncluttered.yaml --fast --out " +
+                           (tmp.path / "full").string(),
+                       tmp.path);
+  EXPECT_EQ(full.code, 2);
+  EXPECT_NE(full.err.find("is not empty"), std::string::npos) << full.err;
+
+  const Outcome usage = run(std::string(VAP_STUDY_EXE) + " --fast --jobs 0 x.yaml --out y", tmp.path);
+  EXPECT_EQ(usage.code, 2);
+  EXPECT_NE(usage.err.find("--jobs"), std::string::npos) << usage.err;
+}
+
+namespace {
+
+// The --eval argument of vap-plan for a level's autonomous subtasks.
+std::string eval_plan(const json& autonomous) {
+  std::string plan;
+  for (const json& id : autonomous) plan += (plan.empty() ? "" : ",") + id.get<std::string>() + "=autonomous";
+  return plan.empty() ? "xy=manual" : plan;
+}
+
+}  // namespace
+
+// A tiny real study end to end on the bundled task and scene profile: 2
+// subjects, 1 calibration trial per mode, 1 trial at level 0 and at level 5,
+// trials stopped after a simulated minute (the test's time budget).
+TEST(StudyCli, TinyStudyMatchesVapPlanAndLoadsInVapStats) {
+  TempDir tmp;
+  write_file(tmp.path / "tiny.yaml", "format: vap-study/1\n"
+                                     "task: " + kResources + "/tasks/bin-picking-uncluttered-trial3.yaml\n"
+                                     "profile: uncluttered\n"
+                                     "profiles_file: " + kResources + "/sim/scene-profiles.yaml\n"
+                                     "max_trial_s: 60\n"
+                                     "subjects: {count: 2}\n"
+                                     "calibration: {trials_per_mode: 1}\n"
+                                     "validation: {trials_per_level: 1, levels: [0, 5]}\n");
+  const fs::path out = tmp.path / "study";
+  const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + (tmp.path / "tiny.yaml").string() + " --fast --seed 5 --out " +
+                        out.string(),
+                    tmp.path);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("vap-study: validation: trial 2/2"), std::string::npos) << r.err;
+
+  const json s = json::parse(read_file(out / "study.json"));
+  EXPECT_EQ(s.at("format"), "vap-study/1");
+  EXPECT_EQ(s.at("task"), "bin-picking-uncluttered-trial3");
+  EXPECT_EQ(s.at("mode"), "fast");
+  EXPECT_EQ(s.at("seed"), 5);
+  EXPECT_EQ(s.at("estimated_task"), "estimated-task.yaml");
+  EXPECT_EQ(s.at("calibration").at("sessions"), json({"calibration/s01", "calibration/s02"}));
+  EXPECT_EQ(s.at("calibration").at("trials"), 4);
+  const json& levels = s.at("levels");
+  ASSERT_EQ(levels.size(), 2u);
+  double abs_sum = 0.0;
+  int with_error = 0;
+  for (std::size_t k = 0; k < levels.size(); ++k) {
+    const json& l = levels[k];
+    EXPECT_EQ(l.at("level"), static_cast<int>(5 * k));
+    EXPECT_EQ(l.at("autonomous").size(), 5 * k);
+    // With one trial per mode an interval need not hold the point estimate
+    // (a module seen once succeeding has p = 1, its posterior less), so
+    // only its order is checked.
+    EXPECT_LE(l.at("predicted_ci")[0].get<double>(), l.at("predicted_ci")[1].get<double>());
+    EXPECT_EQ(l.at("trials"), 1);
+    const double measured = l.at("measured_mean").get<double>();
+    EXPECT_GT(measured, 0.0);
+
+    // The prediction is what vap-plan says of the level's plan on the estimated task
+    // (null when the plan is infeasible: a module estimated never to succeed).
+    const Outcome plan = run(std::string(VAP_PLAN_EXE) + " " + (out / "estimated-task.yaml").string() + " --eval " +
+                                 eval_plan(l.at("autonomous")) + " --json",
+                             tmp.path);
+    ASSERT_EQ(plan.code, 0) << plan.err;
+    const json expected = json::parse(plan.out).at("expected_cost");
+    if (expected.is_null()) {
+      EXPECT_TRUE(l.at("predicted").is_null()) << k;
+      EXPECT_TRUE(l.at("error_pct").is_null()) << k;
+      continue;
+    }
+    const double predicted = l.at("predicted").get<double>();
+    EXPECT_NEAR(expected.get<double>(), predicted, 1e-9 * predicted) << k;
+    EXPECT_NEAR(l.at("error_pct").get<double>(), 100.0 * (measured - predicted) / measured, 1e-6);
+    abs_sum += std::abs(l.at("error_pct").get<double>());
+    ++with_error;
+  }
+  if (with_error > 0) {
+    EXPECT_NEAR(s.at("mean_abs_error_pct").get<double>(), abs_sum / with_error, 1e-6);
+  }
+  EXPECT_GE(s.at("predicted_optimum").get<int>(), 0);
+  EXPECT_GE(s.at("measured_optimum").get<int>(), 0);
+  EXPECT_TRUE(fs::exists(out / "report.md"));
+  EXPECT_TRUE(fs::exists(out / "cost-curves.png"));
+
+  // The sessions are ordinary sessions: vap-stats reads them without a bad line.
+  const Outcome calib = run(std::string(VAP_STATS_EXE) + " --strict --json " + (out / "calibration" / "s01").string() +
+                            " " + (out / "calibration" / "s02").string(),
+                        tmp.path);
+  ASSERT_EQ(calib.code, 0) << calib.err;
+  EXPECT_EQ(json::parse(calib.out).at("trials"), 4);
+  std::string validation;
+  for (const fs::directory_entry& d : fs::directory_iterator(out / "validation")) validation += " " + d.path().string();
+  const Outcome valid = run(std::string(VAP_STATS_EXE) + " --strict --json" + validation, tmp.path);
+  ASSERT_EQ(valid.code, 0) << valid.err;
+  EXPECT_EQ(json::parse(valid.out).at("levels").size(), 2u);
+}
+
+// Ctrl-C: the running trials abort, what finished stays recorded, and the
+// report of what ran is written; exit 128 + SIGINT.
+TEST(StudyCli, SigintWritesTheReportOfWhatRan) {
+  TempDir tmp;
+  const fs::path out = tmp.path / "study";
+  const Outcome r = run("timeout --preserve-status -s INT 15 " + std::string(VAP_STUDY_EXE) + " " + kResources +
+                        "/studies/bin-picking-cluttered.yaml --fast --out " + out.string(),
+                    tmp.path);
+  ASSERT_EQ(r.code, 130) << r.err;
+  const json s = json::parse(read_file(out / "study.json"));
+  EXPECT_EQ(s.at("format"), "vap-study/1");
+  const Outcome stats = run(std::string(VAP_STATS_EXE) + " --strict " + (out / "calibration" / "s01").string(), tmp.path);
+  EXPECT_EQ(stats.code, 0) << stats.err;
+}
