@@ -119,6 +119,10 @@ std::string TrialRunner::start_trial() {
   paused_s_ = 0.0;
   // Starting a trial is the operator's go-ahead for the autonomy a stop held.
   loop_.resume();
+  // A trial starts from the imaging pose with nothing held (thesis §6.1): a
+  // gripper the last trial left closed would otherwise close the reset
+  // robot's open gripper on nothing, a failed grasp.
+  loop_.open_gripper();
   ensure_pick_runner(link_);
   const planner::TrialStart t = executive_.start_trial();
   trial_started_ = now_();

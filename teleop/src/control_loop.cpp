@@ -217,6 +217,13 @@ void ControlLoop::begin_yaw_selection(double initial_rad) {
   yaw_.begin(initial_rad);
 }
 
+bool ControlLoop::open_gripper() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  if (safety_.estopped()) return false;
+  gripper_ = Gripper::kOpen;
+  return true;
+}
+
 ControlStatus ControlLoop::status() const {
   const std::lock_guard<std::mutex> lock(mutex_);
   ControlStatus s;

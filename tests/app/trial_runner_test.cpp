@@ -447,3 +447,22 @@ graph:
     }
   }
 }
+
+// A trial starts with the gripper open: the last trial left it closed (the
+// operator's grasp), the robot's reset opened its own, and a closed command
+// at the start would close it again on nothing (a failed grasp, a hard fault
+// at the first module).
+TEST_F(TrialRunnerTest, ATrialStartsWithTheGripperOpen) {
+  plan(Mode::Manual);
+  ASSERT_EQ(runner->start_trial(), "");
+  step();
+  stick.press(Button::kGripperToggle, now);
+  step();
+  ASSERT_EQ(sink.commands.back().gripper, vap::teleop::Gripper::kClosed);
+  runner->abort_trial();
+  step();
+  EXPECT_EQ(sink.commands.back().gripper, vap::teleop::Gripper::kClosed);  // nothing opens it between trials
+  ASSERT_EQ(runner->start_trial(), "");
+  step();
+  EXPECT_EQ(sink.commands.back().gripper, vap::teleop::Gripper::kOpen);
+}

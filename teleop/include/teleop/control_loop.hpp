@@ -147,6 +147,10 @@ class ControlLoop {
   // latched (safety.hpp).
   bool resume();
   void begin_yaw_selection(double initial_rad);
+  // The gripper opens from the next tick (a trial starts with nothing held,
+  // after the robot's reset opened its own gripper); false, and nothing
+  // changes, while the e-stop is engaged (the gripper is frozen then).
+  bool open_gripper();
 
   // Outputs (thread-safe).
   ControlStatus status() const;
