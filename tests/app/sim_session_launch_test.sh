@@ -24,5 +24,5 @@ status=$?
 cat "$log"
 [[ $status -eq 0 ]] || { echo "FAIL: roslaunch exited $status"; exit 1; }
 grep -q "^link UP" "$log" || { echo "FAIL: the station never saw the link up"; exit 1; }
-grep -q "vap-sim-robot: uncluttered scene, seed 2" "$log" || { echo "FAIL: the seed argument did not reach the simulator"; exit 1; }
+grep -q "vap-sim-robot: profile (none: ideal), uncluttered scene, seed 2" "$log" || { echo "FAIL: the seed argument did not reach the simulator"; exit 1; }
 echo PASS
