@@ -761,16 +761,25 @@ TEST(PickSubtasks, AlignRotatesAndIsDoneWhenAligned) {
   EXPECT_EQ(s.failure, "timeout in align");
 }
 
-TEST(PickSubtasks, DescendMeasuresTheHeightHighUpAndIsDoneAtTheGraspHeight) {
-  behaviors::PickBehavior pick(unit_config());
+// A 3 cm thick object, centred and aligned, selected from high up; then the
+// height goal runs until it descends. Returns the steps taken.
+int select_and_start_descent(behaviors::PickBehavior& pick) {
   pick.begin(PickGoal::kSelect);
-  const Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.47);  // 3 cm thick, centred, aligned
-  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
+  const Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.47);
+  EXPECT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
   pick.begin(PickGoal::kDescend);
   AutonomousStep s;
   int i = 1;
   for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
-  ASSERT_EQ(s.phase, PickPhase::kDescend);
+  EXPECT_EQ(s.phase, PickPhase::kDescend);
+  return i;
+}
+
+TEST(PickSubtasks, DescendMeasuresTheHeightHighUpAndIsDoneAtTheGraspHeight) {
+  behaviors::PickBehavior pick(unit_config());
+  int i = select_and_start_descent(pick);
+  ASSERT_EQ(pick.phase(), PickPhase::kDescend);
+  AutonomousStep s;
   ASSERT_TRUE(pick.object_height_m());
   EXPECT_NEAR(*pick.object_height_m(), 0.03, 0.002);
   const Synthetic mid = frame({{{320, 240}, 0.0}}, 0.235, 0.205);  // 2 cm above the grasp height
@@ -819,14 +828,9 @@ TEST(PickSubtasks, TheThicknessOfAStackedObjectExcludesItsSupport) {
 // show: the descent stops before touching it and says so.
 TEST(PickSubtasks, TheDescentRechecksTheFingersCloseUpAndStopsBeforeACollision) {
   behaviors::PickBehavior pick(unit_config());
-  pick.begin(PickGoal::kSelect);
-  const Synthetic high = frame({{{320, 240}, 0.0}}, 0.5, 0.47);  // 3 cm thick, centred, aligned
-  ASSERT_EQ(pick.step(high.vision, high.depth, 0.0, {}).phase, PickPhase::kDone);
-  pick.begin(PickGoal::kDescend);
+  int i = select_and_start_descent(pick);
+  ASSERT_EQ(pick.phase(), PickPhase::kDescend);
   AutonomousStep s;
-  int i = 1;
-  for (; i < 10 && s.phase != PickPhase::kDescend; ++i) s = pick.step(high.vision, high.depth, i * kDt, {});
-  ASSERT_EQ(s.phase, PickPhase::kDescend);
   // The camera 0.235 m above the table: a finger, 5 cm right of the axis, is
   // seen about 145 px right of the centre; the neighbour there is 3.5 cm tall,
   // 2 cm above the grasp height (1.5 cm).
