@@ -24,6 +24,13 @@
 namespace vap::test_support {
 
 // A TCP port that was free a moment ago (bound to 0, read back, closed).
+// A file under the tests' log folder whose name is unique to this test
+// process: ctest runs tests in parallel, and two tests of one fixture that
+// shared a log path once read (and deleted) each other's logs.
+inline std::string test_log(const std::string& name) {
+  return "/tmp/vap-ros-test-logs/" + name + "." + std::to_string(::getpid()) + ".log";
+}
+
 inline int free_port() {
   const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
   if (fd < 0) throw std::runtime_error("socket() failed");
@@ -185,7 +192,7 @@ inline bool wait_for(const std::function<bool()>& done, std::chrono::millisecond
 // `rostopic pub -s -r RATE TOPIC TYPE YAML` as a child ('now' stamps each message).
 inline std::unique_ptr<Child> rostopic_pub(const std::string& topic, const std::string& type, const std::string& yaml,
                                            const std::string& rate = "10",
-                                           const std::string& log = "/tmp/vap-ros-test-logs/rostopic_pub.log") {
+                                           const std::string& log = test_log("rostopic_pub")) {
   return std::make_unique<Child>(
       std::vector<std::string>{"/usr/bin/rostopic", "pub", "-s", "-r", rate, topic, type, yaml}, log);
 }

@@ -45,6 +45,7 @@ using vap::test_support::PrivateRosMaster;
 using vap::test_support::rostopic_pub;
 using vap::test_support::rostopic_pub_once;
 using vap::test_support::run_command;
+using vap::test_support::test_log;
 using vap::test_support::wait_for;
 
 namespace {
@@ -423,7 +424,7 @@ TEST_F(StationFixture, RosLinkEstopTopicEngagesAndFalseDoesNotReset) {
   ASSERT_TRUE(wait_for([&] { return core_->status().control.last.arm.vx > 0.0; }, 3s));
 
   vap::test_support::Child estop({"/usr/bin/rostopic", "pub", "-1", "station/estop", "std_msgs/Bool", "true"},
-                                 "/tmp/vap-ros-test-logs/rostopic_estop.log");
+                                 test_log("rostopic_estop"));
   ASSERT_TRUE(wait_for([&] { return core_->status().control.estop; }, 20s));
   const std::uint64_t engaged_at = core_->status().control.ticks;
   ASSERT_TRUE(wait_for([&] { return core_->status().control.ticks > engaged_at; }, 3s));

@@ -11,6 +11,7 @@
 
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::run_command;
+using vap::test_support::test_log;
 using vap::test_support::topic_listed;
 
 namespace {
@@ -39,7 +40,7 @@ TEST(StationCli, PicksAnObjectFromTheSimulatorThroughRos) {
     SCOPED_TRACE("seed " + std::to_string(seed));
     PrivateRosMaster master;
     vap::test_support::Child sim({VAP_SIM_ROBOT_EXE, "_seed:=" + std::to_string(seed)},
-                                 "/tmp/vap-ros-test-logs/pick_sim_" + std::to_string(seed) + ".log");
+                                 test_log("pick_sim_" + std::to_string(seed)));
     ASSERT_TRUE(topic_listed("/gripper/held", 20));
     std::string out;
     const int rc = run_command(kCli + " --pick --duration 60 --teleop-config " + no_joystick_config(), &out, 90);
@@ -64,7 +65,7 @@ TEST(StationCli, PicksAnObjectFromTheSimulatorThroughRos) {
 // zeroed (the joystick carries the e-stop) and the log says why.
 TEST(StationCli, PickWithoutAJoystickIsZeroedByDefault) {
   PrivateRosMaster master;
-  vap::test_support::Child sim({VAP_SIM_ROBOT_EXE, "_seed:=3"}, "/tmp/vap-ros-test-logs/pick_sim_nojoy.log");
+  vap::test_support::Child sim({VAP_SIM_ROBOT_EXE, "_seed:=3"}, test_log("pick_sim_nojoy"));
   ASSERT_TRUE(topic_listed("/gripper/held", 20));
   std::string out;
   EXPECT_EQ(run_command(kCli + " --pick --duration 4", &out, 30), 3) << out;

@@ -23,6 +23,7 @@
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::read_text;
 using vap::test_support::run_command;
+using vap::test_support::test_log;
 using vap::test_support::topic_listed;
 using vap::test_support::wait_for;
 using namespace std::chrono_literals;
@@ -100,7 +101,7 @@ struct MovingPick : ::testing::Test {
     if (ros::isInitialized()) GTEST_SKIP() << "roscpp was already initialised in this process: run each test alone";
     master_ = std::make_unique<PrivateRosMaster>();
     sim_ = std::make_unique<vap::test_support::Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=3"},
-                                                      "/tmp/vap-ros-test-logs/cli_moving_sim.log");
+                                                      test_log("cli_moving_sim"));
     ASSERT_TRUE(topic_listed("/gripper/held", 20));
     wire_ = std::make_unique<Wire>();
     std::remove(log_.c_str());
@@ -115,7 +116,7 @@ struct MovingPick : ::testing::Test {
     master_.reset();
   }
 
-  const std::string log_ = "/tmp/vap-ros-test-logs/cli_moving_station.log";
+  const std::string log_ = test_log("cli_moving_station");
   std::unique_ptr<PrivateRosMaster> master_;
   std::unique_ptr<vap::test_support::Child> sim_;
   std::unique_ptr<Wire> wire_;
@@ -170,7 +171,7 @@ TEST(StationCli, RemappingAndPrivateParameters) {
   PrivateRosMaster master;
   vap::test_support::Child cli(
       {kCli, "--duration", "30", "arm/cmd_vel:=/robot1/arm/cmd_vel", "__name:=station_x", "_color_stale_s:=7.5"},
-      "/tmp/vap-ros-test-logs/station_cli_remap.log");
+      test_log("station_cli_remap"));
   EXPECT_TRUE(topic_listed("/robot1/arm/cmd_vel", 20));
   std::string out;
   EXPECT_EQ(run_command("/usr/bin/rosparam get /station_x/color_stale_s", &out, 10), 0) << out;
@@ -183,7 +184,7 @@ TEST(StationCli, RemappingAndPrivateParameters) {
 TEST(StationCli, StartsBeforeTheMaster) {
   PrivateRosMaster master;
   master.stop();
-  vap::test_support::Child cli({kCli, "--duration", "40"}, "/tmp/vap-ros-test-logs/station_cli_late_master.log");
+  vap::test_support::Child cli({kCli, "--duration", "40"}, test_log("station_cli_late_master"));
   std::this_thread::sleep_for(std::chrono::seconds(2));
   ASSERT_TRUE(cli.running());
   master.start();

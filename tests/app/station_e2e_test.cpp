@@ -56,6 +56,7 @@ using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::read_text;
 using vap::test_support::run_command;
+using vap::test_support::test_log;
 
 // Runs the Qt event loop until `done` holds or `limit` passes.
 bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds limit) {
@@ -86,7 +87,7 @@ struct StationE2E : ::testing::Test {
     if (SDL_NumJoysticks() != 0) GTEST_SKIP() << "a real joystick is attached; these tests need none";
     master_ = std::make_unique<PrivateRosMaster>();
     sim_ = std::make_unique<Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=5"},
-                                   "/tmp/vap-ros-test-logs/station_e2e_sim.log");
+                                   test_log("station_e2e_sim"));
     stick_ = std::make_unique<VirtualStick>("VAP Station Stick", 0x1234, 0x0051);
     StationCoreConfig config;
     config.mapping = vap::teleop::load_mapping(VAP_RESOURCES_DIR "/teleop/joystick.yaml");
@@ -379,7 +380,7 @@ TEST_F(StationE2E, SlowResetServiceDoesNotDelayTheEstopKey) {
     std::fputs(kSlowResetNode, f);
     std::fclose(f);
   }
-  Child service({"/usr/bin/python3", script, marks}, "/tmp/vap-ros-test-logs/station_e2e_slow_reset.log");
+  Child service({"/usr/bin/python3", script, marks}, test_log("station_e2e_slow_reset"));
   ASSERT_TRUE(vap::test_support::wait_for(
       [] {
         std::string out;
@@ -387,7 +388,7 @@ TEST_F(StationE2E, SlowResetServiceDoesNotDelayTheEstopKey) {
                out.find("/vap_test/slow_reset\n") != std::string::npos;
       },
       30s))
-      << read_text("/tmp/vap-ros-test-logs/station_e2e_slow_reset.log");
+      << read_text(test_log("station_e2e_slow_reset"));
   StationOptions options;
   options.auto_trials = 1;
   options.reset_service = "/vap_test/slow_reset";

@@ -24,6 +24,7 @@ using vap::test_support::Child;
 using vap::test_support::PrivateRosMaster;
 using vap::test_support::read_text;
 using vap::test_support::run_command;
+using vap::test_support::test_log;
 
 namespace {
 const std::string kStation = std::string("env QT_QPA_PLATFORM=offscreen ") + VAP_STATION_EXE;
@@ -190,7 +191,7 @@ std::string describe(const Twist& t) {
 TEST(StationExe, Sigusr1EngagesTheEstopAndSigtermExitsCleanly) {
   PrivateRosMaster master;
   ::setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  const std::string log = "/tmp/vap-ros-test-logs/station_exe_signals.log";
+  const std::string log = test_log("station_exe_signals");
   std::remove(log.c_str());
   vap::test_support::Child station({VAP_STATION_EXE}, log);
   ASSERT_TRUE(log_has(log, "event level_changed", std::chrono::seconds(60)));
@@ -214,7 +215,7 @@ TEST(StationExe, Sigusr1EngagesTheEstopAndSigtermExitsCleanly) {
 TEST(StationExe, SigtermAndSigintMidMotionLeaveZeroAsTheLastCommand) {
   PrivateRosMaster master;
   ::setenv("QT_QPA_PLATFORM", "offscreen", 1);
-  Child sim({VAP_SIM_ROBOT_EXE, "_seed:=3"}, "/tmp/vap-ros-test-logs/station_exe_moving_sim.log");
+  Child sim({VAP_SIM_ROBOT_EXE, "_seed:=3"}, test_log("station_exe_moving_sim"));
   ASSERT_TRUE(vap::test_support::topic_listed("/gripper/held", 20));
   for (const auto& [sig, name] : {std::pair{SIGTERM, "SIGTERM"}, std::pair{SIGINT, "SIGINT"}}) {
     SCOPED_TRACE(name);
