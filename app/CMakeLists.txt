@@ -20,7 +20,7 @@ target_link_libraries(vap-vision PRIVATE vap::vision vap::warnings)
 add_executable(vision-eval vision_eval_main.cpp)
 target_link_libraries(vision-eval PRIVATE vap::vision vap::warnings)
 
-# --- ROS link and simulated robot (issue 5) ---
+# --- ROS link and simulated robot ---
 include(cmake/ros1.cmake)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
 

@@ -1,5 +1,5 @@
-// vap-sim-robot: the simulated bin-picking robot as a ROS 1 node (issue 5,
-// deliverable 3). Behaviour: app/sim/sim_world.hpp (physics) and
+// vap-sim-robot: the simulated bin-picking robot as a ROS 1 node.
+// Behaviour: app/sim/sim_world.hpp (physics) and
 // app/sim/sim_node.hpp (ROS, threads, time).
 #include <ros/ros.h>
 

@@ -1,4 +1,5 @@
-// vision-eval: the accuracy table of issue 3 on seeded synthetic scenes.
+// vision-eval: the vision accuracy table, checked against its thresholds, on
+// seeded synthetic scenes.
 #include <charconv>
 #include <cstdio>
 #include <cstring>
@@ -14,11 +15,11 @@ constexpr const char* kUsage =
     "usage: vision-eval [--scenes N] [--seed S] [--tracking-frames F] [--json]\n"
     "\n"
     "Renders N seeded synthetic tabletop scenes of each mode (uncluttered and\n"
-    "cluttered; scene i uses seed S + i) and prints the accuracy table of issue 3:\n"
+    "cluttered; scene i uses seed S + i) and prints the vision accuracy table:\n"
     "detection recall / precision (IoU >= 0.5), median centroid and grasp-angle\n"
     "errors, plane and HUD distance errors (noise-free and default noise), and\n"
     "tracking on 20 moving uncluttered sequences of F frames each (the full 60-frame\n"
-    "camera cycle by default; fewer frames run faster). Thresholds (issue 3): recall\n"
+    "camera cycle by default; fewer frames run faster). Thresholds: recall\n"
     ">= 0.95, precision >= 0.9, median centroid error <= 3 px and median angle error\n"
     "<= 5 deg on uncluttered scenes (cluttered figures are reported only); every\n"
     "plane / HUD distance error <= 1 cm noise-free and <= 2 cm with default noise\n"

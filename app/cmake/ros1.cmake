@@ -4,7 +4,7 @@
 # Defines vap::ros1, the only target that carries ROS headers; app/ links it
 # into exactly the adapter and the simulator node.
 #
-# rosbag (the BagRecorder, issue 7): librosbag_storage (rosbag::Bag, View),
+# rosbag (for the BagRecorder): librosbag_storage (rosbag::Bag, View),
 # libtopic_tools (topic_tools::ShapeShifter), and what their headers call
 # directly: roslz4, bz2 (rosbag/stream.h) and console_bridge (logging macros in
 # rosbag/bag.h templates). rosbag/bag.h includes Debian's ROS 2

@@ -1,4 +1,4 @@
-// The station's view of the robot, without ROS (issue 5's link, behind an
+// The station's view of the robot, without ROS (the ROS link, behind an
 // interface): what StationCore needs from a link. RosLink (app/link, the only
 // ROS code) is the real implementation; tests put a fake in its place.
 //

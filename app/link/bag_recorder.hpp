@@ -1,5 +1,5 @@
-// Records chosen ROS topics, of any type, to SESSION_DIR/record.bag (issue 7,
-// deliverable 2; docs/sessions.md). ROS-free header: the
+// Records chosen ROS topics, of any type, to SESSION_DIR/record.bag
+// (docs/sessions.md). ROS-free header: the
 // implementation (bag_recorder.cpp, which includes ros/ and rosbag/) hides
 // behind a pointer.
 //

@@ -1,5 +1,5 @@
 // The station side of the ROS link: every topic name, rate and limit in one
-// plain struct with its defaults (issue 5). RosLink reads ROS private
+// plain struct with its defaults. RosLink reads ROS private
 // parameters (~name, see ros_link.hpp) over these defaults; topic names are
 // relative, so namespaces and the usual `from:=to` remapping move them. No ROS
 // header here.

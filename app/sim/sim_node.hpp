@@ -1,5 +1,5 @@
-// The ROS 1 node of the simulated robot `vap-sim-robot` (issue 5, deliverable
-// 3): serves the robot's side of app/link/topics.hpp around a SimWorld.
+// The ROS 1 node of the simulated robot `vap-sim-robot`: serves the robot's
+// side of app/link/topics.hpp around a SimWorld.
 //
 // Threads: an AsyncSpinner (2 threads) for the subscriptions and the reset
 // service; a physics thread (~physics_hz, default 100 Hz) that integrates the

@@ -1,5 +1,5 @@
-// The simulated bin-picking robot without ROS (issue 5, deliverable 3; the
-// set-up of thesis §6.1): a table with seeded prisms (vision's tabletop scenes,
+// The simulated bin-picking robot without ROS (the set-up of thesis
+// §6.1): a table with seeded prisms (vision's tabletop scenes,
 // uncluttered or cluttered), a 4-DOF end effector (x, y, z, roll) carrying a
 // wrist camera and a two-finger gripper, a mobile base, and the grasp and
 // collision rules. Pure logic, deterministic, no clock: the ROS node

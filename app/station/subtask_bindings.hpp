@@ -1,5 +1,5 @@
-// What the station does for each subtask behaviour of a task file (issue 6,
-// deliverable 5; the `behavior:` key of docs/task-files.md's subtasks): the manual
+// What the station does for each subtask behaviour of a task file (the
+// `behavior:` key of docs/task-files.md's subtasks): the manual
 // module's allowed control modes and prompt, and the autonomous module's goal
 // for the pick behaviour. The five bin-picking behaviours of thesis §6.1 are
 // bound; any other name (or none) runs as an operator-reported module: the

@@ -1,4 +1,4 @@
-# Default joystick mapping of the VAP station (teleop, issue 4). Must equal
+# Default joystick mapping of the VAP station's teleop. Must equal
 # vap::teleop::JoystickMapping{} (tests/teleop/mapping_test.cpp checks it).
 # Format: see teleop/include/teleop/mapping.hpp.
 format: vap-joystick/1

@@ -1,4 +1,4 @@
-# Default teleop configuration of the VAP station (issue 4). Must equal
+# Default teleop configuration of the VAP station. Must equal
 # vap::teleop::TeleopConfig{} (tests/teleop/teleop_config_test.cpp checks it):
 # the defaults live in the structs; this file shows them and is the template
 # for a site's own file. Every key except `format` may be left out (it then

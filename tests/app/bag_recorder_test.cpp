@@ -1,4 +1,4 @@
-// BagRecorder over real ROS (issue 7, deliverable 2): each test starts its own
+// BagRecorder over real ROS: each test starts its own
 // roscore on a free port (ros_harness.hpp), publishes with `rostopic pub`,
 // records, and checks the bags with `rosbag info` (/usr/bin/rosbag) and the
 // C++ rosbag::View API.

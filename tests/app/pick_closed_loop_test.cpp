@@ -1,4 +1,4 @@
-// Closed loop without ROS (issue 5): the simulated world, the vision pipeline on
+// Closed loop without ROS: the simulated world, the vision pipeline on
 // its rendered (noisy) camera frames, the pick behaviour and the arm controller
 // at 30 Hz with one frame of delay (the command of tick k uses the frame
 // rendered at tick k - 1), the arm pose reported as arm/pose would be. A scene
@@ -6,8 +6,8 @@
 //
 // PickClosedLoop: the whole pick (PickGoal::kFullPick), also as the station
 // runs it (LoopPick: a PickRunner on a real ControlLoop, stepped on a simulated
-// clock) through an e-stop, paused and resumed. PickSubtasks (issue 6,
-// deliverable 5): the five bin-picking subtasks one goal at a time, in both
+// clock) through an e-stop, paused and resumed. PickSubtasks: the five
+// bin-picking subtasks one goal at a time, in both
 // orders the task graph allows for height and yaw, with a "manual" module in
 // between (the test drives the arm as an operator would), the operator's
 // object selection (set_target), and unit tests of each goal on synthetic
@@ -340,7 +340,7 @@ bool run_goals(SimPick& scene, const std::vector<PickGoal>& goals, std::string& 
   return true;
 }
 
-// The whole pick, as issue 5's closed loop.
+// The whole pick in one autonomous run, as PickClosedLoop runs it.
 bool full_pick(SimPick& scene, std::string& reason) {
   const AutonomousStep s = scene.run();
   reason = s.failure;

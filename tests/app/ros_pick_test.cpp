@@ -1,4 +1,4 @@
-// The closed loop through ROS (issue 5): vap-sim-robot and `vap-station-cli
+// The closed loop through ROS: vap-sim-robot and `vap-station-cli
 // --pick` as processes on a private roscore. Real time on a 2-core machine:
 // these run alone (RUN_SERIAL), away from other tests' load.
 #include <gtest/gtest.h>
@@ -31,7 +31,7 @@ std::string no_joystick_config() {
 }
 }  // namespace
 
-// The closed loop through ROS (issue 5): vap-sim-robot and `vap-station-cli
+// The closed loop through ROS: vap-sim-robot and `vap-station-cli
 // --pick` on a private roscore. The station sees the simulator only through
 // its topics (images, camera info, gripper/held); the pick ends held, which
 // the test reads from the simulator itself with `rostopic echo`.

@@ -1,4 +1,4 @@
-// vap-sim-robot over real ROS (issue 5, tests): each test starts its own
+// vap-sim-robot over real ROS: each test starts its own
 // roscore on a free port (ros_harness.hpp), runs the real executable and
 // checks it with Debian's own ROS tools (rostopic, rosservice, rosparam).
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// End to end, headless (issue 6): the station's real widgets (offscreen), its
+// End to end, headless: the station's real widgets (offscreen), its
 // controller and core in this process, vap-sim-robot and a private roscore
 // as separate processes, a virtual SDL joystick driven by the test. A whole
 // bin-picking trial runs under the plan chosen in the plan view; the
@@ -495,9 +495,9 @@ TEST_F(StationE2E, TaskFileChangesRecomputeThePlanAndBadFilesAreReported) {
   EXPECT_EQ(controller_->task().subtasks[0].modules[1]->cost, 500.0);  // the last good version stays
 }
 
-// Issue 7's round trip: a session recorded by the station on the simulator,
-// one all-autonomous trial and one all-manual trial whose modules the test
-// drives with the virtual joystick (mode button, stick, trigger), then
+// From recorded trials to a plan: a session recorded by the station on the
+// simulator, one all-autonomous trial and one all-manual trial whose modules
+// the test drives with the virtual joystick (mode button, stick, trigger), then
 // `vap-stats --into` and `vap-plan` on the result; and the plan view's
 // "Use session estimates" re-plans the live task without touching its file.
 TEST_F(StationE2E, RecordedSessionRoundTripsThroughVapStatsIntoVapPlan) {

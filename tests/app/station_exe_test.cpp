@@ -1,4 +1,4 @@
-// vap-station as a child process (issue 6, deliverable 7): --help, argument
+// vap-station as a child process: --help, argument
 // and task-file errors with their documented exit codes, --screenshot-after
 // on a private roscore (offscreen), before any camera frame; the signals
 // (SIGUSR1 e-stop, SIGTERM exit), and SIGTERM and SIGINT mid-motion on

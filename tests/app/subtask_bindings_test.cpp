@@ -1,4 +1,4 @@
-// Subtask bindings (issue 6, deliverable 5): what the station does for each
+// Subtask bindings: what the station does for each
 // behaviour name of a task file.
 #include "station/subtask_bindings.hpp"
 

@@ -1,4 +1,4 @@
-// The executive (issue 6, thesis §2.2 step 3): walks of every bundled task
+// The executive (thesis §2.2 step 3): walks of every bundled task
 // under its all-manual, all-autonomous and VAP+ optimal plans, the policy,
 // operator choices, soft errors, failure transitions, level changes at the
 // subtask boundary, the loop limit, the events of docs/sessions.md, wrong-state

@@ -1,4 +1,5 @@
-// Planner benchmarks (issue 2, "Performance"). Prints numbers; asserts none.
+// Planner benchmarks (the planner table of README.md "Performance and
+// fuzzing"). Prints numbers; asserts none.
 //
 //   build/tests/planner/planner_bench [--quick]
 //

@@ -1,4 +1,4 @@
-// Sliding-mode controllers (issue 4, deliverable 4): region switches, signs,
+// Sliding-mode controllers: region switches, signs,
 // limits, config validation, and closed loop with a kinematic plant.
 #include "teleop/controllers.hpp"
 

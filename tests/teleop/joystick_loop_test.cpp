@@ -1,5 +1,5 @@
 // The real joystick service feeding the control loop, driven through SDL's
-// virtual joystick (issue 4): a detach in mid-motion gives a zero command
+// virtual joystick: a detach in mid-motion gives a zero command
 // within one control tick, and after a re-attach motion resumes only once the
 // stick has been back at centre. Ticks are counted (the loop is stepped by the
 // test), never timed.

@@ -1,4 +1,5 @@
-// Teleop benchmarks (issue 4, "Performance"). Prints numbers; asserts none.
+// Teleop benchmarks (the teleop table of README.md "Performance and fuzzing").
+// Prints numbers; asserts none.
 //
 //   build/tests/teleop/teleop_bench [--quick]
 //

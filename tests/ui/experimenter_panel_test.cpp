@@ -1,4 +1,4 @@
-// The experimenter panel (issue 7, deliverable 1): what it emits and shows,
+// The experimenter panel: what it emits and shows,
 // and the guards on the data (a confirmation before closing mid-trial, going
 // on without recording only when the experimenter says so).
 #include "ui/experimenter_panel.hpp"

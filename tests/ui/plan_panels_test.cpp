@@ -1,4 +1,4 @@
-// The plan-choice logic, the autonomy panel and the plan view (issue 6),
+// The plan-choice logic, the autonomy panel and the plan view,
 // rendered offscreen and driven with Qt Test's input functions.
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// Synthetic tabletop (issue 3, deliverable 7): determinism, outputs, exact
+// Synthetic tabletop: determinism, outputs, exact
 // noise-free depth, ground truth against the label mask, scene modes, the grasp
 // angle convention and camera roll, noise and holes.
 #include "vision/tabletop_renderer.hpp"

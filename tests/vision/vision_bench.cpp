@@ -1,4 +1,5 @@
-// Vision benchmarks (issue 3, "Performance"). Prints numbers; asserts none.
+// Vision benchmarks (the vision table of README.md "Performance and fuzzing").
+// Prints numbers; asserts none.
 //
 //   build/tests/vision/vision_bench [--quick]
 //

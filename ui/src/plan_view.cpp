@@ -237,7 +237,7 @@ PlanView::PlanView(QWidget* parent) : QWidget(parent) {
   level_spin_->setToolTip(tr("The VAP+ level to run (number of autonomous subtasks)"));
   buttons_row->addWidget(level_spin_);
   buttons_row->addStretch(1);
-  // From the experimenter's session to the plan (issue 7): the estimates go
+  // From the experimenter's session to the plan: the estimates go
   // into the live task in memory; the task file changes only when saved.
   load_estimates_ = new QPushButton(tr("Use session estimates"), choice_box);
   load_estimates_->setToolTip(

@@ -65,8 +65,8 @@
 //  * The product is not renormalised by 1 / (1 - L/U): with L/U ~ 0.9 that
 //    gain amplified the table texture and sensor noise into edges everywhere.
 //
-// Joining: §4.1.1 says "logical NOR of the two tracks' output", §4.1.2 and
-// issue 3 say OR; NOR of two edge maps would mark the non-edge pixels, which
+// Joining: §4.1.1 says "logical NOR of the two tracks' output", §4.1.2 says
+// OR; NOR of two edge maps would mark the non-edge pixels, which
 // is the same partition read the other way round. We OR the edge maps. The
 // regions are "defined by the segment boundaries": fill_regions fills every
 // closed outline (the table, reachable from the frame border, stays out, and

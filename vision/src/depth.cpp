@@ -176,7 +176,7 @@ cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config) {
 // The plane is the nearest candidate. Without the support test (fraction 0)
 // an object top holding more than plane_min_peak_fraction of the frame, e.g.
 // a large box in a heap, is nearer than the table and would be taken as the
-// plane (issue 3, cluttered scenes).
+// plane (as happens in cluttered scenes).
 // Known limits: an object that is itself cut by the frame on a large part of
 // the outline (a close-up) or that holds more pixels than any other surface
 // is still taken as the plane; a table that does not reach the border and is

@@ -1,4 +1,4 @@
-// The executive: thesis §2.2 step 3, "the primary planner P" (issue 6).
+// The executive: thesis §2.2 step 3, "the primary planner P".
 //
 // A pure state machine that walks a task graph under a live plan. It says
 // which module runs next, takes the outcome the caller observed (success, soft

@@ -1,5 +1,5 @@
 // The motion command every part of teleop produces and the control loop hands
-// to its sink (issue 4). SI units throughout: metres, seconds, radians.
+// to its sink. SI units throughout: metres, seconds, radians.
 //
 // Frames (thesis §4.1.16, fig. 4.15: the wrist camera's optical axis is the
 // gripper's principal axis, so the arm is commanded in the camera frame):

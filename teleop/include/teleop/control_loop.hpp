@@ -1,4 +1,4 @@
-// The control loop (issue 4, deliverable 6): on its own thread at a fixed
+// The control loop: on its own thread at a fixed
 // rate (default 50 Hz) it reads the joystick, the active mode, the autonomous
 // module's command and the safety state, and hands one command per tick to a
 // sink (the ROS adapter later; a recording sink in tests). A busy GUI or a

@@ -1,5 +1,5 @@
-// Sliding-mode controllers for the autonomous modules (issue 4, deliverable 4;
-// thesis §4.1.16 eq. 4.10-4.14 and 4.25 for the arm, §4.1.17 eq. 4.15-4.19 and
+// Sliding-mode controllers for the autonomous modules (thesis
+// §4.1.16 eq. 4.10-4.14 and 4.25 for the arm, §4.1.17 eq. 4.15-4.19 and
 // 4.24 for the base).
 //
 // The thesis builds each law from "proportional control regions": per axis, a

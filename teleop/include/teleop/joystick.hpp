@@ -1,4 +1,4 @@
-// The joystick service (issue 4, deliverable 1): an RAII owner of SDL's
+// The joystick service: an RAII owner of SDL's
 // joystick subsystem with its own event thread, hot-plug, and the newest
 // shaped state plus every button press and release for the control loop.
 //

@@ -1,5 +1,5 @@
 // The joystick mapping: which device to open, which of its axes and buttons
-// drive teleop, and how each axis is shaped (issue 4, deliverable 1). Loaded
+// drive teleop, and how each axis is shaped. Loaded
 // from a YAML file (resources/teleop/joystick.yaml is the shipped default and
 // equals JoystickMapping{}: the defaults below are the only ones).
 //

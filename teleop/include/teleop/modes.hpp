@@ -1,5 +1,5 @@
-// Control modes of thesis §4.1.18 and the manual commands (issue 4,
-// deliverables 2 and 3): which axes the joystick moves, how the mode button
+// Control modes of thesis §4.1.18 and the manual commands: which axes the
+// joystick moves, how the mode button
 // cycles through the modes the current subtask allows, and stick deflection to
 // a velocity in the active mode's axes.
 //

@@ -1,4 +1,4 @@
-// Safety (issue 4, deliverable 5): pure logic applied to every command,
+// Safety: pure logic applied to every command,
 // whatever its source, just before it leaves the control loop.
 //
 //  - Limits: the translational speed of the arm and of the base (the norm of

@@ -1,4 +1,4 @@
-# ROS link benchmark (issue 5, performance): owned by the bench helper.
+# ROS link benchmark: owned by the bench helper.
 #   link_bench   latency: image stamp -> vision result in the station, virtual
 #                joystick -> Twist at a separate subscriber (twist_probe)
 #   twist_probe  that subscriber: a roscpp node printing arm/cmd_vel changes

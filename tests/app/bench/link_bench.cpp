@@ -1,4 +1,5 @@
-// link_bench: the ROS link's latency benchmark (issue 5, "Performance").
+// link_bench: the ROS link's latency benchmark (the link table of README.md
+// "The robot link and the simulated robot").
 //
 // Runs a StationCore in this process against a running master and
 // vap-sim-robot (scripts/bench-link starts both) and measures:
@@ -73,7 +74,7 @@ extern "C" void on_signal(int) { g_stop.store(true); }
 
 const char* const kUsage = R"(Usage: link_bench [--seconds N] [--quick] [--warmup S] [--probe PATH]
 
-The ROS link's latency benchmark (issue 5). Needs ROS_MASTER_URI pointing at
+The ROS link's latency benchmark. Needs ROS_MASTER_URI pointing at
 a running master with vap-sim-robot publishing (scripts/bench-link starts
 both, then measures CPU as well). Runs the station core in this process with
 an SDL virtual joystick and measures

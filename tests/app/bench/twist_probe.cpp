@@ -1,5 +1,5 @@
-// twist_probe: the separate subscriber process of link_bench (issue 5,
-// performance). Subscribes arm/cmd_vel (geometry_msgs/Twist, TCP_NODELAY) and
+// twist_probe: the separate subscriber process of link_bench. Subscribes
+// arm/cmd_vel (geometry_msgs/Twist, TCP_NODELAY) and
 // prints, on stdout, one line per message whose linear.x differs from the
 // previous message's:
 //

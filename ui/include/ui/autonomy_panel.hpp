@@ -1,4 +1,4 @@
-// The autonomy panel (issue 6): the operator's VAP slider (docs/task-files.md §6,
+// The autonomy panel: the operator's VAP slider (docs/task-files.md §6,
 // thesis alg. 2.1) from 0 (all manual) to K (all autonomous), what each level
 // hands to the robot, the VAP ranking with the subtasks autonomous at the
 // current level marked, and the expected cost of the current level.

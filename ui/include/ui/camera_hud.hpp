@@ -1,4 +1,4 @@
-// The operator's camera view (issue 6, deliverable 1; thesis fig. 2.5, 2.7,
+// The operator's camera view (thesis fig. 2.5, 2.7,
 // 4.2, 4.16, 4.17): the colour stream, letterboxed to keep its aspect ratio,
 // with a head-up display drawn over it, and click-to-target.
 //

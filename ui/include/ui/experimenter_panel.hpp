@@ -1,4 +1,4 @@
-// The experimenter panel (issue 7, deliverable 1): who and what is being
+// The experimenter panel: who and what is being
 // recorded (subject, condition, session folder, notes), the trial controls
 // (start, stop, abort, mark a soft error or a hard fault), the trial counter
 // and elapsed time, and the session summary with the current estimates.

@@ -1,7 +1,7 @@
-// The station's main window (issue 6): the camera HUD in the centre; on the
+// The station's main window: the camera HUD in the centre; on the
 // right the autonomy panel (VAP slider and ranking), the plan view (VAP+
 // table and cost curves) and, in tabs, the status panel and the
-// experimenter panel (issue 7); the task strip below. It owns
+// experimenter panel; the task strip below. It owns
 // no station logic: the composition root (app/station/) feeds the widgets and
 // connects their signals.
 //

@@ -1,4 +1,4 @@
-// The plan view (issue 6): the VAP+ level table of thesis table 5.2, the cost
+// The plan view: the VAP+ level table of thesis table 5.2, the cost
 // curves of VAP and VAP+ against the autonomy level (thesis fig. 5.4, 6.3) and
 // the choice of the plan the station runs. Also the pure plan-choice logic the
 // main window uses to turn that choice into a planner::Plan.

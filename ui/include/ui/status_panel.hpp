@@ -1,4 +1,4 @@
-// The status panel (issue 6, deliverable 6): link, camera, joystick and
+// The status panel: link, camera, joystick and
 // control-loop health at a glance, the e-stop state and the controls that
 // engage and reset it. Plain data in, two signals out; the panel never asks
 // anything of the station itself.

@@ -1,4 +1,4 @@
-// The task strip (issue 6, deliverable 4's view): the trial's progress through
+// The task strip: the trial's progress through
 // the task graph — one chip per module run so far, the running one
 // highlighted with its mode — the trial number and outcome, the executive's
 // prompt, and the operator's controls: start a trial, report the running

@@ -1,4 +1,4 @@
-// Background-difference blob detection (issue 3, deliverable 5; the VAP system
+// Background-difference blob detection (the VAP system
 // of thesis §2.5.2: "a background filtering method ... with segmentation based
 // on ... blob-detection"; the centre of mass is the tracking estimate).
 //

@@ -1,4 +1,4 @@
-// Colour segmentation of thesis §4.1.2 (issue 3, deliverable 1): a localized
+// Colour segmentation of thesis §4.1.2: a localized
 // gamma transform (eq. 4.2, alg. 4.1), Canny thresholds from the image
 // histogram (alg. 4.2), local-complexity segmentation (alg. 4.3) and
 // pseudo-unsharp-mask segmentation (alg. 4.4), joined by OR; then regions

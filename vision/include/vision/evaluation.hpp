@@ -1,6 +1,6 @@
-// Accuracy evaluation against the synthetic tabletop's ground truth (issue 3,
-// deliverable 9 and its "Accuracy" section): matching of detections to truth
-// objects, and the seeded evaluation run printed by `vision-eval`.
+// Accuracy evaluation against the synthetic tabletop's ground truth: matching
+// of detections to truth objects, and the seeded evaluation run printed by
+// `vision-eval`.
 //
 // Matching (DetectionEval::add): IoU of each detection's pixels in the
 // predicted label image with each truth object's pixels in the frame's label
@@ -86,7 +86,8 @@ struct TrackingFigures {
   double median_center_error() const { return median(center_errors_px); }
 };
 
-// Issue 3 thresholds.
+// The vision accuracy thresholds: `vision-eval` exits 1 when any is missed;
+// its --help says which scenes each one applies to.
 struct EvaluationThresholds {
   double min_recall = 0.95;
   double min_precision = 0.9;

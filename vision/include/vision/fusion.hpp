@@ -1,4 +1,4 @@
-// Colour and depth fusion of thesis §4.1.4 (issue 3, deliverable 3): the
+// Colour and depth fusion of thesis §4.1.4: the
 // colour patches (over-segmented on purpose, see ColorSegmentationConfig::
 // split_at_edges) are joined through the depth regions into graspable
 // surfaces, with a union-find over the adjacency rule of §4.1.4.

@@ -1,5 +1,5 @@
-// Object identification by normalised colour-histogram comparison (issue 3,
-// deliverable 5; the VAP system of thesis §2.5.2, which "compares objects to
+// Object identification by normalised colour-histogram comparison (the
+// VAP system of thesis §2.5.2, which "compares objects to
 // single-frame filtered images of the objects").
 //
 // Each reference image (optionally with a mask of the object's pixels) becomes

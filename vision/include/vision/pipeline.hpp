@@ -1,4 +1,4 @@
-// One pipeline object (issue 3, deliverable 6): a colour frame and, optionally,
+// One pipeline object: a colour frame and, optionally,
 // an aligned depth frame in; everything the HUD and the controllers need out
 // (objects with ids, centroids, boxes, grasp angles, the tracked target, the
 // distances), with per-stage timings. Plus FrameMailbox, the latest-frame

@@ -1,4 +1,4 @@
-// Synthetic tabletop with ground truth (issue 3, deliverable 7; the bin-picking
+// Synthetic tabletop with ground truth (the bin-picking
 // set-up of thesis §6.1 and §4.1.1): a textured, unevenly lit table at world
 // z = 0 with prisms standing on it, seen by a wrist camera looking straight
 // down, rendered to colour, aligned depth and a label mask.

@@ -1,4 +1,4 @@
-// Single-target tracking (issue 3, deliverable 5; thesis §4.1.7): keeps one
+// Single-target tracking (thesis §4.1.7): keeps one
 // chosen object through camera motion.
 //
 // Two modes, picked by the config:

@@ -1,4 +1,4 @@
-// The `vap-vision` command (issue 3, deliverable 8): runs the perception
+// The `vap-vision` command: runs the perception
 // pipeline on one colour image (and optionally an aligned depth image) and
 // prints the objects, distances and stage timings as text or JSON; optionally
 // writes an annotated copy of the frame. Callable in-process so tests can run
