@@ -10,8 +10,10 @@
 #include <exception>
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "cli_support.hpp"
 #include "study/protocol.hpp"
@@ -50,6 +52,10 @@ Options:
   --subjects N            number of subjects (after --quick)
   --trials-per-mode N     calibration trials per subject and mode (after --quick)
   --trials-per-level N    validation trials per level (after --quick)
+  --levels L,L,...        the validation levels to run (e.g. 0,5), replacing
+                          the protocol's `validation.levels`
+  --max-trial-s S         simulated seconds before a trial is stopped and
+                          counted as a failure (replaces `max_trial_s`)
   --jobs N                worker threads over subjects (default 2)
   -h, --help              show this help and exit
 
@@ -68,6 +74,16 @@ struct Options {
   study::StudyOptions study;
   bool fast = false;
 };
+
+// "0,3,5": the levels, each an integer (their range is checked against the task).
+std::vector<int> parse_levels(const std::string& option, const std::string& text) {
+  std::vector<int> levels;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) levels.push_back(cli::parse_int(option, item, 0, 1000));
+  if (levels.empty() || text.back() == ',') throw cli::UsageError{option + ": expected levels like 0,3,5, got '" + text + "'"};
+  return levels;
+}
 
 Options parse(int argc, char** argv) {
   cli::Args args(argc, argv);
@@ -88,6 +104,10 @@ Options parse(int argc, char** argv) {
       o.study.trials_per_mode = cli::parse_int(a, args.value(a), 1, 100);
     } else if (a == "--trials-per-level") {
       o.study.trials_per_level = cli::parse_int(a, args.value(a), 1, 1000);
+    } else if (a == "--levels") {
+      o.study.levels = parse_levels(a, args.value(a));
+    } else if (a == "--max-trial-s") {
+      o.study.max_trial_s = cli::parse_number(a, args.value(a), 1.0, 86400.0);
     } else if (a == "--jobs") {
       o.study.jobs = cli::parse_int(a, args.value(a), 1, 64);
     } else if (!a.empty() && a[0] == '-') {

@@ -56,6 +56,25 @@ std::string progress_line(const Progress& p) {
   return os.str();
 }
 
+namespace {
+
+// Levels asked for on the command line: each in 0..K (K switchable subtasks), once; ascending.
+std::vector<int> checked_levels(std::vector<int> levels, const planner::Task& task) {
+  const int max_level = static_cast<int>(task.switchable().size());
+  std::sort(levels.begin(), levels.end());
+  if (levels.empty()) throw std::invalid_argument("no validation level given");
+  for (std::size_t i = 0; i < levels.size(); ++i) {
+    if (levels[i] < 0 || levels[i] > max_level)
+      throw std::invalid_argument("level " + std::to_string(levels[i]) + " is outside 0.." + std::to_string(max_level) +
+                                  " (the task has " + std::to_string(max_level) + " switchable subtasks)");
+    if (i > 0 && levels[i] == levels[i - 1])
+      throw std::invalid_argument("level " + std::to_string(levels[i]) + " given twice");
+  }
+  return levels;
+}
+
+}  // namespace
+
 Protocol sized_protocol(Protocol protocol, const StudyOptions& options) {
   if (options.quick) {
     protocol.subjects = kQuickSubjects;
@@ -66,6 +85,11 @@ Protocol sized_protocol(Protocol protocol, const StudyOptions& options) {
   if (options.trials_per_mode) protocol.calibration.trials_per_mode = *options.trials_per_mode;
   if (options.trials_per_level) protocol.validation.trials_per_level = *options.trials_per_level;
   if (options.seed) protocol.seed = *options.seed;
+  if (options.max_trial_s) {
+    if (!(*options.max_trial_s > 0.0)) throw std::invalid_argument("the trial limit must be positive");
+    protocol.max_trial_s = *options.max_trial_s;
+  }
+  if (options.levels) protocol.validation.levels = checked_levels(*options.levels, protocol.task);
   if (protocol.subjects < 1 || protocol.calibration.trials_per_mode < 1 || protocol.validation.trials_per_level < 1)
     throw std::invalid_argument("a study needs at least one subject, one trial per mode and one trial per level");
   CalibrationSpec& c = protocol.calibration;
@@ -406,6 +430,14 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
        << m.after_autonomous_success << " ok / " << m.after_autonomous_failure << " failed"
        << (m.testable ? "" : " (not testable: one context only)");
     out.push_back({m.subtask + " (" + mode_name(m.mode) + ")", "mode-context (Fisher)", m.p_value, m.violated,
+                   os.str()});
+  }
+  for (const planner::RetryTest& t : report.retries) {
+    std::ostringstream os;
+    os << "first tries " << t.first_success << " ok / " << t.first_failure << " failed, retries after a hard fault "
+       << t.retry_success << " ok / " << t.retry_failure << " failed"
+       << (t.testable ? "" : " (not testable: no retry or no first try)");
+    out.push_back({t.subtask + " (" + mode_name(t.mode) + ")", "retry independence (Fisher)", t.p_value, t.violated,
                    os.str()});
   }
   for (const planner::FailureModelCheck& f : report.failure_model) {

@@ -46,6 +46,8 @@ struct StudyOptions {
   std::optional<int> subjects;            // after --quick
   std::optional<int> trials_per_mode;     // calibration, after --quick
   std::optional<int> trials_per_level;    // validation, after --quick
+  std::optional<std::vector<int>> levels;  // validation levels, replacing the protocol's
+  std::optional<double> max_trial_s;      // simulated seconds before a trial is stopped
   int jobs = 2;                           // worker threads over subjects
   int interval_samples = 2000;            // Monte Carlo draws per predicted interval
   const std::atomic<bool>* stop = nullptr;  // set: running trials abort, no new ones start
@@ -55,7 +57,8 @@ struct StudyOptions {
 
 // The protocol resized by --quick and the overrides. estimate_from_trial is
 // capped at the calibration's trials per mode. Throws std::invalid_argument
-// for a size below 1.
+// for a size below 1, a level outside 0..(subtasks) or given twice, or a
+// trial limit that is not positive.
 Protocol sized_protocol(Protocol protocol, const StudyOptions& options);
 
 // One seed per trial, subject or phase from the study's seed (SplitMix64

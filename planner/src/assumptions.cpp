@@ -87,6 +87,36 @@ std::vector<ModeContextTest> mode_context_tests(const Task& task, const std::vec
   return out;
 }
 
+std::vector<RetryTest> retry_tests(const Task& task, const std::vector<const TrialRecord*>& trials, double alpha) {
+  std::vector<RetryTest> out;
+  for (const auto& [s, mode] : task_modules(task)) {
+    RetryTest t;
+    t.subtask = task.subtasks[s].id;
+    t.mode = mode;
+    for (const TrialRecord* trial : trials) {
+      if (trial->outcome == TrialOutcome::Aborted) continue;
+      bool faulted = false;  // this module hard-faulted earlier in the trial
+      for (const ModuleRun& run : trial->runs) {
+        if (run.subtask != t.subtask || run.mode != mode) continue;
+        const bool success = run.outcome == ModuleOutcome::Success;
+        if (faulted) {
+          ++(success ? t.retry_success : t.retry_failure);
+        } else {
+          ++(success ? t.first_success : t.first_failure);
+        }
+        faulted = faulted || run.outcome == ModuleOutcome::HardFault;
+      }
+    }
+    t.testable = t.first_success + t.first_failure > 0 && t.retry_success + t.retry_failure > 0;
+    if (t.testable) {
+      t.p_value = fisher_exact_two_sided(t.first_success, t.first_failure, t.retry_success, t.retry_failure);
+      t.violated = t.p_value < alpha;
+    }
+    out.push_back(t);
+  }
+  return out;
+}
+
 // How the task models a module's failures: does some group retry it in place
 // (the soft-error model), and does some group send it elsewhere or end the
 // trial (the hard-fault model)?
@@ -166,6 +196,17 @@ std::vector<std::string> AssumptionReport::violations() const {
                   std::to_string(t.after_autonomous_success) + "/" +
                   std::to_string(t.after_autonomous_success + t.after_autonomous_failure) + " succeeded)");
   }
+  for (const RetryTest& t : retries) {
+    if (!t.violated) continue;
+    char p[32];
+    std::snprintf(p, sizeof p, "%.3g", t.p_value);
+    const int first = t.first_success + t.first_failure, retry = t.retry_success + t.retry_failure;
+    const bool worse = t.retry_success * first < t.first_success * retry;
+    out.push_back(t.subtask + " (" + to_string(t.mode) + "): retries after a hard fault succeed " +
+                  (worse ? "less" : "more") + " often than first tries (Fisher's exact p = " + p + "; first tries " +
+                  std::to_string(t.first_success) + "/" + std::to_string(first) + ", retries " +
+                  std::to_string(t.retry_success) + "/" + std::to_string(retry) + " succeeded)");
+  }
   for (const FailureModelCheck& c : failure_model) {
     if (c.violated) out.push_back(c.subtask + " (" + to_string(c.mode) + "): " + c.message);
   }
@@ -176,6 +217,7 @@ AssumptionReport check_assumptions(const Task& task, const std::vector<const Tri
   if (!(alpha > 0.0 && alpha < 1.0)) throw std::invalid_argument("check_assumptions: alpha must be inside (0, 1)");
   AssumptionReport r;
   r.mode_context = mode_context_tests(task, trials, alpha);
+  r.retries = retry_tests(task, trials, alpha);
   r.failure_model = failure_model_checks(task, trials);
   return r;
 }

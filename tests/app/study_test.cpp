@@ -234,6 +234,31 @@ TEST(StudySteps, QuickAndOverridesResizeTheProtocol) {
   EXPECT_EQ(q.seed, 42u);
 }
 
+TEST(StudySteps, LevelsAndTrialLimitOverridesAreChecked) {
+  study::Protocol p = study::load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  ASSERT_EQ(p.task.switchable().size(), 5u);
+  study::StudyOptions o;
+  o.levels = std::vector<int>{5, 0};
+  o.max_trial_s = 60.0;
+  const study::Protocol q = study::sized_protocol(p, o);
+  EXPECT_EQ(q.validation.levels, (std::vector<int>{0, 5}));  // ascending
+  EXPECT_EQ(q.max_trial_s, 60.0);
+  const std::vector<std::pair<std::vector<int>, std::string>> bad = {
+      {{0, 6}, "level 6 is outside 0..5"}, {{2, 2}, "level 2 given twice"}, {{}, "no validation level"}};
+  for (const auto& [levels, message] : bad) {
+    o.levels = levels;
+    try {
+      study::sized_protocol(p, o);
+      ADD_FAILURE() << message;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
+    }
+  }
+  o.levels.reset();
+  o.max_trial_s = 0.0;
+  EXPECT_THROW(study::sized_protocol(p, o), std::invalid_argument);
+}
+
 TEST(StudySteps, DerivedSeedsDependOnEveryPart) {
   EXPECT_EQ(study::derive_seed(1, 2, 3, 4), study::derive_seed(1, 2, 3, 4));
   EXPECT_NE(study::derive_seed(1, 2, 3, 4), study::derive_seed(2, 2, 3, 4));
@@ -288,6 +313,16 @@ TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
   const Outcome usage = run(std::string(VAP_STUDY_EXE) + " --fast --jobs 0 x.yaml --out y", tmp.path);
   EXPECT_EQ(usage.code, 2);
   EXPECT_NE(usage.err.find("--jobs"), std::string::npos) << usage.err;
+
+  for (const std::string levels : {"0,", "a", "0,,5", "7"}) {
+    const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + kResources +
+                              "/studies/bin-picking-uncluttered.yaml --fast --levels " + levels + " --out " +
+                              (tmp.path / "l").string(),
+                          tmp.path);
+    EXPECT_EQ(r.code, 2) << levels;
+    EXPECT_NE(r.err.find(levels == "7" ? "level 7 is outside 0..5" : "--levels"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(tmp.path / "l")) << levels;
+  }
 }
 
 namespace {
@@ -301,29 +336,25 @@ std::string eval_plan(const json& autonomous) {
 
 }  // namespace
 
-// A tiny real study end to end on the bundled task and scene profile: 2
-// subjects, 1 calibration trial per mode, 1 trial at level 0 and at level 5,
-// trials stopped after a simulated minute (the test's time budget).
-TEST(StudyCli, TinyStudyMatchesVapPlanAndLoadsInVapStats) {
+// A tiny real study end to end on each bundled protocol, resized from the
+// command line: 2 subjects, 1 calibration trial per mode, 1 trial at level 0
+// and at level 5, trials stopped after a simulated minute (the test's time
+// budget).
+class TinyStudy : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TinyStudy, MatchesVapPlanAndLoadsInVapStats) {
   TempDir tmp;
-  write_file(tmp.path / "tiny.yaml", "format: vap-study/1\n"
-                                     "task: " + kResources + "/tasks/bin-picking-uncluttered-trial3.yaml\n"
-                                     "profile: uncluttered\n"
-                                     "profiles_file: " + kResources + "/sim/scene-profiles.yaml\n"
-                                     "max_trial_s: 60\n"
-                                     "subjects: {count: 2}\n"
-                                     "calibration: {trials_per_mode: 1}\n"
-                                     "validation: {trials_per_level: 1, levels: [0, 5]}\n");
   const fs::path out = tmp.path / "study";
-  const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + (tmp.path / "tiny.yaml").string() + " --fast --seed 5 --out " +
-                        out.string(),
-                    tmp.path);
+  const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + kResources + "/studies/bin-picking-" + GetParam() +
+                            ".yaml --fast --seed 5 --subjects 2 --trials-per-mode 1 --trials-per-level 1 "
+                            "--levels 0,5 --max-trial-s 60 --out " + out.string(),
+                        tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.err.find("vap-study: validation: trial 2/2"), std::string::npos) << r.err;
 
   const json s = json::parse(read_file(out / "study.json"));
   EXPECT_EQ(s.at("format"), "vap-study/1");
-  EXPECT_EQ(s.at("task"), "bin-picking-uncluttered-trial3");
+  EXPECT_EQ(s.at("task"), "bin-picking-" + GetParam() + "-trial3");
   EXPECT_EQ(s.at("mode"), "fast");
   EXPECT_EQ(s.at("seed"), 5);
   EXPECT_EQ(s.at("estimated_task"), "estimated-task.yaml");
@@ -383,6 +414,8 @@ TEST(StudyCli, TinyStudyMatchesVapPlanAndLoadsInVapStats) {
   ASSERT_EQ(valid.code, 0) << valid.err;
   EXPECT_EQ(json::parse(valid.out).at("levels").size(), 2u);
 }
+
+INSTANTIATE_TEST_SUITE_P(BundledProtocols, TinyStudy, ::testing::Values("uncluttered", "cluttered"));
 
 // Ctrl-C: the running trials abort, what finished stays recorded, and the
 // report of what ran is written; exit 128 + SIGINT.

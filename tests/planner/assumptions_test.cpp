@@ -123,6 +123,37 @@ TEST(CheckAssumptions, IndependentOutcomesAreNotFlagged) {
   EXPECT_TRUE(r.violations().empty());
 }
 
+// A module that fails the same way again after the reset (3 trials: three
+// hard faults, then success) against first tries that mostly succeed.
+TEST(CheckAssumptions, RetriesThatFailMoreThanFirstTriesAreFlagged) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  std::vector<TrialRecord> trials;
+  for (int i = 0; i < 12; ++i) trials.push_back(trial({run("a", A), run("b", M)}));
+  for (int i = 0; i < 3; ++i) {
+    trials.push_back(trial({run("a", A, ModuleOutcome::HardFault), run("a", A, ModuleOutcome::HardFault),
+                            run("a", A, ModuleOutcome::HardFault), run("a", A), run("b", M)}));
+  }
+  const AssumptionReport r = check_assumptions(two_step_task(), pointers(trials));
+  ASSERT_EQ(r.retries.size(), 4u);
+  const RetryTest& a = r.retries[0];
+  EXPECT_EQ(a.subtask, "a");
+  EXPECT_EQ(a.mode, A);
+  EXPECT_EQ(a.first_success, 12);
+  EXPECT_EQ(a.first_failure, 3);
+  EXPECT_EQ(a.retry_success, 3);
+  EXPECT_EQ(a.retry_failure, 6);
+  ASSERT_TRUE(a.testable);
+  // [[12, 3], [3, 6]]: P(x) = C(15,x) C(9,15-x) / C(24,15), C(24,15) = 1307504; observed
+  // x = 12: 455 * 84 = 38220; no more likely: x = 6 (5005), 12, 13 (3780), 14 (135), 15 (1).
+  EXPECT_NEAR(a.p_value, 47141.0 / 1307504.0, 1e-12);  // 0.0361
+  EXPECT_TRUE(a.violated);
+  EXPECT_FALSE(r.retries[3].testable);  // b (manual) never faulted: no retry
+  const std::vector<std::string> v = r.violations();
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_EQ(v[0].rfind("a (autonomous): retries after a hard fault succeed less often than first tries", 0), 0u)
+      << v[0];
+}
+
 TEST(CheckAssumptions, FailureKindsMustBeTheOnesTheTaskModels) {
   constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
   // a's failures go back to S (hard faults); b's are retried in place (soft errors).

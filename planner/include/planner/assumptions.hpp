@@ -1,8 +1,10 @@
 // Tests of the planning model's assumptions on recorded trials
 // (docs/uncertainty.md): a module's success should not depend on the mode of
-// the module that ran before it (Fisher's exact test per module), and its
-// failures should be of the kind the task file models (soft errors retried in
-// place, hard faults through the failure transition).
+// the module that ran before it (Fisher's exact test per module), a retry
+// after a hard fault should succeed as often as a first try (the expected
+// cost treats every attempt as a fresh draw), and its failures should be of
+// the kind the task file models (soft errors retried in place, hard faults
+// through the failure transition).
 #pragma once
 
 #include <string>
@@ -30,6 +32,21 @@ struct ModeContextTest {
   bool violated = false;  // testable and p_value < alpha
 };
 
+// Attempt independence: the runs of a module in a trial before any hard
+// fault of that module ("first tries") against the runs after one
+// ("retries", reached again after the reset). A world that fails the same
+// way every time (the same scene, the same mistake) makes retries fail far
+// more often, and the model's expected cost then underestimates such trials.
+struct RetryTest {
+  std::string subtask;
+  Mode mode = Mode::Manual;
+  int first_success = 0, first_failure = 0;
+  int retry_success = 0, retry_failure = 0;
+  bool testable = false;  // both kinds were seen
+  double p_value = 1.0;   // Fisher's exact, two-sided; 1 when not testable
+  bool violated = false;  // testable and p_value < alpha
+};
+
 struct FailureModelCheck {
   std::string subtask;
   Mode mode = Mode::Manual;
@@ -41,6 +58,7 @@ struct FailureModelCheck {
 
 struct AssumptionReport {
   std::vector<ModeContextTest> mode_context;  // task order, autonomous before manual
+  std::vector<RetryTest> retries;             // the same order
   std::vector<FailureModelCheck> failure_model;
   // Modules that break an assumption, as "subtask (mode): why".
   std::vector<std::string> violations() const;
