@@ -100,6 +100,7 @@ void PickBehaviorConfig::validate() const {
   require(finger_offset_m >= 0.0, "finger_offset_m", "must be >= 0");
   require(finger_radius_m >= 0.0, "finger_radius_m", "must be >= 0");
   require(palm_radius_m >= 0.0, "palm_radius_m", "must be >= 0");
+  require(mount_tolerance_m >= 0.0, "mount_tolerance_m", "must be >= 0");
   require(finger_length_m > 0.0, "finger_length_m", "must be positive");
   require(pile_ring_m > 0.0, "pile_ring_m", "must be positive");
   require(pile_tolerance_m >= 0.0, "pile_tolerance_m", "must be >= 0");
@@ -317,7 +318,8 @@ std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, 
   // (perspective: the nearer, the farther out from the axis it appears).
   const double a = angle_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
   const double r_top = config_.finger_offset_m * fx / top_m, r_grasp = config_.finger_offset_m * fx / grasp_m;
-  const double window = config_.finger_radius_m * fx / top_m + (r_top - r_grasp) / 2.0;
+  // Each disc widened by the mount tolerance: the fingers land off the camera's axis by up to that.
+  const double window = (config_.finger_radius_m + config_.mount_tolerance_m) * fx / top_m + (r_top - r_grasp) / 2.0;
   for (const double side : {-1.0, 1.0}) {
     const cv::Point2d p = o_px + side * (r_top + r_grasp) / 2.0 * cv::Point2d(std::cos(a), -std::sin(a));
     const std::optional<double> d = depth_at(depth, p, window, 0.05);  // the highest surface a finger could meet
@@ -325,7 +327,8 @@ std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, 
       return "finger over a surface " + mm(grasp_m - *d) + " mm above the grasp height";
   }
   const double palm_m = grasp_m - config_.finger_length_m;  // camera to the palm at the grasp height
-  const std::optional<double> d = depth_at(depth, o_px, config_.palm_radius_m * fx / top_m, 0.05);
+  const std::optional<double> d =
+      depth_at(depth, o_px, (config_.palm_radius_m + config_.mount_tolerance_m) * fx / top_m, 0.05);
   if (d && *d < palm_m + config_.finger_clearance_m)
     return "palm over a surface " + mm(palm_m - *d) + " mm above the palm at the grasp height";
   return "";

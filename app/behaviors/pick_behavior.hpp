@@ -158,6 +158,17 @@ struct PickBehaviorConfig {
   double finger_clearance_m = 0.005;
   double palm_radius_m = 0.025;
   double finger_length_m = 0.05;
+  // Where the gripper lands relative to where the camera puts it: centring
+  // the target in the image centres the camera, and the camera-to-gripper
+  // mounting (hand-eye calibration) is only known to within this, per axis
+  // (2 sigma of the scene profiles' camera_mount.xy_error_sd_m, 3 mm; see
+  // docs/simulator.md). The finger and palm discs of the clearance checks are
+  // widened by it, so an object that leaves the open fingers less room than
+  // the calibration's tolerance is ranked as having none: one nearly as wide
+  // as the opening (a finger would land on the edge of its own top), or one
+  // with a neighbour that close (thesis §6.2: either collision is a hard
+  // fault, and an autonomous module does not retry it).
+  double mount_tolerance_m = 0.006;
   // Top of the pile: no surface higher than the object's top by more than
   // pile_tolerance_m (depth noise) within pile_ring_m of its mask.
   double pile_ring_m = 0.02;

@@ -1,0 +1,88 @@
+// A scene of the uncluttered bin-picking study (resources/studies/
+// bin-picking-uncluttered.yaml, seed 1) on which the all-autonomous trial
+// collided with the same object on every attempt until the trial timeout:
+// calibration subject s04's fourth trial (scene derive_seed(1, 1, 3, 3),
+// branch rotation 10, practice 2). Run in the lockstep rig as vap-study runs
+// it, with a shorter trial limit.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "behaviors/pick_behavior.hpp"
+#include "operator/population.hpp"
+#include "planner/task.hpp"
+#include "sim/sim_world.hpp"
+#include "study/protocol.hpp"
+#include "study/study.hpp"
+#include "study/trial_rig.hpp"
+
+namespace vap::study {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kResources = VAP_RESOURCES_DIR;
+
+// The scene's premise (what made every attempt collide before the clearance
+// check allowed for the camera mount's tolerance): the object nearest the
+// image centre, object 3 (a 10.2 x 7.25 cm box, 3.2 cm tall), leaves the open
+// fingers 5.75 mm of room per side across its short side, and this scene's
+// camera mount error is 5.4 mm along the closing axis: centring the camera
+// on it put a finger on the edge of its top, every time.
+TEST(PickSceneRegression, TheSceneLeavesLessRoomThanTheMountToleranceForItsNearestObject) {
+  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const sim::SimConfig& sc = protocol.profile.world;
+  sim::SimWorld world(sc);
+  world.reset(derive_seed(protocol.seed, 1, 3, 3));
+  const vision::TabletopObject& o = world.scene().objects.at(2);
+  const double room_m = sc.opening_m / 2.0 - sc.finger_radius_m - std::min(o.length_m, o.width_m) / 2.0;
+  std::printf("[pick scene regression] object 3: %.4f x %.4f m, room per side %.4f m; mount error (%.4f, %.4f) m\n",
+              o.length_m, o.width_m, room_m, world.camera_mount_error().dx_m, world.camera_mount_error().dy_m);
+  EXPECT_GT(room_m, 0.0);  // pickable in principle
+  EXPECT_LT(room_m, behaviors::PickBehaviorConfig{}.mount_tolerance_m);
+  EXPECT_GT(std::abs(world.camera_mount_error().dx_m), 0.9 * room_m);
+}
+
+// The trial itself: the selector now ranks object 3 as having no room for
+// the fingers and picks another object, so the trial succeeds without a hard
+// fault (it used to collide on every attempt until the 240 s limit).
+TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
+  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  RigConfig config;
+  config.task = protocol.task;
+  config.task_path = protocol.task_path;
+  config.profile = protocol.profile;
+  config.session_dir = dir.string();
+  config.condition = "calibration";
+  config.max_trial_s = 60.0;
+
+  TrialSpec spec;
+  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
+  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
+  spec.scene_seed = derive_seed(protocol.seed, 1, 3, 3);
+  spec.branch_rotation = 10;
+  spec.practice = 2;
+
+  const simop::Subject subject = simop::draw_population(protocol.population_seed, protocol.subjects).at(3);
+  TrialResult r;
+  {
+    TrialRig rig(config, subject, derive_seed(protocol.seed, 1, 3));
+    r = rig.run_trial(spec);
+  }
+  std::printf("[pick scene regression] %s after %.1f s, %d modules, %d hard faults%s%s\n",
+              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
+              r.reason.c_str());
+  EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
+  EXPECT_EQ(r.hard_faults, 0);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace vap::study
