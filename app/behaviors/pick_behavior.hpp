@@ -1,4 +1,4 @@
-// The autonomous pick (issue 5, closed-loop test; thesis §4.1.16 and §6.1): from
+// The autonomous pick (thesis §4.1.16 and §6.1): from
 // the wrist camera's vision results alone, choose an object, centre the gripper
 // over it, align the fingers across its short side, lower to its grasp height,
 // close and lift. Pure logic, no ROS, no clock of its own: the caller passes
@@ -64,7 +64,7 @@
 // the target is lost before the descent, when the close-up re-check finds no
 // room for the gripper, or when the descent is blocked.
 //
-// Goals (issue 6, deliverable 5): the executive runs the five bin-picking
+// Goals: the executive runs the five bin-picking
 // subtasks of thesis §6.1 one at a time, autonomously or by the operator, in
 // any order the task graph allows (select -> xy -> height/yaw either way ->
 // grasp, or xy by hand first). So the pick is also runnable one goal at a time
@@ -227,7 +227,7 @@ class PickBehavior {
 
   // Starts `goal` (ending any running one), keeping the target and its
   // measured height; its timeouts count from the next step(). Without a
-  // begin(), the first step() begins kFullPick (the issue 5 usage).
+  // begin(), the first step() begins kFullPick (the whole pick in one run).
   void begin(PickGoal goal);
   // One control step on the newest vision result and its depth frame (16UC1
   // mm; may be empty: then nothing is measured from depth). now_s does not

@@ -1,7 +1,7 @@
-// Runs the autonomous pick as the control loop's autonomous module (issue 5,
-// closed loop through ROS), whole or one subtask at a time (issue 6,
-// deliverable 5: the executive runs each bin-picking subtask autonomously or
-// hands it to the operator, pick_behavior.hpp "Goals"). Feed it every
+// Runs the autonomous pick as the control loop's autonomous module (closed
+// loop through ROS), whole or one subtask at a time (the executive runs each
+// bin-picking subtask autonomously or hands it to the operator,
+// pick_behavior.hpp "Goals"). Feed it every
 // processed vision frame, also while no goal runs: each frame of a running
 // goal is one behaviour step, sent to ControlLoop::set_autonomous stamped with
 // the frame's time, so that the loop zeroes the motion when vision stalls
