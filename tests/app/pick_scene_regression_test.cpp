@@ -84,5 +84,42 @@ TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
   fs::remove_all(dir);
 }
 
+// Calibration subject s23's fourth trial (scene derive_seed(1, 1, 22, 3),
+// branch rotation 67, practice 2): the all-autonomous trial used to fail the
+// grasp "not aligned: closing axis 10.5-11.2 deg off the short side of object
+// 2" three times in a row, then slip.
+TEST(PickSceneRegression, UnclutteredStudySubject23Trial4AllAutonomousSucceeds) {
+  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-s23-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  RigConfig config;
+  config.task = protocol.task;
+  config.task_path = protocol.task_path;
+  config.profile = protocol.profile;
+  config.session_dir = dir.string();
+  config.condition = "calibration";
+  config.max_trial_s = 60.0;
+
+  TrialSpec spec;
+  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
+  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
+  spec.scene_seed = derive_seed(protocol.seed, 1, 22, 3);
+  spec.branch_rotation = 67;
+  spec.practice = 2;
+
+  const simop::Subject subject = simop::draw_population(protocol.population_seed, protocol.subjects).at(22);
+  TrialResult r;
+  {
+    TrialRig rig(config, subject, derive_seed(protocol.seed, 1, 22));
+    r = rig.run_trial(spec);
+  }
+  std::printf("[pick scene regression] s23: %s after %.1f s, %d modules, %d hard faults%s%s\n",
+              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
+              r.reason.c_str());
+  EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
+  EXPECT_EQ(r.hard_faults, 0);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace vap::study

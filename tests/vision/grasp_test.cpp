@@ -101,7 +101,8 @@ TEST(Grasp, HorizontalAndVerticalBars) {
 
 // The minimal-area box of a pixelated curved outline snaps to a hull edge of
 // a pixel-grid slope (at 30 deg: 1:2, i.e. 26.57 deg; cv::minAreaRect does the
-// same), so ellipses are within about 3.5 deg, rectangles within 1.
+// same), so it is off by up to about 3.5 deg here; an ellipse's grasp is taken
+// along its principal axis instead, within 1 deg.
 TEST(Grasp, Ellipses) {
   for (int img_angle = 0; img_angle < 180; img_angle += 15) {
     cv::Mat mask = cv::Mat::zeros(300, 300, CV_8UC1);
@@ -111,8 +112,25 @@ TEST(Grasp, Ellipses) {
     ASSERT_TRUE(g.valid);
     EXPECT_FALSE(g.ambiguous);
     const double long_axis_screen = -img_angle;
-    EXPECT_LE(angle_diff180(g.angle_deg, long_axis_screen + 90.0), 4.0) << "ellipse angle " << img_angle;
+    EXPECT_LE(angle_diff180(g.angle_deg, long_axis_screen + 90.0), 1.0) << "ellipse angle " << img_angle;
     EXPECT_LE(g.min_area_rect_disagreement_deg, 1.0);
+  }
+}
+
+// A small, stubby ellipse (a 4.96 x 2.82 cm object as the wrist camera sees
+// it at the start of a descent) turned a few degrees off the image axes: its
+// enclosing box grows by only ~2% over a 10 deg turn, so the minimal box
+// snapped onto the axes and left the gripper's closing axis up to 10 deg off
+// the short side (over the grasp's tolerance). The principal axis is not
+// drawn to the image axes.
+TEST(Grasp, StubbyEllipseNearTheImageAxesIsNotSnappedToThem) {
+  for (int img_angle : {80, 84, 88, 92, 96, 100, 170, 176, 4, 10}) {
+    cv::Mat mask = cv::Mat::zeros(120, 120, CV_8UC1);
+    cv::ellipse(mask, cv::Point(60, 60), cv::Size(33, 19), img_angle, 0, 360, cv::Scalar(255), cv::FILLED);
+    const GraspPose g = grasp_from_mask(mask);
+    ASSERT_TRUE(g.valid);
+    EXPECT_FALSE(g.ambiguous);
+    EXPECT_LE(angle_diff180(g.angle_deg, -img_angle + 90.0), 2.0) << "ellipse angle " << img_angle;
   }
 }
 

@@ -43,6 +43,46 @@ double rotated_rect_long_axis_deg(const cv::RotatedRect& r) {
   return mod180(screen_angle_deg(e.x, e.y));
 }
 
+// The box around `hull` with its sides along unit vector u and its normal,
+// corners in order around it; `area` gets its area.
+std::array<cv::Point2f, 4> box_along(const std::vector<cv::Point2f>& hull, const cv::Point2d& u, double& area) {
+  const cv::Point2d v(-u.y, u.x);
+  double umin = 1e300, umax = -1e300, vmin = 1e300, vmax = -1e300;
+  for (const cv::Point2d p : hull) {
+    umin = std::min(umin, p.dot(u));
+    umax = std::max(umax, p.dot(u));
+    vmin = std::min(vmin, p.dot(v));
+    vmax = std::max(vmax, p.dot(v));
+  }
+  area = (umax - umin) * (vmax - vmin);
+  return {cv::Point2f(u * umin + v * vmin), cv::Point2f(u * umax + v * vmin), cv::Point2f(u * umax + v * vmax),
+          cv::Point2f(u * umin + v * vmax)};
+}
+
+// The box to take the grasp from. The minimal box (§4.1.5) is aligned with a
+// straight edge of the outline, and for a straight-edged outline it is sharply
+// defined: turning it grows its area in proportion to the turn. A rounded
+// outline (an ellipse) has no such edge: its enclosing box grows only with the
+// square of the turn (2% at 10 deg for a 1.8:1 ellipse), less than the area
+// uncertainty of a pixel outline, so the minimal box's orientation is set by
+// the pixel staircase (it snaps towards the image axes) and is off by up to
+// ~10 deg. The region's principal axis (second moments of the hull, an
+// integral over its area) is not. So the box along the principal axis is used
+// unless the minimal box is smaller by more than the outline's uncertainty
+// (each side known to about a pixel: an area of one pixel times the box's
+// half perimeter), i.e. unless an edge really defines the orientation.
+std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const std::array<cv::Point2f, 4>& minimal) {
+  if (hull.size() < 3) return minimal;
+  const cv::Moments m = cv::moments(hull);
+  if (m.m00 <= 0.0) return minimal;
+  const double phi = 0.5 * std::atan2(2.0 * m.mu11, m.mu20 - m.mu02);  // principal axis, image frame
+  double principal_area = 0.0;
+  const std::array<cv::Point2f, 4> principal = box_along(hull, {std::cos(phi), std::sin(phi)}, principal_area);
+  const double side_a = cv::norm(minimal[1] - minimal[0]), side_b = cv::norm(minimal[2] - minimal[1]);
+  const double uncertainty_px2 = 1.0 * (side_a + side_b);
+  return principal_area - side_a * side_b <= uncertainty_px2 ? principal : minimal;
+}
+
 GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspConfig& config) {
   config.validate();
   if (points.empty()) return GraspPose{};
@@ -51,9 +91,11 @@ GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspC
   }
   std::vector<cv::Point2f> hull;
   cv::convexHull(points, hull);
-  GraspPose pose = grasp_from_box(minimal_area_box(hull), config);
-  if (pose.valid && !pose.ambiguous) {
-    const double long_axis = mod180(pose.angle_deg + 90.0);
+  const std::array<cv::Point2f, 4> minimal = minimal_area_box(hull);
+  GraspPose pose = grasp_from_box(grasp_box(hull, minimal), config);
+  const GraspPose checked = grasp_from_box(minimal, config);  // the cross-check is of the minimal box
+  if (checked.valid && !checked.ambiguous) {
+    const double long_axis = mod180(checked.angle_deg + 90.0);
     pose.min_area_rect_disagreement_deg = angle_diff180(long_axis, rotated_rect_long_axis_deg(cv::minAreaRect(hull)));
   }
   return pose;

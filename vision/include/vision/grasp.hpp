@@ -1,6 +1,9 @@
 // Grasp pose of a region (thesis §4.1.5, eq. 4.3-4.9): the minimal-area
 // bounding box of the region, its contact with the axis-aligned box, and the
-// grasp angle, cross-checked against cv::minAreaRect.
+// grasp angle, cross-checked against cv::minAreaRect. For a rounded outline
+// (an ellipse) the minimal box's orientation is not defined by the outline to
+// within its pixel uncertainty; the box along the region's principal axis
+// (second moments) is used then (see grasp_box in grasp.cpp).
 //
 // Angle convention (the contract): angle_deg in [0, 180) is the direction of
 // the line along which the gripper fingers close, i.e. ACROSS the object's
@@ -45,8 +48,9 @@ struct GraspPose {
   // Eq. 4.9 as printed: theta in [0, 45] deg, the rotation of the minimal box
   // from the axis-aligned box, folded (see grasp.cpp).
   double thesis_theta_deg = 0.0;
-  // |long-axis angle of this box - long-axis angle of cv::minAreaRect on the
-  // same points|, modulo 180, degrees; 0 when ambiguous.
+  // |long-axis angle of the minimal-area box - long-axis angle of
+  // cv::minAreaRect on the same points|, modulo 180, degrees; 0 when
+  // ambiguous. A check of the rotating calipers, whichever box was used.
   double min_area_rect_disagreement_deg = 0.0;
 };
 
