@@ -135,12 +135,18 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
   // must be its own success rate when it runs (an execution's outcome). The
   // thesis's rule `all` (§6.2.1) would also count the earlier successes of
   // the attempt as failures, charging their repetition a second time.
-  const planner::Estimates estimates = planner::estimate(used, planner::Blame::Last, &protocol.task);
+  // Soft errors are folded into the retry after them: the station retries a
+  // soft error in place, while the bundled tasks model a module's failures
+  // as hard faults (a reset to the start), so counting a soft error as a
+  // failure would predict a reset and a whole new attempt for it.
+  const planner::Estimates estimates =
+      planner::estimate(used, planner::Blame::Last, &protocol.task, planner::SoftErrors::Fold);
   out.evidence = estimates.modules;
 
   std::ostringstream header;
   header << "vap-study: p and cost estimated from " << out.trials_used << " of " << out.trials
-         << " calibration trials (blame last, all-manual trials from each subject's trial "
+         << " calibration trials (blame last, soft errors folded into their retries, all-manual trials from each "
+            "subject's trial "
          << protocol.calibration.estimate_from_trial << " on); task file " << protocol.task_path;
   const std::string text = planner::read_task_text(protocol.task_path);
   const planner::IntoResult into = planner::write_estimates_into(text, protocol.task, out.evidence, header.str());

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <iomanip>
 #include <map>
+#include <optional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
@@ -22,6 +23,14 @@ using Json = nlohmann::json;
 using OrderedJson = nlohmann::ordered_json;
 
 const char* to_string(Blame blame) { return blame == Blame::All ? "all" : "last"; }
+
+const char* to_string(SoftErrors soft_errors) { return soft_errors == SoftErrors::Fail ? "fail" : "fold"; }
+
+std::optional<SoftErrors> parse_soft_errors(const std::string& text) {
+  if (text == "fail") return SoftErrors::Fail;
+  if (text == "fold") return SoftErrors::Fold;
+  return std::nullopt;
+}
 
 const char* to_string(GroupBy by) {
   switch (by) {
@@ -710,7 +719,36 @@ void order_modules(std::vector<ModuleEstimate>& modules, const Task* task) {
   });
 }
 
-Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task) {
+namespace {
+
+// The trial's module runs with each soft error folded into the retry of the
+// same module that follows it (SoftErrors::Fold); a soft error that no retry
+// follows is kept as it is.
+std::vector<ModuleRun> folded_runs(const std::vector<ModuleRun>& runs) {
+  std::vector<ModuleRun> out;
+  std::optional<ModuleRun> pending;  // soft errors of one module waiting for its retry
+  for (const ModuleRun& r : runs) {
+    if (pending && (pending->subtask != r.subtask || pending->mode != r.mode)) {
+      out.push_back(*pending);
+      pending.reset();
+    }
+    ModuleRun run = r;
+    if (pending) run.duration += pending->duration;
+    pending.reset();
+    if (run.outcome == ModuleOutcome::SoftError) {
+      pending = run;
+    } else {
+      out.push_back(run);
+    }
+  }
+  if (pending) out.push_back(*pending);
+  return out;
+}
+
+}  // namespace
+
+Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task,
+                   SoftErrors soft_errors) {
   struct ModuleAcc {
     int failures = 0;
     Moments durations;
@@ -728,12 +766,13 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
       continue;
     }
     ++e.trials;
+    const std::vector<ModuleRun> runs = soft_errors == SoftErrors::Fold ? folded_runs(t->runs) : t->runs;
     std::size_t last_fault = 0;  // 1 + index of the last hard fault; 0 without one
-    for (std::size_t i = 0; i < t->runs.size(); ++i) {
-      if (t->runs[i].outcome == ModuleOutcome::HardFault) last_fault = i + 1;
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      if (runs[i].outcome == ModuleOutcome::HardFault) last_fault = i + 1;
     }
-    for (std::size_t i = 0; i < t->runs.size(); ++i) {
-      const ModuleRun& r = t->runs[i];
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      const ModuleRun& r = runs[i];
       ModuleAcc& m = modules[{r.subtask, index_of(r.mode)}];
       m.durations.add(r.duration);
       if (r.outcome != ModuleOutcome::Success || (blame == Blame::All && i + 1 < last_fault)) ++m.failures;
@@ -775,10 +814,11 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
 StatsReport compute_stats(const SessionData& data, const StatsOptions& options, const Task* task) {
   StatsReport report;
   report.blame = options.blame;
+  report.soft_errors = options.soft_errors;
   report.by = options.by;
   std::vector<const TrialRecord*> all;
   for (const TrialRecord& t : data.trials) all.push_back(&t);
-  report.all = estimate(all, options.blame, task);
+  report.all = estimate(all, options.blame, task, options.soft_errors);
   if (options.by == GroupBy::None) return report;
   std::map<std::string, std::vector<const TrialRecord*>> by_text;
   std::map<int, std::vector<const TrialRecord*>> by_index;
@@ -788,9 +828,11 @@ StatsReport compute_stats(const SessionData& data, const StatsOptions& options, 
     if (options.by == GroupBy::Condition) by_text[t->condition].push_back(t);
     if (options.by == GroupBy::Trial) by_index[t->index].push_back(t);
   }
-  for (const auto& [key, trials] : by_text) report.groups.emplace_back(key, estimate(trials, options.blame, task));
+  for (const auto& [key, trials] : by_text) {
+    report.groups.emplace_back(key, estimate(trials, options.blame, task, options.soft_errors));
+  }
   for (const auto& [key, trials] : by_index) {
-    report.groups.emplace_back(std::to_string(key), estimate(trials, options.blame, task));
+    report.groups.emplace_back(std::to_string(key), estimate(trials, options.blame, task, options.soft_errors));
   }
   return report;
 }
@@ -843,6 +885,7 @@ void write_stats_json(std::ostream& out, const StatsReport& report) {
   j["trials"] = report.all.trials;
   j["aborted"] = report.all.aborted;
   j["blame"] = to_string(report.blame);
+  j["soft_errors"] = to_string(report.soft_errors);
   j["modules"] = modules_json(report.all);
   j["levels"] = levels_json(report.all);
   j["favoured_level"] = favoured_json(report.all);
@@ -933,6 +976,7 @@ void write_stats_text(std::ostream& out, const StatsReport& report, const Sessio
   out << report.all.trials << " trials counted (" << report.all.aborted << " aborted and " << data.unfinished_trials
       << " unfinished ignored) from " << data.files.size() << (data.files.size() == 1 ? " file" : " files")
       << "; blame rule: " << to_string(report.blame);
+  if (report.soft_errors == SoftErrors::Fold) out << "; soft errors folded into their retries";
   if (data.bad_lines()) out << "; " << data.bad_lines() << " bad lines skipped (see the warnings)";
   out << "\n\n";
   estimates_text(out, report.all, cost_unit, "");

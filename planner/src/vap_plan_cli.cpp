@@ -22,7 +22,8 @@ namespace {
 
 constexpr const char* kUsage =
     R"(Usage: vap-plan TASK.yaml [--json] [--eval PLAN] [--exact-limit N] [--no-exact]
-                 [--sessions DIR... [--blame all|last] [--samples N] [--seed N]]
+                 [--sessions DIR... [--blame all|last] [--soft-errors fail|fold]
+                                    [--samples N] [--seed N]]
 
 Plans levels of autonomy for a task file (format vap-task/1; see docs/task-files.md).
 
@@ -34,7 +35,7 @@ and the exact optimum over all 2^K plans with the greedy gap.
 
 With --sessions the modules' p and cost are first estimated from recorded
 sessions exactly as `vap-stats --into` does (blame rule all unless --blame
-says otherwise), and the plans
+says otherwise, soft errors as failures unless --soft-errors fold), and the plans
 are made on the estimated task; every VAP+ level (or the --eval plan) gets a
 95% interval of its expected cost by Monte Carlo over the estimates'
 uncertainty, and each level the share of draws in which it is the cheapest
@@ -52,6 +53,8 @@ Options:
                      modules from; every argument up to the next option
   --blame RULE       the estimates' blame rule, all (default) or last, as
                      vap-stats --blame (docs/sessions.md); needs --sessions
+  --soft-errors HOW  fail (default) or fold, as vap-stats --soft-errors;
+                     needs --sessions
   --samples N        Monte Carlo draws of the intervals, 100 to 1000000
                      (default 2000; needs --sessions)
   --seed N           seed of the draws, 0 to 2^64-1 (default 1; the same seed
@@ -69,7 +72,7 @@ struct Options {
   AnalysisOptions analysis;
   std::vector<std::string> sessions;  // empty: plan on the task file's own numbers
   UncertaintyOptions uncertainty;
-  StatsOptions stats;  // --blame
+  StatsOptions stats;  // --blame, --soft-errors
 };
 
 struct UsageError {
@@ -91,7 +94,7 @@ bool is_option(const std::string& a) { return !a.empty() && a[0] == '-' && a != 
 
 Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   Options o;
-  bool sessions = false, samples = false, seed = false, blame = false;
+  bool sessions = false, samples = false, seed = false, rules = false;  // rules: --blame, --soft-errors
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     auto value = [&](const char* name) {
@@ -115,10 +118,16 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       while (i + 1 < args.size() && !is_option(args[i + 1])) o.sessions.push_back(args[++i]);
       if (o.sessions.empty()) throw UsageError{"--sessions needs at least one session folder or events file"};
     } else if (a == "--blame") {
-      blame = true;
+      rules = true;
       const std::string rule = value("--blame");
       if (rule != "all" && rule != "last") throw UsageError{"--blame must be all or last, got '" + rule + "'"};
       o.stats.blame = rule == "all" ? Blame::All : Blame::Last;
+    } else if (a == "--soft-errors") {
+      rules = true;
+      const std::string text = value("--soft-errors");
+      const std::optional<SoftErrors> rule = parse_soft_errors(text);
+      if (!rule) throw UsageError{"--soft-errors must be fail or fold, got '" + text + "'"};
+      o.stats.soft_errors = *rule;
     } else if (a == "--samples") {
       samples = true;
       o.uncertainty.samples = static_cast<int>(whole_number(a, value("--samples"), 100, 1000000, "100 to 1000000"));
@@ -133,7 +142,9 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     }
   }
   if (!help && o.task.empty()) throw UsageError{"no task file given"};
-  if ((samples || seed || blame) && !sessions) throw UsageError{"--samples, --seed and --blame need --sessions"};
+  if ((samples || seed || rules) && !sessions) {
+    throw UsageError{"--samples, --seed, --blame and --soft-errors need --sessions"};
+  }
   return o;
 }
 

@@ -15,8 +15,9 @@ namespace vap::planner {
 namespace {
 
 constexpr const char* kUsage =
-    R"(Usage: vap-stats FILES... [--by subject|trial|condition] [--blame all|last] [--json]
-                 [--strict] [--task TASK.yaml] [--into OUT.yaml | --in-place]
+    R"(Usage: vap-stats FILES... [--by subject|trial|condition] [--blame all|last]
+                 [--soft-errors fail|fold] [--json] [--strict] [--task TASK.yaml]
+                 [--into OUT.yaml | --in-place]
 
 Estimates module success probabilities and costs from recorded sessions
 (docs/sessions.md). Each of FILES is a session folder (its events.jsonl and
@@ -25,7 +26,9 @@ session.json) or an events.jsonl file.
 For each subtask and mode, over the finished, non-aborted trials:
   n         number of module_end events
   failures  its soft errors + its hard faults (+ with --blame all, its
-            successes in a trial that later had a hard fault)
+            successes in a trial that later had a hard fault; with
+            --soft-errors fold, a soft error and the retry after it are one
+            execution, with their durations added, not a failure)
   p         1 - failures/n, with a 95% Wilson score interval [low, high]
   cost      mean duration, with the sample standard deviation (n - 1)
 Then per autonomy level (the level of each trial's trial_start): the number
@@ -46,6 +49,10 @@ Options:
                      order FILES are given) or condition
   --blame RULE       all (default, the thesis's rule) or last (only the module
                      that faulted is blamed)
+  --soft-errors HOW  fail (default: a soft error is a failed execution) or
+                     fold (it is time spent in the module: its duration goes
+                     to the retry after it), for task files that model the
+                     module's failures only as hard faults
   --json             print one JSON object (format vap-stats/1) instead of the
                      tables; an undefined SD or variance (fewer than two
                      values) is null; "trials" counts the finished,
@@ -93,7 +100,7 @@ struct UsageError {
 
 Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   Options o;
-  bool by_given = false, blame_given = false;
+  bool by_given = false, blame_given = false, soft_given = false;
   for (std::size_t i = 0; i < args.size(); ++i) {
     std::string a = args[i];
     std::optional<std::string> inline_value;
@@ -142,6 +149,13 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       } else {
         throw UsageError{"--blame must be all or last, got '" + v + "'"};
       }
+    } else if (a == "--soft-errors") {
+      if (soft_given) throw UsageError{"--soft-errors given twice"};
+      soft_given = true;
+      const std::string v = value("--soft-errors");
+      const std::optional<SoftErrors> rule = parse_soft_errors(v);
+      if (!rule) throw UsageError{"--soft-errors must be fail or fold, got '" + v + "'"};
+      o.stats.soft_errors = *rule;
     } else if (a == "--task") {
       if (o.task) throw UsageError{"--task given twice"};
       o.task = value("--task");

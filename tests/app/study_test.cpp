@@ -92,13 +92,13 @@ std::string trial(int n, int level, const std::vector<std::pair<std::string, dou
 }
 
 // A hand-made calibration: one subject, two all-manual trials (the first is
-// practice: 10 s, then a soft error of 4 s and a success of 6 s) and two
-// all-autonomous ones (2 s and 4 s).
+// practice: 8 s; the second a hard fault of 3 s, then a soft error of 4 s and
+// a success of 6 s) and two all-autonomous ones (2 s and 4 s).
 study::Protocol one_pick_protocol(const fs::path& dir, int estimate_from_trial) {
   write_file(dir / "one-pick.yaml", kOnePickTask);
   write_file(dir / "calibration" / "s01" / "events.jsonl",
-             trial(1, 0, {{"success", 10}}) + trial(2, 1, {{"success", 2}}) +
-                 trial(3, 0, {{"soft_error", 4}, {"success", 6}}) + trial(4, 1, {{"success", 4}}));
+             trial(1, 0, {{"success", 8}}) + trial(2, 1, {{"success", 2}}) +
+                 trial(3, 0, {{"hard_fault", 3}, {"soft_error", 4}, {"success", 6}}) + trial(4, 1, {{"success", 4}}));
   study::Protocol p;
   p.task_path = (dir / "one-pick.yaml").string();
   p.task = planner::load_task_file(p.task_path);
@@ -138,15 +138,17 @@ TEST(StudySteps, EstimatesSkipThePracticeTrialsOfTheManualMode) {
   const study::EstimatedTask e = study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, out);
   EXPECT_EQ(e.trials, 4);
   EXPECT_EQ(e.trials_used, 3);  // the first all-manual trial is practice
-  // Manual: the soft error (4 s) and the success (6 s) of trial 3.
+  // Manual, trial 3: the hard fault (3 s), then the soft error (4 s) folded
+  // into its retry (6 s), one execution of 10 s that succeeded
+  // (vap-stats --soft-errors fold).
   EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 0.5);
-  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 5.0);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 6.5);
   // Autonomous: both trials count.
   EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Autonomous).p, 1.0);
   EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Autonomous).cost, 3.0);
   // The file on disk is the task the study plans on.
   const planner::Task reread = planner::load_task_file(out);
-  EXPECT_DOUBLE_EQ(module(reread, planner::Mode::Manual).cost, 5.0);
+  EXPECT_DOUBLE_EQ(module(reread, planner::Mode::Manual).cost, 6.5);
 }
 
 TEST(StudySteps, EstimatesFromTheFirstTrialUseEveryTrial) {
@@ -156,7 +158,7 @@ TEST(StudySteps, EstimatesFromTheFirstTrialUseEveryTrial) {
       study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, (tmp.path / "e.yaml").string());
   EXPECT_EQ(e.trials_used, 4);
   EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 2.0 / 3.0);
-  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 20.0 / 3.0);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).cost, 7.0);  // 8 s, 3 s and 4 + 6 s
 }
 
 TEST(StudySteps, PredictionsAreTheEstimatedTasksExpectedCosts) {
@@ -169,14 +171,14 @@ TEST(StudySteps, PredictionsAreTheEstimatedTasksExpectedCosts) {
   // One module that restarts after failing at cost R: E = c/p + R (1-p)/p.
   EXPECT_EQ(levels[0].level, 0);
   EXPECT_TRUE(levels[0].autonomous.empty());
-  EXPECT_NEAR(levels[0].predicted, 5.0 / 0.5 + 1.0 * 0.5 / 0.5, 1e-9);
+  EXPECT_NEAR(levels[0].predicted, 6.5 / 0.5 + 1.0 * 0.5 / 0.5, 1e-9);
   EXPECT_EQ(levels[1].autonomous, std::vector<std::string>{"pick"});
   EXPECT_NEAR(levels[1].predicted, 3.0, 1e-9);
   for (const study::LevelResult& l : levels) {
     EXPECT_LE(l.predicted_ci.low, l.predicted) << l.level;
     EXPECT_GE(l.predicted_ci.high, l.predicted) << l.level;
   }
-  EXPECT_LT(levels[0].predicted_ci.low, levels[0].predicted_ci.high);  // two manual runs leave it uncertain
+  EXPECT_LT(levels[0].predicted_ci.low, levels[0].predicted_ci.high);  // two manual executions leave it uncertain
 }
 
 TEST(StudySteps, TIntervalUsesStudentsQuantile) {

@@ -215,6 +215,46 @@ TEST_F(SessionFixture, BlameLastDropsTheSuccessesBeforeAFault) {
   EXPECT_EQ(r.all.favoured_level, 2);  // levels do not depend on blame
 }
 
+// Soft errors folded into the retry that follows them (SoftErrors::Fold),
+// against the default that counts each as a failed execution.
+TEST(SoftErrorRule, FoldJoinsASoftErrorWithItsRetry) {
+  constexpr Mode M = Mode::Manual;
+  auto run = [](const char* subtask, ModuleOutcome outcome, double duration) {
+    return ModuleRun{subtask, M, outcome, duration};
+  };
+  constexpr ModuleOutcome S = ModuleOutcome::Success, E = ModuleOutcome::SoftError, H = ModuleOutcome::HardFault;
+  std::vector<TrialRecord> trials(4);
+  trials[0].runs = {run("select", E, 2.0), run("select", E, 1.0), run("select", S, 3.0), run("grasp", S, 4.0)};
+  trials[1].runs = {run("select", S, 2.0), run("grasp", E, 1.0), run("grasp", H, 2.0)};
+  trials[1].outcome = TrialOutcome::Failure;
+  trials[2].runs = {run("select", E, 5.0)};  // no retry came: the trial ended
+  trials[2].outcome = TrialOutcome::Failure;
+  trials[3].runs = {run("yaw", E, 1.0), run("height", S, 2.0)};  // not retried: the next module ran
+  std::vector<const TrialRecord*> all;
+  for (const TrialRecord& t : trials) all.push_back(&t);
+
+  const Estimates fail = estimate(all, Blame::Last);
+  expect_module(fail, "select", M, 5, 3, 13.0 / 5, std::sqrt((0.36 + 2.56 + 0.16 + 0.36 + 5.76) / 4));
+  expect_module(fail, "grasp", M, 3, 2, 7.0 / 3, std::sqrt((25.0 / 9 + 16.0 / 9 + 1.0 / 9) / 2));
+
+  const Estimates fold = estimate(all, Blame::Last, nullptr, SoftErrors::Fold);
+  // select: 2 + 1 + 3 = 6 s and a success; 2 s; the unretried 5 s soft error.
+  expect_module(fold, "select", M, 3, 1, 13.0 / 3, std::sqrt((25.0 / 9 + 49.0 / 9 + 4.0 / 9) / 2));
+  // grasp: 4 s; 1 + 2 = 3 s ending in the hard fault.
+  expect_module(fold, "grasp", M, 2, 1, 3.5, std::sqrt(0.5));
+  expect_module(fold, "yaw", M, 1, 1, 1.0, std::nan(""));
+  expect_module(fold, "height", M, 1, 0, 2.0, std::nan(""));
+
+  // Blame all on the folded runs: select's success before grasp's hard fault is blamed too.
+  const Estimates fold_all = estimate(all, Blame::All, nullptr, SoftErrors::Fold);
+  EXPECT_EQ(find_module(fold_all, "select", M)->failures, 2);
+  EXPECT_EQ(find_module(fold_all, "grasp", M)->failures, 1);
+
+  EXPECT_EQ(parse_soft_errors("fold"), SoftErrors::Fold);
+  EXPECT_EQ(parse_soft_errors("fail"), SoftErrors::Fail);
+  EXPECT_EQ(parse_soft_errors("Fold"), std::nullopt);
+}
+
 TEST_F(SessionFixture, AbortedTrialsAreIgnored) {
   // Alice's aborted trial 3 ran xy autonomously for 9 s and faulted: were it
   // counted, xy A would have n 5, and level 2 four trials.
@@ -715,7 +755,8 @@ TEST(VapStats, HelpMentionsEveryOption) {
     const ProcessResult r = run_stats({flag});
     EXPECT_EQ(r.exit_code, 0);
     EXPECT_TRUE(r.err.empty());
-    for (const char* option : {"--by", "subject", "trial", "condition", "--blame", "all", "last", "--json", "--strict",
+    for (const char* option : {"--by", "subject", "trial", "condition", "--blame", "all", "last", "--soft-errors",
+                               "fold", "--json", "--strict",
                                "--task", "--into", "--in-place", "--help", "-h", "FILES", "Exit codes: 0"}) {
       EXPECT_NE(r.out.find(option), std::string::npos) << option;
     }
@@ -733,6 +774,8 @@ TEST(VapStats, BadArgumentsExitWith2) {
   expect_error({kAlice, "--frobnicate"}, "unknown option '--frobnicate'");
   expect_error({kAlice, "--by", "colour"}, "--by must be subject, trial or condition");
   expect_error({kAlice, "--blame", "some"}, "--blame must be all or last");
+  expect_error({kAlice, "--soft-errors", "retry"}, "--soft-errors must be fail or fold, got 'retry'");
+  expect_error({kAlice, "--soft-errors", "fold", "--soft-errors", "fail"}, "--soft-errors given twice");
   expect_error({kAlice, "--by"}, "--by needs a value");
   expect_error({kAlice, "--by", "trial", "--by", "subject"}, "--by given twice");
   expect_error({(kSessions / "nope").string()}, "cannot open the file");
@@ -775,8 +818,9 @@ std::vector<std::string> keys(const OrderedJson& j) {
 
 TEST(VapStats, JsonHasExactlyTheSchemaKeysInOrder) {
   const OrderedJson j = run_json({kAlice, kBob, "--json"});
-  EXPECT_EQ(keys(j), (std::vector<std::string>{"format", "trials", "aborted", "blame", "modules", "levels",
-                                               "favoured_level", "groups"}));
+  EXPECT_EQ(keys(j), (std::vector<std::string>{"format", "trials", "aborted", "blame", "soft_errors", "modules",
+                                               "levels", "favoured_level", "groups"}));
+  EXPECT_EQ(j["soft_errors"], "fail");
   EXPECT_EQ(j["format"], "vap-stats/1");
   EXPECT_EQ(j["trials"], 5);
   EXPECT_EQ(j["aborted"], 1);
@@ -808,6 +852,7 @@ TEST(VapStats, JsonHasExactlyTheSchemaKeysInOrder) {
   const OrderedJson bare = run_json({(fs::path(kAlice) / "events.jsonl").string(),
                                      (fs::path(kBob) / "events.jsonl").string(), "--json", "--blame", "last"});
   EXPECT_EQ(bare["blame"], "last");
+  EXPECT_EQ(run_json({kAlice, "--json", "--soft-errors", "fold"})["soft_errors"], "fold");
   EXPECT_EQ(bare["modules"][0]["subtask"], "grasp");
   EXPECT_EQ(bare["modules"][1]["subtask"], "select");
   EXPECT_EQ(bare["modules"][1]["mode"], "autonomous");

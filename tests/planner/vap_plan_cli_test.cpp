@@ -661,9 +661,12 @@ TEST_F(VapPlanSessions, BadSessionArgumentsExitWith2) {
     expect_usage_error({task_, "--sessions", manual_, "--samples", n}, "--samples must be a whole number from 100");
   }
   expect_usage_error({task_, "--sessions", manual_, "--seed", "-1"}, "--seed must be a whole number from 0");
-  expect_usage_error({task_, "--samples", "500"}, "--samples, --seed and --blame need --sessions");
-  expect_usage_error({task_, "--blame", "last"}, "--samples, --seed and --blame need --sessions");
+  expect_usage_error({task_, "--samples", "500"}, "--samples, --seed, --blame and --soft-errors need --sessions");
+  expect_usage_error({task_, "--blame", "last"}, "--samples, --seed, --blame and --soft-errors need --sessions");
+  expect_usage_error({task_, "--soft-errors", "fold"}, "--samples, --seed, --blame and --soft-errors need --sessions");
   expect_usage_error({task_, "--sessions", manual_, "--blame", "first"}, "--blame must be all or last, got 'first'");
+  expect_usage_error({task_, "--sessions", manual_, "--soft-errors", "retry"},
+                     "--soft-errors must be fail or fold, got 'retry'");
   const std::string missing = (dir_ / "missing").string();
   const ProcessResult r = run({task_, "--sessions", missing});
   EXPECT_EQ(r.exit_code, 2);
@@ -672,7 +675,7 @@ TEST_F(VapPlanSessions, BadSessionArgumentsExitWith2) {
 
 TEST_F(VapPlanSessions, HelpNamesTheSessionOptions) {
   const ProcessResult r = run({"--help"});
-  for (const char* option : {"--sessions DIR...", "--samples N", "--seed N", "docs/uncertainty.md"}) {
+  for (const char* option : {"--sessions DIR...", "--samples N", "--seed N", "--soft-errors HOW", "docs/uncertainty.md"}) {
     EXPECT_NE(r.out.find(option), std::string::npos) << option;
   }
 }

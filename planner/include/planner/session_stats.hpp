@@ -60,6 +60,20 @@ enum class Blame : std::uint8_t {
 enum class GroupBy : std::uint8_t { None, Subject, Trial, Condition };
 
 const char* to_string(Blame blame);  // "all", "last"
+
+// What a soft error (the operator re-attempts the subtask in place) counts as.
+enum class SoftErrors : std::uint8_t {
+  Fail,  // docs/sessions.md default: a failed execution of the module
+  // Time spent in the module: its duration is added to the retry that
+  // follows it, and the module's execution is the retry's outcome. For a task
+  // file that models the module's failures only as hard faults (a reset),
+  // counting a soft error as a failure would charge it a reset and a whole
+  // new attempt, where the station only retried in place.
+  Fold,
+};
+const char* to_string(SoftErrors soft_errors);  // "fail", "fold"
+// "fail" or "fold" (the command lines' --soft-errors); nullopt otherwise.
+std::optional<SoftErrors> parse_soft_errors(const std::string& text);
 const char* to_string(GroupBy by);   // "none", "subject", "trial", "condition"
 
 // Thrown for a file that cannot be opened or read.
@@ -208,15 +222,20 @@ std::optional<int> favoured_level(const std::vector<LevelSummary>& levels);
 void order_modules(std::vector<ModuleEstimate>& modules, const Task* task);
 
 // Estimates over `trials` (aborted ones are counted in `aborted` and ignored).
-Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task = nullptr);
+// With SoftErrors::Fold a module's soft errors and the retry after them are
+// one execution (a soft error with no retry after it stays a failed one).
+Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task = nullptr,
+                   SoftErrors soft_errors = SoftErrors::Fail);
 
 struct StatsOptions {
   Blame blame = Blame::All;
   GroupBy by = GroupBy::None;
+  SoftErrors soft_errors = SoftErrors::Fail;
 };
 
 struct StatsReport {
   Blame blame = Blame::All;
+  SoftErrors soft_errors = SoftErrors::Fail;
   GroupBy by = GroupBy::None;
   Estimates all;  // every file together
   // With `by`: group value -> its estimates. Subjects and conditions in
