@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <string>
@@ -48,12 +49,14 @@ TEST(PickSceneRegression, TheSceneLeavesLessRoomThanTheMountToleranceForItsNeare
   EXPECT_GT(std::abs(world.camera_mount_error().dx_m), 0.9 * room_m);
 }
 
-// The trial itself: the selector now ranks object 3 as having no room for
-// the fingers and picks another object, so the trial succeeds without a hard
-// fault (it used to collide on every attempt until the 240 s limit).
-TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
+// Subject `s`'s fourth calibration trial of the uncluttered study (seed 1),
+// all-autonomous, as vap-study runs it (study.cpp calibration_work: scene
+// derive_seed(seed, 1, s, 3), branch rotation 3 s + 1, practice 2), stopped
+// after a simulated minute; printed and returned.
+TrialResult fourth_calibration_trial(int s) {
   const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
-  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-" + std::to_string(::getpid()));
+  const fs::path dir = fs::temp_directory_path() /
+                       ("vap-pick-scene-regression-s" + std::to_string(s + 1) + "-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   RigConfig config;
   config.task = protocol.task;
@@ -63,25 +66,34 @@ TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
   config.condition = "calibration";
   config.max_trial_s = 60.0;
 
+  const auto subject = static_cast<std::uint64_t>(s);
   TrialSpec spec;
   spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
   spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
-  spec.scene_seed = derive_seed(protocol.seed, 1, 3, 3);
-  spec.branch_rotation = 10;
+  spec.scene_seed = derive_seed(protocol.seed, 1, subject, 3);
+  spec.branch_rotation = 3 * s + 1;
   spec.practice = 2;
 
-  const simop::Subject subject = simop::draw_population(protocol.population_seed, protocol.subjects).at(3);
   TrialResult r;
   {
-    TrialRig rig(config, subject, derive_seed(protocol.seed, 1, 3));
+    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
+                 derive_seed(protocol.seed, 1, subject));
     r = rig.run_trial(spec);
   }
-  std::printf("[pick scene regression] %s after %.1f s, %d modules, %d hard faults%s%s\n",
+  std::printf("[pick scene regression] s%02d: %s after %.1f s, %d modules, %d hard faults%s%s\n", s + 1,
               planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
               r.reason.c_str());
+  fs::remove_all(dir);
+  return r;
+}
+
+// The trial itself: the selector now ranks object 3 as having no room for
+// the fingers and picks another object, so the trial succeeds without a hard
+// fault (it used to collide on every attempt until the 240 s limit).
+TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
+  const TrialResult r = fourth_calibration_trial(3);
   EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
   EXPECT_EQ(r.hard_faults, 0);
-  fs::remove_all(dir);
 }
 
 // Calibration subject s23's fourth trial (scene derive_seed(1, 1, 22, 3),
@@ -89,36 +101,9 @@ TEST(PickSceneRegression, UnclutteredStudySubject4Trial4AllAutonomousSucceeds) {
 // grasp "not aligned: closing axis 10.5-11.2 deg off the short side of object
 // 2" three times in a row, then slip.
 TEST(PickSceneRegression, UnclutteredStudySubject23Trial4AllAutonomousSucceeds) {
-  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
-  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-s23-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  RigConfig config;
-  config.task = protocol.task;
-  config.task_path = protocol.task_path;
-  config.profile = protocol.profile;
-  config.session_dir = dir.string();
-  config.condition = "calibration";
-  config.max_trial_s = 60.0;
-
-  TrialSpec spec;
-  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
-  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
-  spec.scene_seed = derive_seed(protocol.seed, 1, 22, 3);
-  spec.branch_rotation = 67;
-  spec.practice = 2;
-
-  const simop::Subject subject = simop::draw_population(protocol.population_seed, protocol.subjects).at(22);
-  TrialResult r;
-  {
-    TrialRig rig(config, subject, derive_seed(protocol.seed, 1, 22));
-    r = rig.run_trial(spec);
-  }
-  std::printf("[pick scene regression] s23: %s after %.1f s, %d modules, %d hard faults%s%s\n",
-              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
-              r.reason.c_str());
+  const TrialResult r = fourth_calibration_trial(22);
   EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
   EXPECT_EQ(r.hard_faults, 0);
-  fs::remove_all(dir);
 }
 
 }  // namespace
