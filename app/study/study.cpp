@@ -58,6 +58,12 @@ std::string progress_line(const Progress& p) {
 
 namespace {
 
+// Soft errors are folded into the retry after them: the station retries a
+// soft error in place, while the bundled tasks model a module's failures as
+// hard faults (a reset to the start), so counting a soft error as a failure
+// would predict a reset and a whole new attempt for it.
+constexpr planner::SoftErrors kSoftErrors = planner::SoftErrors::Fold;
+
 // Levels asked for on the command line: each in 0..K (K switchable subtasks), once; ascending.
 std::vector<int> checked_levels(std::vector<int> levels, const planner::Task& task) {
   const int max_level = static_cast<int>(task.switchable().size());
@@ -135,12 +141,8 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
   // must be its own success rate when it runs (an execution's outcome). The
   // thesis's rule `all` (§6.2.1) would also count the earlier successes of
   // the attempt as failures, charging their repetition a second time.
-  // Soft errors are folded into the retry after them: the station retries a
-  // soft error in place, while the bundled tasks model a module's failures
-  // as hard faults (a reset to the start), so counting a soft error as a
-  // failure would predict a reset and a whole new attempt for it.
-  const planner::Estimates estimates =
-      planner::estimate(used, planner::Blame::Last, &protocol.task, planner::SoftErrors::Fold);
+  // Soft errors: kSoftErrors.
+  const planner::Estimates estimates = planner::estimate(used, planner::Blame::Last, &protocol.task, kSoftErrors);
   out.evidence = estimates.modules;
 
   std::ostringstream header;
@@ -428,7 +430,9 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
   const planner::SessionData data = planner::read_sessions(sessions);
   std::vector<const planner::TrialRecord*> trials;
   for (const planner::TrialRecord& t : data.trials) trials.push_back(&t);
-  const planner::AssumptionReport report = planner::check_assumptions(task, trials);
+  // The same soft-error rule as the estimates: the checks test the model the
+  // predictions were made with.
+  const planner::AssumptionReport report = planner::check_assumptions(task, trials, kSoftErrors);
   std::vector<AssumptionFinding> out;
   for (const planner::ModeContextTest& m : report.mode_context) {
     std::ostringstream os;
@@ -448,8 +452,9 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
   }
   for (const planner::FailureModelCheck& f : report.failure_model) {
     std::ostringstream os;
-    os << f.soft_errors << " soft errors, " << f.hard_faults << " hard faults"
-       << (f.message.empty() ? "" : ": " + f.message);
+    os << f.soft_errors << " soft errors, " << f.hard_faults << " hard faults";
+    if (f.folded > 0) os << " (" << f.folded << " soft errors folded into their retries)";
+    if (!f.message.empty()) os << ": " << f.message;
     out.push_back({f.subtask + " (" + mode_name(f.mode) + ")", "failure model", 1.0, f.violated, os.str()});
   }
   return out;

@@ -136,20 +136,27 @@ FailureKinds modelled_failures(const Task& task, int subtask, Mode mode) {
   return k;
 }
 
-std::vector<FailureModelCheck> failure_model_checks(const Task& task, const std::vector<const TrialRecord*>& trials) {
+// `folded`: the same trials with soft errors folded into their retries
+// (SoftErrors::Fold), or `trials` itself under SoftErrors::Fail. A folded soft
+// error is time spent in the module, not a failure the task must model.
+std::vector<FailureModelCheck> failure_model_checks(const Task& task, const std::vector<const TrialRecord*>& trials,
+                                                    const std::vector<const TrialRecord*>& folded) {
   std::vector<FailureModelCheck> out;
   for (const auto& [s, mode] : task_modules(task)) {
     FailureModelCheck c;
     c.subtask = task.subtasks[s].id;
     c.mode = mode;
-    for (const TrialRecord* trial : trials) {
-      if (trial->outcome == TrialOutcome::Aborted) continue;
-      for (const ModuleRun& run : trial->runs) {
-        if (run.subtask != c.subtask || run.mode != mode) continue;
-        c.soft_errors += run.outcome == ModuleOutcome::SoftError ? 1 : 0;
-        c.hard_faults += run.outcome == ModuleOutcome::HardFault ? 1 : 0;
+    auto count = [&](const std::vector<const TrialRecord*>& of, ModuleOutcome outcome) {
+      int n = 0;
+      for (const TrialRecord* trial : of) {
+        if (trial->outcome == TrialOutcome::Aborted) continue;
+        for (const ModuleRun& run : trial->runs) n += run.subtask == c.subtask && run.mode == mode && run.outcome == outcome;
       }
-    }
+      return n;
+    };
+    c.soft_errors = count(folded, ModuleOutcome::SoftError);
+    c.folded = count(trials, ModuleOutcome::SoftError) - c.soft_errors;
+    c.hard_faults = count(folded, ModuleOutcome::HardFault);
     const FailureKinds k = modelled_failures(task, s, mode);
     if (c.soft_errors > 0 && !k.in_place) {
       c.message = std::to_string(c.soft_errors) +
@@ -213,12 +220,23 @@ std::vector<std::string> AssumptionReport::violations() const {
   return out;
 }
 
-AssumptionReport check_assumptions(const Task& task, const std::vector<const TrialRecord*>& trials, double alpha) {
+AssumptionReport check_assumptions(const Task& task, const std::vector<const TrialRecord*>& trials,
+                                   SoftErrors soft_errors, double alpha) {
   if (!(alpha > 0.0 && alpha < 1.0)) throw std::invalid_argument("check_assumptions: alpha must be inside (0, 1)");
+  // Under Fold every test sees the executions the estimates count.
+  std::vector<TrialRecord> folded_trials;
+  std::vector<const TrialRecord*> folded = trials;
+  if (soft_errors == SoftErrors::Fold) {
+    for (const TrialRecord* t : trials) {
+      folded_trials.push_back(*t);
+      folded_trials.back().runs = fold_soft_errors(t->runs);
+    }
+    for (std::size_t i = 0; i < trials.size(); ++i) folded[i] = &folded_trials[i];
+  }
   AssumptionReport r;
-  r.mode_context = mode_context_tests(task, trials, alpha);
-  r.retries = retry_tests(task, trials, alpha);
-  r.failure_model = failure_model_checks(task, trials);
+  r.mode_context = mode_context_tests(task, folded, alpha);
+  r.retries = retry_tests(task, folded, alpha);
+  r.failure_model = failure_model_checks(task, trials, folded);
   return r;
 }
 

@@ -719,12 +719,7 @@ void order_modules(std::vector<ModuleEstimate>& modules, const Task* task) {
   });
 }
 
-namespace {
-
-// The trial's module runs with each soft error folded into the retry of the
-// same module that follows it (SoftErrors::Fold); a soft error that no retry
-// follows is kept as it is.
-std::vector<ModuleRun> folded_runs(const std::vector<ModuleRun>& runs) {
+std::vector<ModuleRun> fold_soft_errors(const std::vector<ModuleRun>& runs) {
   std::vector<ModuleRun> out;
   std::optional<ModuleRun> pending;  // soft errors of one module waiting for its retry
   for (const ModuleRun& r : runs) {
@@ -745,8 +740,6 @@ std::vector<ModuleRun> folded_runs(const std::vector<ModuleRun>& runs) {
   return out;
 }
 
-}  // namespace
-
 Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task,
                    SoftErrors soft_errors) {
   struct ModuleAcc {
@@ -766,7 +759,7 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
       continue;
     }
     ++e.trials;
-    const std::vector<ModuleRun> runs = soft_errors == SoftErrors::Fold ? folded_runs(t->runs) : t->runs;
+    const std::vector<ModuleRun> runs = soft_errors == SoftErrors::Fold ? fold_soft_errors(t->runs) : t->runs;
     std::size_t last_fault = 0;  // 1 + index of the last hard fault; 0 without one
     for (std::size_t i = 0; i < runs.size(); ++i) {
       if (runs[i].outcome == ModuleOutcome::HardFault) last_fault = i + 1;

@@ -187,8 +187,50 @@ TEST(CheckAssumptions, FailureKindsMustBeTheOnesTheTaskModels) {
 }
 
 TEST(CheckAssumptions, BadAlphaIsRefused) {
-  EXPECT_THROW(check_assumptions(two_step_task(), {}, 0.0), std::invalid_argument);
-  EXPECT_THROW(check_assumptions(two_step_task(), {}, 1.0), std::invalid_argument);
+  EXPECT_THROW(check_assumptions(two_step_task(), {}, SoftErrors::Fail, 0.0), std::invalid_argument);
+  EXPECT_THROW(check_assumptions(two_step_task(), {}, SoftErrors::Fail, 1.0), std::invalid_argument);
+}
+
+TEST(CheckAssumptions, UnderFoldASoftErrorAndItsRetryAreOneExecution) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  // a models its failures as hard faults only. Two of its soft errors are
+  // retried in place (folded); the last one ends the trial with no retry.
+  const std::vector<TrialRecord> trials{
+      trial({run("a", A, ModuleOutcome::SoftError), run("a", A), run("b", M)}),
+      trial({run("a", A, ModuleOutcome::SoftError), run("a", A, ModuleOutcome::SoftError), run("a", A),
+             run("b", M)}),
+      trial({run("a", A), run("b", M), run("a", A, ModuleOutcome::SoftError)}),
+  };
+  const AssumptionReport fail = check_assumptions(two_step_task(), pointers(trials));
+  EXPECT_EQ(fail.failure_model[0].soft_errors, 4);
+  EXPECT_EQ(fail.failure_model[0].folded, 0);
+  EXPECT_TRUE(fail.failure_model[0].violated);
+
+  const AssumptionReport fold = check_assumptions(two_step_task(), pointers(trials), SoftErrors::Fold);
+  const FailureModelCheck& a = fold.failure_model[0];
+  EXPECT_EQ(a.subtask, "a");
+  EXPECT_EQ(a.folded, 3);
+  EXPECT_EQ(a.soft_errors, 1);  // the one no retry followed is still a failure the task does not model
+  EXPECT_TRUE(a.violated);
+  EXPECT_NE(a.message.find("1 soft errors"), std::string::npos) << a.message;
+  // The folded runs are what the other tests count: b (manual) ran after an
+  // autonomous a three times, and every time with success.
+  const ModeContextTest& b = fold.mode_context[3];
+  EXPECT_EQ(b.subtask, "b");
+  EXPECT_EQ(b.after_autonomous_success, 3);
+  EXPECT_EQ(b.after_autonomous_failure, 0);
+}
+
+TEST(CheckAssumptions, UnderFoldRetriedSoftErrorsAreNoViolation) {
+  constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
+  const std::vector<TrialRecord> trials{
+      trial({run("a", A, ModuleOutcome::SoftError), run("a", A), run("b", M)}),
+  };
+  const AssumptionReport fold = check_assumptions(two_step_task(), pointers(trials), SoftErrors::Fold);
+  EXPECT_EQ(fold.failure_model[0].folded, 1);
+  EXPECT_EQ(fold.failure_model[0].soft_errors, 0);
+  EXPECT_FALSE(fold.failure_model[0].violated);
+  EXPECT_TRUE(fold.violations().empty());
 }
 
 }  // namespace

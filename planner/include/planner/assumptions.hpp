@@ -50,7 +50,8 @@ struct RetryTest {
 struct FailureModelCheck {
   std::string subtask;
   Mode mode = Mode::Manual;
-  int soft_errors = 0;
+  int soft_errors = 0;  // left as failures (under SoftErrors::Fold: those no retry followed)
+  int folded = 0;       // folded into the retry after them (SoftErrors::Fold only)
   int hard_faults = 0;
   bool violated = false;
   std::string message;  // what does not match the task file, "" when it matches
@@ -64,7 +65,9 @@ struct AssumptionReport {
   std::vector<std::string> violations() const;
 };
 
+// `soft_errors` as in estimate(): under Fold each test counts a soft error and
+// the retry after it as one execution, as the estimates do.
 AssumptionReport check_assumptions(const Task& task, const std::vector<const TrialRecord*>& trials,
-                                   double alpha = 0.05);
+                                   SoftErrors soft_errors = SoftErrors::Fail, double alpha = 0.05);
 
 }  // namespace vap::planner

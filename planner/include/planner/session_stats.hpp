@@ -107,6 +107,11 @@ struct ModuleRun {
   double duration = 0.0;
 };
 
+// A trial's module runs with each soft error folded into the retry of the
+// same module that follows it (SoftErrors::Fold: one execution, the durations
+// added, the retry's outcome); a soft error that no retry follows is kept.
+std::vector<ModuleRun> fold_soft_errors(const std::vector<ModuleRun>& runs);
+
 // A finished trial (it has its trial_end), aborted or not.
 struct TrialRecord {
   std::string file;      // the events file
