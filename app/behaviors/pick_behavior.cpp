@@ -101,6 +101,7 @@ void PickBehaviorConfig::validate() const {
   require(finger_radius_m >= 0.0, "finger_radius_m", "must be >= 0");
   require(palm_radius_m >= 0.0, "palm_radius_m", "must be >= 0");
   require(mount_tolerance_m >= 0.0, "mount_tolerance_m", "must be >= 0");
+  require(far_margin_m >= 0.0, "far_margin_m", "must be >= 0");
   require(finger_length_m > 0.0, "finger_length_m", "must be positive");
   require(pile_ring_m > 0.0, "pile_ring_m", "must be positive");
   require(pile_tolerance_m >= 0.0, "pile_tolerance_m", "must be >= 0");
@@ -238,23 +239,21 @@ AutonomousStep PickBehavior::fail(const std::string& why, double now_s, std::str
   return s;
 }
 
-std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d px, double r_px, double q) const {
+std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d px) const {
   if (depth.empty() || depth.type() != CV_16UC1) return std::nullopt;
-  const bool disc = r_px >= 0.0;
-  const int r = disc ? static_cast<int>(std::ceil(r_px)) : config_.depth_window_px;
+  const int r = config_.depth_window_px;
   const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
   std::vector<std::uint16_t> values;
   int total = 0;
   for (int y = std::max(0, v - r); y <= std::min(depth.rows - 1, v + r); ++y)
     for (int x = std::max(0, u - r); x <= std::min(depth.cols - 1, u + r); ++x) {
-      if (disc && (x - u) * (x - u) + (y - v) * (y - v) > r_px * r_px + 0.5) continue;
       ++total;
       const std::uint16_t mm = depth.at<std::uint16_t>(y, x);
       const double m = mm / 1000.0;
       if (mm != 0 && m >= config_.depth_min_m && m <= config_.depth_max_m) values.push_back(mm);
     }
   if (total == 0 || values.size() * 3 < static_cast<std::size_t>(total)) return std::nullopt;  // < 1/3 usable
-  auto nth = values.begin() + static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(values.size() - 1)));
+  auto nth = values.begin() + static_cast<std::ptrdiff_t>((values.size() - 1) / 2);
   std::nth_element(values.begin(), nth, values.end());
   return *nth / 1000.0;
 }
@@ -309,26 +308,61 @@ std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const visio
   return s;
 }
 
+std::optional<double> PickBehavior::column_top(const cv::Mat& depth, cv::Point2d centre_m, double radius_m,
+                                               double far_m) const {
+  if (depth.empty() || depth.type() != CV_16UC1) return std::nullopt;
+  const vision::CameraIntrinsics& k = config_.intrinsics;
+  // The column's pixels: its disc seen anywhere between the nearest usable
+  // depth and far_m (the projection scales with 1/depth, so these two bound it).
+  const double near_m = config_.depth_min_m;
+  const auto span = [&](double c_m, double f, double c_px, int size, int& lo, int& hi) {
+    const double a = c_px + (c_m - radius_m) * f / near_m, b = c_px + (c_m - radius_m) * f / far_m;
+    const double c = c_px + (c_m + radius_m) * f / near_m, d = c_px + (c_m + radius_m) * f / far_m;
+    lo = std::max(0, static_cast<int>(std::floor(std::min(a, b))));
+    hi = std::min(size - 1, static_cast<int>(std::ceil(std::max(c, d))));
+  };
+  int u0 = 0, u1 = 0, v0 = 0, v1 = 0;
+  span(centre_m.x, k.fx, k.cx, depth.cols, u0, u1);
+  span(centre_m.y, k.fy, k.cy, depth.rows, v0, v1);
+  std::vector<std::uint16_t> values;  // of the samples whose surface point lies in the column
+  for (int v = v0; v <= v1; ++v)
+    for (int u = u0; u <= u1; ++u) {
+      const std::uint16_t mm = depth.at<std::uint16_t>(v, u);
+      const double z = mm / 1000.0;
+      if (mm == 0 || z < config_.depth_min_m || z > config_.depth_max_m) continue;
+      const cv::Point2d p((u - k.cx) * z / k.fx - centre_m.x, (v - k.cy) * z / k.fy - centre_m.y);
+      if (p.dot(p) <= radius_m * radius_m) values.push_back(mm);
+    }
+  // Fewer samples than a third of the disc seen at far_m: unknown (holes, out of view, hidden).
+  const double expected = kPi * radius_m * radius_m * k.fx * k.fy / (far_m * far_m);
+  if (values.empty() || 3.0 * static_cast<double>(values.size()) < expected) return std::nullopt;
+  auto nth = values.begin() + static_cast<std::ptrdiff_t>(std::floor(0.05 * static_cast<double>(values.size() - 1)));
+  std::nth_element(values.begin(), nth, values.end());
+  return *nth / 1000.0;  // the highest surface there, robust to a few noisy samples
+}
+
 std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
-                                            double thickness_m) const {
-  const double fx = config_.intrinsics.fx;
+                                            double thickness_m, double far_m, double margin_m) const {
+  const vision::CameraIntrinsics& k = config_.intrinsics;
   const double grasp_m = top_m + thickness_m / 2.0;  // camera to the fingertips at the grasp height
   const auto mm = [](double m) { return std::to_string(static_cast<int>(std::lround(m * 1000.0))); };
-  // A finger's column, seen between the top's range and the grasp height's
-  // (perspective: the nearer, the farther out from the axis it appears).
+  // In metres across the camera's axis, where the fingers and the palm will
+  // be: the same from any viewpoint (the arm only translates and rolls above
+  // the table), so the check from high up and the one close up agree.
+  const cv::Point2d o_m((o_px.x - k.cx) * top_m / k.fx, (o_px.y - k.cy) * top_m / k.fy);
   const double a = angle_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
-  const double r_top = config_.finger_offset_m * fx / top_m, r_grasp = config_.finger_offset_m * fx / grasp_m;
-  // Each disc widened by the mount tolerance: the fingers land off the camera's axis by up to that.
-  const double window = (config_.finger_radius_m + config_.mount_tolerance_m) * fx / top_m + (r_top - r_grasp) / 2.0;
+  const cv::Point2d along(std::cos(a), -std::sin(a));
+  // Each disc widened by the mount tolerance (the fingers land off the
+  // camera's axis by up to that) and by margin_m.
+  const double widen_m = config_.mount_tolerance_m + margin_m;
   for (const double side : {-1.0, 1.0}) {
-    const cv::Point2d p = o_px + side * (r_top + r_grasp) / 2.0 * cv::Point2d(std::cos(a), -std::sin(a));
-    const std::optional<double> d = depth_at(depth, p, window, 0.05);  // the highest surface a finger could meet
+    const std::optional<double> d =
+        column_top(depth, o_m + side * config_.finger_offset_m * along, config_.finger_radius_m + widen_m, far_m);
     if (d && *d < grasp_m + config_.finger_clearance_m)
       return "finger over a surface " + mm(grasp_m - *d) + " mm above the grasp height";
   }
   const double palm_m = grasp_m - config_.finger_length_m;  // camera to the palm at the grasp height
-  const std::optional<double> d =
-      depth_at(depth, o_px, (config_.palm_radius_m + config_.mount_tolerance_m) * fx / top_m, 0.05);
+  const std::optional<double> d = column_top(depth, o_m, config_.palm_radius_m + widen_m, far_m);
   if (d && *d < palm_m + config_.finger_clearance_m)
     return "palm over a surface " + mm(palm_m - *d) + " mm above the palm at the grasp height";
   return "";
@@ -374,7 +408,9 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
       const std::optional<Surroundings> around = surroundings(vision, static_cast<int>(i) + 1, depth, *plane, *top);
       const double h = *plane - *top;
       const double support = around && around->support_m ? *around->support_m : 0.0;
-      if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - support).empty()) d += 2e6;
+      if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - support, *plane, config_.far_margin_m)
+               .empty())
+        d += 2e6;
       if (around && around->highest_m > h + config_.pile_tolerance_m) d += 1e6;
     }
     if (d < best) {
@@ -583,7 +619,7 @@ PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& v
                                                    double now_s, AutonomousStep& out) {
   PhaseStep p;
   const Measurement m = measure(vision, depth);
-  p.failure = recheck_clearance(m, depth, now_s);
+  p.failure = recheck_clearance(m, depth, vision.distances.plane_m, now_s);
   if (!p.failure.empty() || phase_ != PickPhase::kDescend) {
     p.still = true;
     return p;
@@ -625,10 +661,12 @@ PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& v
   return p;
 }
 
-std::string PickBehavior::recheck_clearance(const Measurement& m, const cv::Mat& depth, double now_s) {
+std::string PickBehavior::recheck_clearance(const Measurement& m, const cv::Mat& depth, std::optional<double> plane_m,
+                                            double now_s) {
   if (rechecked_ || !m.found || !m.top_m || *m.top_m > config_.recheck_range_m) return "";
   rechecked_ = true;
-  const std::string problem = clearance_problem(m.centroid_px, m.grasp_angle_deg, depth, *m.top_m, *height_m_);
+  const std::string problem = clearance_problem(m.centroid_px, m.grasp_angle_deg, depth, *m.top_m, *height_m_,
+                                                plane_m.value_or(config_.depth_max_m), 0.0);
   if (problem.empty()) return "";
   if (goal_ != PickGoal::kFullPick || retries_ >= config_.max_candidate_retries)
     return "descent would collide: " + problem;

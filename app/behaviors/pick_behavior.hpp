@@ -33,10 +33,17 @@
 // room at the grasp height (see PickBehaviorConfig), among them the ones on
 // top of the pile (no surface higher than their top in a ring around the
 // mask: nothing rests on them, nothing beside them is taller), then the
-// nearest to the image centre. From high up, perspective puts the finger
-// positions only roughly where they will be; so the descent re-checks the
-// finger and palm clearance close up (camera within recheck_range_m of the
-// target's top, the camera above it) and stops before touching anything:
+// nearest to the image centre. The room is tested where the fingers and the
+// palm will be, in metres across the camera's axis: every depth sample is
+// back-projected, and those whose point lies in a finger's (or the palm's)
+// column count, so the test does not depend on where it is seen from (testing
+// the line of sight to a fingertip instead made a tall object's own top hide
+// its fingertips close up, though not from high up: the descent then refused
+// the object the selector had chosen, on every attempt). From high up
+// neighbours can hide surfaces and the target's centre is less sure; so the
+// selection widens the columns by far_margin_m, and the descent re-checks
+// close up (camera within recheck_range_m of the target's top, the camera
+// above it) and stops before touching anything:
 // "descent would collide: ...". Trying another candidate then is
 // max_candidate_retries (off by default: thesis §6.2, autonomous modules do
 // not retry).
@@ -169,6 +176,12 @@ struct PickBehaviorConfig {
   // with a neighbour that close (thesis §6.2: either collision is a hard
   // fault, and an autonomous module does not retry it).
   double mount_tolerance_m = 0.006;
+  // The clearance is checked in metres across the camera's axis, so from high
+  // up (the selection) and close up (the descent's re-check) it is the same
+  // test; the selection widens the discs by far_margin_m more for what it
+  // cannot resolve from there: the target's centre (its mask takes in the
+  // side walls it sees in perspective) and the coarser pixels.
+  double far_margin_m = 0.002;
   // Top of the pile: no surface higher than the object's top by more than
   // pile_tolerance_m (depth noise) within pile_ring_m of its mask.
   double pile_ring_m = 0.02;
@@ -278,11 +291,9 @@ class PickBehavior {
     std::optional<double> top_m;  // camera to the object's top
   };
 
-  // The q-quantile of the usable depth samples (metres) in the disc of radius
-  // r_px at px (q = 0.5: the median; small q: the highest surface there, robust
-  // to a few noisy samples); nullopt when fewer than a third are usable. r_px < 0:
-  // the square window of depth_window_px.
-  std::optional<double> depth_at(const cv::Mat& depth, cv::Point2d px, double r_px = -1.0, double q = 0.5) const;
+  // The median of the usable depth samples (metres) in the square window of
+  // depth_window_px at px; nullopt when fewer than a third are usable.
+  std::optional<double> depth_at(const cv::Mat& depth, cv::Point2d px) const;
   // What surrounds an object's mask, heights above the table (see the file comment).
   struct Surroundings {
     double highest_m = 0.0;           // within pile_ring_m
@@ -290,12 +301,19 @@ class PickBehavior {
   };
   std::optional<Surroundings> surroundings(const vision::VisionResult& vision, int label, const cv::Mat& depth,
                                            double plane_m, double top_m) const;
+  // The highest surface (a low quantile of the depth, metres from the camera)
+  // in the vertical column over the disc of radius_m at centre_m (metres
+  // across the camera's axis, camera frame), from the samples whose
+  // back-projected point lies in it; nullopt when too few do (unknown).
+  // far_m: the farthest surface there (the table).
+  std::optional<double> column_top(const cv::Mat& depth, cv::Point2d centre_m, double radius_m, double far_m) const;
   // "" when the open fingers and the palm have room at the grasp height of an
   // object seen at o_px (grasp angle angle_deg), top_m away and thickness_m
-  // thick; else what is in the way. Unknown depth (out of view, holes) is not
-  // held against it.
+  // thick (the table far_m away), each disc widened by margin_m besides the
+  // mount tolerance; else what is in the way. Unknown depth (out of view,
+  // holes, hidden) is not held against it.
   std::string clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
-                                double thickness_m) const;
+                                double thickness_m, double far_m, double margin_m) const;
   Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth);
   // The selector (see the file comment), or nullptr. Skips the object at
   // excluded_px_ (a rejected candidate).
@@ -328,7 +346,8 @@ class PickBehavior {
   // The close-up clearance check (once per descent): "" when clear (or not
   // close yet), else the failure; with retries left, the next candidate is
   // selected instead (phase kSelect, "" returned).
-  std::string recheck_clearance(const Measurement& m, const cv::Mat& depth, double now_s);
+  std::string recheck_clearance(const Measurement& m, const cv::Mat& depth, std::optional<double> plane_m,
+                                double now_s);
   PhaseStep step_close(double now_s);
   PhaseStep step_lift(double now_s);
 

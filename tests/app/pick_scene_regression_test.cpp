@@ -1,9 +1,9 @@
-// A scene of the uncluttered bin-picking study (resources/studies/
-// bin-picking-uncluttered.yaml, seed 1) on which the all-autonomous trial
-// collided with the same object on every attempt until the trial timeout:
-// calibration subject s04's fourth trial (scene derive_seed(1, 1, 3, 3),
-// branch rotation 10, practice 2). Run in the lockstep rig as vap-study runs
-// it, with a shorter trial limit.
+// Scenes of the uncluttered bin-picking study (resources/studies/
+// bin-picking-uncluttered.yaml, seed 1) on which an all-autonomous trial used
+// to fail the same way on every attempt (the planning model, E = A/(1-F), takes
+// each attempt after a reset as a fresh draw): calibration subject s04's and
+// s23's fourth trials, and validation scene j = 9. Each runs in the lockstep
+// rig as vap-study runs it, with a shorter trial limit.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -12,7 +12,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "behaviors/pick_behavior.hpp"
 #include "operator/population.hpp"
@@ -104,6 +108,83 @@ TEST(PickSceneRegression, UnclutteredStudySubject23Trial4AllAutonomousSucceeds) 
   const TrialResult r = fourth_calibration_trial(22);
   EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
   EXPECT_EQ(r.hard_faults, 0);
+}
+
+// Validation trial j of the uncluttered study (seed 1) at the all-autonomous
+// level, as vap-study runs it (study.cpp validation_work: scene
+// derive_seed(seed, 2, j), the plan's policy, the validation practice), on
+// subject s's rig; printed. Returns the result and the trial's hard-fault notes.
+std::pair<TrialResult, std::vector<std::string>> all_autonomous_validation_trial(int j, int s) {
+  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const fs::path dir = fs::temp_directory_path() /
+                       ("vap-pick-scene-regression-v" + std::to_string(j) + "-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  RigConfig config;
+  config.task = protocol.task;
+  config.task_path = protocol.task_path;
+  config.profile = protocol.profile;
+  config.session_dir = dir.string();
+  config.condition = "validation";
+  config.max_trial_s = 60.0;
+
+  const auto subject = static_cast<std::uint64_t>(s);
+  TrialSpec spec;
+  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
+  spec.info = {static_cast<int>(protocol.task.switchable().size()), "vap+"};
+  spec.scene_seed = derive_seed(protocol.seed, 2, static_cast<std::uint64_t>(j));
+  spec.branch_rotation = -1;
+  spec.practice = protocol.validation_practice();
+
+  TrialResult r;
+  {
+    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
+                 derive_seed(protocol.seed, 2, subject));
+    r = rig.run_trial(spec);
+  }
+  std::vector<std::string> faults;
+  std::ifstream events(dir / "events.jsonl");
+  for (std::string line; std::getline(events, line);) {
+    const nlohmann::json e = nlohmann::json::parse(line);
+    const std::string text = e.value("text", "");
+    if (e.value("event", "") == "note" && text.rfind("hard fault: ", 0) == 0) faults.push_back(text);
+  }
+  std::printf("[pick scene regression] validation j=%d: %s after %.1f s, %d modules, %d hard faults%s%s\n", j,
+              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
+              r.reason.c_str());
+  for (const std::string& f : faults) std::printf("[pick scene regression]   %s\n", f.c_str());
+  fs::remove_all(dir);
+  return {r, faults};
+}
+
+// Validation scene j = 9 (derive_seed(1, 2, 9)): the object nearest the image
+// centre, object 1 (6.8 cm tall), leaves the open fingers more room than the
+// mount tolerance on both sides.
+TEST(PickSceneRegression, ValidationScene9sTallObjectLeavesTheFingersRoom) {
+  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const sim::SimConfig& sc = protocol.profile.world;
+  sim::SimWorld world(sc);
+  world.reset(derive_seed(protocol.seed, 2, 9));
+  const vision::TabletopObject& o = world.scene().objects.at(0);
+  const double room_m = sc.opening_m / 2.0 - sc.finger_radius_m - std::min(o.length_m, o.width_m) / 2.0;
+  std::printf("[pick scene regression] validation scene 9, object 1: %.4f x %.4f x %.4f m, room per side %.4f m\n",
+              o.length_m, o.width_m, o.height_m, room_m);
+  EXPECT_GT(o.height_m, 0.06);
+  EXPECT_GT(room_m, behaviors::PickBehaviorConfig{}.mount_tolerance_m);
+}
+
+// The trial on that scene: the descent's close-up check used to test the line
+// of sight to each fingertip, so close up (where the sight lines to fingers
+// 5 cm out are steeper) the tall object's own top hid its fingertips and the
+// descent was refused, while from high up the selector had ranked the object
+// clear: "descent would collide: finger over a surface 33 mm above the grasp
+// height" on attempt after attempt (23 hard faults, success after 147 s).
+// Both checks now test where the fingers will be, in metres: the descent goes
+// on and no fault repeats (a slip, a physical draw, may still fail one grasp).
+TEST(PickSceneRegression, UnclutteredValidationScene9AllAutonomousIsNotRefusedCloseUp) {
+  const auto [r, faults] = all_autonomous_validation_trial(9, 9);
+  EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
+  EXPECT_LE(r.hard_faults, 1);
+  for (const std::string& f : faults) EXPECT_EQ(f.find("descent would collide"), std::string::npos) << f;
 }
 
 }  // namespace
