@@ -26,6 +26,7 @@ constexpr double kCentrePreference = 0.2;    // px of clearance worth one px nea
 constexpr double kTypicalThicknessM = 0.03;  // guessed before the read-outs tell the object's height
 constexpr double kMinThicknessM = 0.005;     // a smaller difference of read-outs: both saw the table
 constexpr double kMaxThicknessM = 0.25;
+constexpr double kTableClearanceThickness = 4.0;  // the fingertips stay 1/4 of the object's side above the table
 constexpr double kLiftTolerances = 3.0;  // the lift is judged more loosely than the height
 constexpr int kMaxClicks = 3;
 // Each look adds a jitter of this fraction of the judgement's spread to the
@@ -394,11 +395,23 @@ std::optional<SimOperator::Percept> SimOperator::perceive_height(const OperatorV
   }
   const double thickness = thickness_looks_ > 0 ? thickness_sum_m_ / thickness_looks_ : kTypicalThicknessM;
   const double tolerance = std::max(p.height_tolerance_m, 2.0 * jitter);
+  double down = 0.0;  // how far it wants the fingertips lower
   if (centre && on_object) {
-    return Percept{{*centre - (p.fingertip_offset_m - thickness / 2.0 + j.depth_m), 0.0}, tolerance};
+    down = *centre - (p.fingertip_offset_m - thickness / 2.0 + j.depth_m);
+  } else if (side) {
+    down = *side - (p.fingertip_offset_m + thickness / 2.0 + j.depth_m);
+  } else {
+    return std::nullopt;
   }
-  if (side) return Percept{{*side - (p.fingertip_offset_m + thickness / 2.0 + j.depth_m), 0.0}, tolerance};
-  return std::nullopt;
+  // Whatever its judgement, a person watching the side read-outs knows how
+  // high above the table the fingertips are (the read-out minus
+  // fingertip_offset_m) and keeps them out of the lowest quarter of the
+  // object's side, allowing for its own tolerance, instead of driving them
+  // into the table.
+  if (side) {
+    down = std::min(down, *side - p.fingertip_offset_m - thickness / kTableClearanceThickness - tolerance);
+  }
+  return Percept{{down, 0.0}, tolerance};
 }
 
 // ------------------------------------------------------------------ steering
@@ -423,11 +436,20 @@ double& SimOperator::rate(Steer kind) {
 // next sample; a sub-movement at full deflection is followed by the next
 // without a pause (the stick stays pushed) while the error still needs it.
 bool SimOperator::steer(Steer kind, const std::optional<Percept>& percept, double now_s, OperatorAction& out) {
-  if (moving_ && now_s >= move_until_s_) {
+  // Lead for the arm's lag (McRuer & Jex 1967: operators add lead to a
+  // lagging plant): watching the view while pushing, the operator lets go as
+  // soon as what remains along the push is what the arm coasts after a
+  // release (lead_s at the push's rate), not when it has reached the goal.
+  // The push was cut short, so it teaches the internal model nothing.
+  const bool lets_coast = moving_ && percept && last_error_ &&
+                          percept->error.dot(*last_error_ / cv::norm(*last_error_)) <=
+                              push_ * rate(kind) * subject_.params.lead_s;
+  if (lets_coast) last_error_.reset();
+  if (moving_ && (now_s >= move_until_s_ || lets_coast)) {
     moving_ = false;
     // Near the goal the operator lets go and looks before a fine correction:
     // while the arm moves the view lags it.
-    if (!saturated_ || !percept || !needs_full_deflection(kind, *percept)) {
+    if (lets_coast || !saturated_ || !percept || !needs_full_deflection(kind, *percept)) {
       deflection_ = {};
       rest_until_s_ = now_s + subject_.params.dwell_s * factor_;
     }
@@ -493,6 +515,7 @@ void SimOperator::plan_submovement(Steer kind, const Percept& percept, double no
     deflection_ = {deflection_for(sign * r * u.x, p.twist_deadzone), 0.0};
   }
   planned_effect_ = r * duration;
+  push_ = r;
   last_error_ = percept.error;
   moving_ = true;
   move_until_s_ = now_s + duration;

@@ -21,7 +21,8 @@
 //  - height: ARM Z, lowers until the centre read-out says the fingertips are
 //    at half the object's height (thickness = side read-out - centre read-out;
 //    the fingertips are fingertip_offset_m below the camera; the side
-//    read-outs alone while the centre one shows the table);
+//    read-outs alone while the centre one shows the table), never into the
+//    lowest quarter of the object's side (the side read-outs show the table);
 //  - grasp_lift: gripper button, ARM Z, lifts until the side read-outs grew
 //    by lift_m, trigger.
 // Before a trigger that ends a steered module it takes a second look with a
@@ -60,8 +61,8 @@ struct OperatorParams {
   double steering_noise = 0.10;     // multiplicative noise on each deflection
   double overshoot = 0.10;          // fraction by which a sub-movement overshoots
   double position_noise_px = 3.0;   // perceptual noise of a position on screen
-  double angle_noise_deg = 3.0;     // of an angle on screen
-  double depth_noise_m = 0.004;     // of a distance read off the HUD
+  double angle_noise_deg = 1.5;     // of an angle on screen (against level: the oblique effect)
+  double depth_noise_m = 0.0025;    // of the goal depth worked out from the HUD's read-outs (mm digits)
   double notice_probability = 0.6;  // chance of noticing a mistake before confirming it
   double learning_rate = 1.0;       // power law of practice: time - T_practised ∝ trial^-rate
   double first_trial_factor = 1.5;  // trial 1 against a practised operator
@@ -71,10 +72,11 @@ struct OperatorParams {
   double press_hold_s = 0.12;         // how long a button is held
   double release_s = 0.10;            // released at least this long between presses
   double xy_tolerance_px = 5.0;       // "centred" for this subject
-  double angle_tolerance_deg = 3.0;   // "level"
+  double angle_tolerance_deg = 2.0;   // "level"
   double height_tolerance_m = 0.003;  // "at the height"
   double lift_m = 0.05;               // how far it lifts
   double fingertip_offset_m = 0.20;   // camera to fingertips, as the subject was told
+  double lead_s = 0.15;               // how long the arm coasts after a release, as the subject has learnt it
   double give_up_s = 20.0;            // a module attempt this long without success: E
   bool prefers_yaw_select = false;    // yaw by the YAW SELECT gesture instead of ARM ROLL
   double stick_deadzone = 0.10;       // the stick's deadzones as the subject has learnt them
@@ -204,6 +206,7 @@ class SimOperator {
   double rest_until_s_ = 0.0;
   cv::Point2d deflection_;                 // stick x/y or (twist, 0) while moving
   double planned_effect_ = 0.0;            // effective deflection x duration of the last sub-movement
+  double push_ = 0.0;                      // its effective deflection
   std::optional<cv::Point2d> last_error_;  // percept at the start of the last sub-movement
   // The subject's internal model of each mode's rate (error units per second
   // at full effective deflection); learnt across modules and trials.

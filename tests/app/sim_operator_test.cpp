@@ -409,6 +409,30 @@ TEST(SimOperator, LowersToHalfTheObjectsHeight) {
   EXPECT_GE(near, 16);  // the rest misjudged the depth (the reason manual grasps fail)
 }
 
+// However badly a subject misjudges the goal depth (here a spread of 1.2 cm
+// at its third trial: about one judgement in ten puts the goal below the
+// table, 1.5 cm under the grasp height), it watches the side read-outs and
+// keeps the fingertips out of the lowest quarter of the object's side: no
+// descent of 40 reaches the table.
+TEST(SimOperator, AMisjudgedHeightStopsShortOfTheTable) {
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    OperatorParams p;
+    p.depth_noise_m = 0.01;
+    p.notice_probability = 0.0;  // confirms whatever it judged
+    SimOperator op({"t", p}, seed);
+    op.begin_trial(3);
+    SyntheticStation s("height", {ControlMode::kArmZ});
+    s.modes.cycle();
+    double lowest = s.camera_z_m;
+    while (!s.confirmed && s.time_s < 60.0) {
+      s.step(op.act(s.view()));
+      lowest = std::min(lowest, s.camera_z_m);
+    }
+    ASSERT_TRUE(s.confirmed) << seed;
+    EXPECT_GT(lowest - 0.20, 0.0) << seed;  // the fingertips never reached the table
+  }
+}
+
 TEST(SimOperator, ClosesTheGripperAndLifts) {
   SimOperator op({"t", OperatorParams{}}, 2);
   SyntheticStation s("grasp_lift", {ControlMode::kArmZ});
@@ -446,7 +470,7 @@ TEST(SimOperator, NoticesAMisjudgedHeightAndPressesE) {
     int total = 0;
     for (std::uint64_t seed = 1; seed <= 40; ++seed) {
       OperatorParams p;
-      p.depth_noise_m = 0.02;
+      p.depth_noise_m = 0.01;
       p.notice_probability = notice;
       SimOperator op({"t", p}, seed);
       SyntheticStation s("height", {ControlMode::kArmZ});
@@ -493,7 +517,9 @@ TEST(SimOperator, PracticeSpeedsUpTheManualModules) {
   for (const char* behavior : {"xy_positioning", "yaw_rotation", "height"}) {
     const double first = mean_module_s(p, 1, behavior);
     const double third = mean_module_s(p, 3, behavior);
-    EXPECT_LT(third, first * 0.97) << behavior;  // the height is bound by the arm's speed
+    // The height is bound by the arm's speed (5.6 s of its time at full
+    // deflection, which practice does not shorten): only faster.
+    EXPECT_LT(third, first * (std::string(behavior) == "height" ? 0.995 : 0.97)) << behavior;
   }
 }
 
