@@ -200,15 +200,14 @@ void gamma_into(const cv::Mat& bgr, const ColorSegmentationConfig& config, cv::M
   }
 }
 
-void complexity_into(const cv::Mat& bgr, const CannyThresholds& thresholds, const ColorSegmentationConfig& config,
-                     cv::Mat& out) {
-  thread_local cv::Mat gray;
+// gray: the grey copy of bgr (segment_color has it from the thresholds).
+void complexity_into(const cv::Mat& bgr, const cv::Mat& gray, const CannyThresholds& thresholds,
+                     const ColorSegmentationConfig& config, cv::Mat& out) {
   thread_local cv::Mat contours;
   thread_local cv::Mat density;
   thread_local cv::Mat mean;
   thread_local cv::Mat rest;
   thread_local cv::Mat comp;
-  cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
   cv::Canny(gray, contours, thresholds.lower, thresholds.upper, config.canny_aperture, config.canny_l2_gradient);
 
   // Edge density from a uniform kernel: fraction of edge pixels (contours are
@@ -427,19 +426,14 @@ cv::Mat localized_gamma(const cv::Mat& image, const ColorSegmentationConfig& con
   return out;
 }
 
-CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentationConfig& config) {
-  config.validate();
-  check_image(image, config);
-  thread_local cv::Mat converted;
-  const cv::Mat* gray = &image;
-  if (image.type() != CV_8UC1) {
-    cv::cvtColor(image, converted, image.type() == CV_8UC4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
-    gray = &converted;
-  }
+namespace {
+
+// Alg. 4.2 on a checked CV_8UC1 image.
+CannyThresholds gray_thresholds(const cv::Mat& gray) {
   std::array<long long, 256> hist{};
-  for (int r = 0; r < gray->rows; ++r) {
-    const std::uint8_t* row = gray->ptr<std::uint8_t>(r);
-    for (int c = 0; c < gray->cols; ++c) ++hist[row[c]];
+  for (int r = 0; r < gray.rows; ++r) {
+    const std::uint8_t* row = gray.ptr<std::uint8_t>(r);
+    for (int c = 0; c < gray.cols; ++c) ++hist[row[c]];
   }
   long long total = 0;
   double weighted = 0.0;
@@ -468,6 +462,17 @@ CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentati
   return t;
 }
 
+}  // namespace
+
+CannyThresholds histogram_thresholds(const cv::Mat& image, const ColorSegmentationConfig& config) {
+  config.validate();
+  check_image(image, config);
+  if (image.type() == CV_8UC1) return gray_thresholds(image);
+  thread_local cv::Mat gray;
+  cv::cvtColor(image, gray, image.type() == CV_8UC4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return gray_thresholds(gray);
+}
+
 namespace {
 
 using EdgeStage = void (*)(const cv::Mat&, const CannyThresholds&, const ColorSegmentationConfig&, cv::Mat&);
@@ -485,7 +490,13 @@ cv::Mat checked_edge_stage(EdgeStage stage, const cv::Mat& gamma, const CannyThr
 
 cv::Mat local_complexity_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
                                       const ColorSegmentationConfig& config) {
-  return checked_edge_stage(complexity_into, gamma, thresholds, config);
+  const EdgeStage stage = [](const cv::Mat& bgr, const CannyThresholds& t, const ColorSegmentationConfig& c,
+                             cv::Mat& out) {
+    thread_local cv::Mat gray;
+    cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+    complexity_into(bgr, gray, t, c, out);
+  };
+  return checked_edge_stage(stage, gamma, thresholds, config);
 }
 
 cv::Mat unsharp_segmentation(const cv::Mat& gamma, const CannyThresholds& thresholds,
@@ -527,8 +538,11 @@ std::vector<ColorRegion> split_regions(const cv::Mat& mask, const cv::Mat& edges
 void segment_color(const cv::Mat& image, const ColorSegmentationConfig& config, ColorSegmentation& out) {
   const cv::Mat bgr = to_bgr(image, config);  // validates config and image
   gamma_into(bgr, config, out.gamma);
-  out.thresholds = histogram_thresholds(out.gamma, config);
-  complexity_into(out.gamma, out.thresholds, config, out.complexity_edges);
+  // One grey copy of the gamma image for the thresholds and the complexity stage.
+  thread_local cv::Mat gray;
+  cv::cvtColor(out.gamma, gray, cv::COLOR_BGR2GRAY);
+  out.thresholds = gray_thresholds(gray);
+  complexity_into(out.gamma, gray, out.thresholds, config, out.complexity_edges);
   unsharp_into(out.gamma, out.thresholds, config, out.unsharp_edges);
   cv::bitwise_or(out.complexity_edges, out.unsharp_edges, out.edges);
   fill_into(out.edges, config, out.mask);
