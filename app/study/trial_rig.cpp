@@ -252,6 +252,12 @@ void TrialRig::Impl::reset_arm(double cost_s) {
     step_world();
   }
   loop.set_autonomous(std::nullopt);
+  // A finger stopped against an object's side rubs it on the way up. That is
+  // the restart of the failed attempt, not a fault of the module that starts
+  // next: the session notes it, and it is not charged to that module.
+  for (const sim::Fault& f : world.take_faults()) {
+    if (sim::is_hard_fault(f.kind)) recorder.note("during the reset move: " + std::string(sim::to_string(f.kind)) + ": " + f.message);
+  }
 }
 
 void TrialRig::Impl::step_world() {

@@ -33,6 +33,12 @@ namespace fs = std::filesystem;
 
 const std::string kResources = VAP_RESOURCES_DIR;
 
+// The uncluttered study's protocol, whose scenes these are.
+const Protocol& uncluttered() {
+  static const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  return protocol;
+}
+
 // The scene's premise (what made every attempt collide before the clearance
 // check allowed for the camera mount's tolerance): the object nearest the
 // image centre, object 3 (a 10.2 x 7.25 cm box, 3.2 cm tall), leaves the open
@@ -40,7 +46,7 @@ const std::string kResources = VAP_RESOURCES_DIR;
 // camera mount error is 5.4 mm along the closing axis: centring the camera
 // on it put a finger on the edge of its top, every time.
 TEST(PickSceneRegression, TheSceneLeavesLessRoomThanTheMountToleranceForItsNearestObject) {
-  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const Protocol& protocol = uncluttered();
   const sim::SimConfig& sc = protocol.profile.world;
   sim::SimWorld world(sc);
   world.reset(derive_seed(protocol.seed, 1, 3, 3));
@@ -53,23 +59,53 @@ TEST(PickSceneRegression, TheSceneLeavesLessRoomThanTheMountToleranceForItsNeare
   EXPECT_GT(std::abs(world.camera_mount_error().dx_m), 0.9 * room_m);
 }
 
-// Subject `s`'s fourth calibration trial of the uncluttered study (seed 1),
-// all-autonomous, as vap-study runs it (study.cpp calibration_work: scene
-// derive_seed(seed, 1, s, 3), branch rotation 3 s + 1, practice 2), stopped
-// after a simulated minute; printed and returned.
-TrialResult fourth_calibration_trial(int s) {
-  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
-  const fs::path dir = fs::temp_directory_path() /
-                       ("vap-pick-scene-regression-s" + std::to_string(s + 1) + "-" + std::to_string(::getpid()));
+// The notes and the result of one recorded trial.
+struct SceneRun {
+  TrialResult result;
+  std::vector<nlohmann::json> events;  // the session's events, in order
+  std::vector<std::string> notes;      // the text of its note events
+};
+
+// One trial of the uncluttered study (seed 1) as vap-study runs it: on
+// subject s's rig of `phase` (study.cpp: rig seed derive_seed(seed, phase, s);
+// 1 calibration, 2 validation), stopped after a simulated minute; printed.
+SceneRun study_trial(const Protocol& protocol, int phase, int s, const TrialSpec& spec) {
+  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-" + std::to_string(phase) + "-" +
+                                                    std::to_string(spec.scene_seed) + "-" + std::to_string(::getpid()));
   fs::remove_all(dir);
   RigConfig config;
   config.task = protocol.task;
   config.task_path = protocol.task_path;
   config.profile = protocol.profile;
   config.session_dir = dir.string();
-  config.condition = "calibration";
+  config.condition = phase == 1 ? "calibration" : "validation";
   config.max_trial_s = 60.0;
+  const auto subject = static_cast<std::uint64_t>(s);
+  SceneRun run;
+  {
+    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
+                 derive_seed(protocol.seed, static_cast<std::uint64_t>(phase), subject));
+    run.result = rig.run_trial(spec);
+  }
+  std::ifstream events(dir / "events.jsonl");
+  for (std::string line; std::getline(events, line);) {
+    run.events.push_back(nlohmann::json::parse(line));
+    if (run.events.back().value("event", "") == "note") run.notes.push_back(run.events.back().value("text", ""));
+  }
+  const TrialResult& r = run.result;
+  std::printf("[pick scene regression] s%02d phase %d: %s after %.1f s, %d modules, %d hard faults%s%s\n", s + 1, phase,
+              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
+              r.reason.c_str());
+  for (const std::string& n : run.notes) std::printf("[pick scene regression]   %s\n", n.c_str());
+  fs::remove_all(dir);
+  return run;
+}
 
+// Subject `s`'s fourth calibration trial, all-autonomous (study.cpp
+// calibration_work: scene derive_seed(seed, 1, s, 3), branch rotation
+// 3 s + 1, practice 2).
+TrialResult fourth_calibration_trial(int s) {
+  const Protocol& protocol = uncluttered();
   const auto subject = static_cast<std::uint64_t>(s);
   TrialSpec spec;
   spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
@@ -77,18 +113,7 @@ TrialResult fourth_calibration_trial(int s) {
   spec.scene_seed = derive_seed(protocol.seed, 1, subject, 3);
   spec.branch_rotation = 3 * s + 1;
   spec.practice = 2;
-
-  TrialResult r;
-  {
-    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
-                 derive_seed(protocol.seed, 1, subject));
-    r = rig.run_trial(spec);
-  }
-  std::printf("[pick scene regression] s%02d: %s after %.1f s, %d modules, %d hard faults%s%s\n", s + 1,
-              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
-              r.reason.c_str());
-  fs::remove_all(dir);
-  return r;
+  return study_trial(protocol, 1, s, spec).result;
 }
 
 // The trial itself: the selector now ranks object 3 as having no room for
@@ -110,57 +135,25 @@ TEST(PickSceneRegression, UnclutteredStudySubject23Trial4AllAutonomousSucceeds) 
   EXPECT_EQ(r.hard_faults, 0);
 }
 
-// Validation trial j of the uncluttered study (seed 1) at the all-autonomous
-// level, as vap-study runs it (study.cpp validation_work: scene
-// derive_seed(seed, 2, j), the plan's policy, the validation practice), on
-// subject s's rig; printed. Returns the result and the trial's hard-fault notes.
-std::pair<TrialResult, std::vector<std::string>> all_autonomous_validation_trial(int j, int s) {
-  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
-  const fs::path dir = fs::temp_directory_path() /
-                       ("vap-pick-scene-regression-v" + std::to_string(j) + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  RigConfig config;
-  config.task = protocol.task;
-  config.task_path = protocol.task_path;
-  config.profile = protocol.profile;
-  config.session_dir = dir.string();
-  config.condition = "validation";
-  config.max_trial_s = 60.0;
-
-  const auto subject = static_cast<std::uint64_t>(s);
+// Validation trial j at the all-autonomous level on subject s's rig
+// (study.cpp validation_work: scene derive_seed(seed, 2, j), the plan's
+// policy, the validation practice).
+SceneRun all_autonomous_validation_trial(int j, int s) {
+  const Protocol& protocol = uncluttered();
   TrialSpec spec;
   spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
   spec.info = {static_cast<int>(protocol.task.switchable().size()), "vap+"};
   spec.scene_seed = derive_seed(protocol.seed, 2, static_cast<std::uint64_t>(j));
   spec.branch_rotation = -1;
   spec.practice = protocol.validation_practice();
-
-  TrialResult r;
-  {
-    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
-                 derive_seed(protocol.seed, 2, subject));
-    r = rig.run_trial(spec);
-  }
-  std::vector<std::string> faults;
-  std::ifstream events(dir / "events.jsonl");
-  for (std::string line; std::getline(events, line);) {
-    const nlohmann::json e = nlohmann::json::parse(line);
-    const std::string text = e.value("text", "");
-    if (e.value("event", "") == "note" && text.rfind("hard fault: ", 0) == 0) faults.push_back(text);
-  }
-  std::printf("[pick scene regression] validation j=%d: %s after %.1f s, %d modules, %d hard faults%s%s\n", j,
-              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
-              r.reason.c_str());
-  for (const std::string& f : faults) std::printf("[pick scene regression]   %s\n", f.c_str());
-  fs::remove_all(dir);
-  return {r, faults};
+  return study_trial(protocol, 2, s, spec);
 }
 
 // Validation scene j = 9 (derive_seed(1, 2, 9)): the object nearest the image
 // centre, object 1 (6.8 cm tall), leaves the open fingers more room than the
 // mount tolerance on both sides.
 TEST(PickSceneRegression, ValidationScene9sTallObjectLeavesTheFingersRoom) {
-  const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
+  const Protocol& protocol = uncluttered();
   const sim::SimConfig& sc = protocol.profile.world;
   sim::SimWorld world(sc);
   world.reset(derive_seed(protocol.seed, 2, 9));
@@ -181,10 +174,41 @@ TEST(PickSceneRegression, ValidationScene9sTallObjectLeavesTheFingersRoom) {
 // Both checks now test where the fingers will be, in metres: the descent goes
 // on and no fault repeats (a slip, a physical draw, may still fail one grasp).
 TEST(PickSceneRegression, UnclutteredValidationScene9AllAutonomousIsNotRefusedCloseUp) {
-  const auto [r, faults] = all_autonomous_validation_trial(9, 9);
-  EXPECT_EQ(r.outcome, planner::TrialOutcome::Success) << r.reason;
-  EXPECT_LE(r.hard_faults, 1);
-  for (const std::string& f : faults) EXPECT_EQ(f.find("descent would collide"), std::string::npos) << f;
+  const SceneRun run = all_autonomous_validation_trial(9, 9);
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_LE(run.result.hard_faults, 1);
+  for (const std::string& n : run.notes) EXPECT_EQ(n.find("descent would collide"), std::string::npos) << n;
+}
+
+// Calibration subject s01's fifth trial of the --quick study (all manual:
+// scene derive_seed(1, 1, 0, 4), branch rotation 2 = s * 3 + k, practice 3):
+// the operator's yaw twist stops a finger against object 1's side (a hard
+// fault), and the reset move's way up rubs it. That used to reach the next
+// module as a fault of its own: the manual selection "collided" 0.03 s after
+// it started. The reset move is the restart, not a module: the session notes
+// it and no other module is charged.
+TEST(PickSceneRegression, AFaultDuringTheResetMoveIsNotChargedToTheNextModule) {
+  const Protocol& protocol = uncluttered();
+  TrialSpec spec;
+  spec.plan = planner::all_manual_plan(protocol.task);
+  spec.info = {0, "fixed"};
+  spec.scene_seed = derive_seed(protocol.seed, 1, 0, 4);
+  spec.branch_rotation = 2;
+  spec.practice = 3;
+  const SceneRun run = study_trial(protocol, 1, 0, spec);
+  int during_reset = 0, hard_faults = 0;
+  for (const std::string& n : run.notes) {
+    during_reset += n.rfind("during the reset move: collision", 0) == 0;
+    hard_faults += n.rfind("hard fault: ", 0) == 0;
+  }
+  EXPECT_GE(during_reset, 1) << "the scene no longer shows the case";
+  EXPECT_EQ(hard_faults, run.result.hard_faults);
+  // No module is charged a fault before it could act (the selection used to
+  // "collide" in its first tick).
+  for (const nlohmann::json& e : run.events) {
+    if (e.value("event", "") != "module_end" || e.value("outcome", "") != "hard_fault") continue;
+    EXPECT_GT(e.value("duration", 0.0), 0.1) << e.dump();
+  }
 }
 
 }  // namespace
