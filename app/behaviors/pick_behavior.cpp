@@ -14,6 +14,7 @@ namespace vap::behaviors {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr int kSupportSectors = 72;  // 5° directions around a mask (the support cue)
 
 void require(bool ok, const char* key, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("PickBehaviorConfig.") + key + ": " + what);
@@ -33,6 +34,42 @@ double roll_error_rad(double grasp_angle_deg) {
 double sighting_range_m(std::optional<double> top_m, std::optional<double> plane_m) {
   if (top_m) return *top_m;
   return plane_m ? *plane_m : 0.4;
+}
+
+// The support from the band right outside an object's mask, split into
+// directions around it (sectors: the band's heights in each). A surface the
+// object stands on shows in that band wherever the object sticks out over it,
+// however thin the visible sliver (a share of the ring's samples undercounts
+// it: seed 2's support held 1.7% of them), while a neighbour's top a few mm
+// away, or the table, is what the band sees elsewhere. Per sector, the
+// highest surface below the object's top (a high quantile: robust to a
+// noisy sample, and the nearest surface wins over what shows beyond it);
+// the support is the highest 5 mm bin holding min_share of the sectors that
+// saw anything, above min_h (else the table: nullopt).
+std::optional<double> boundary_support(std::vector<std::vector<double>>& sectors, double h_top, double min_h,
+                                       double min_share) {
+  std::vector<double> tops;  // per sector that saw any surface
+  int seen = 0;
+  for (std::vector<double>& v : sectors) {
+    if (v.empty()) continue;
+    ++seen;
+    v.erase(std::remove_if(v.begin(), v.end(), [&](double h) { return h >= h_top - min_h; }), v.end());
+    if (v.empty()) continue;  // only the object's own edge or something taller there
+    auto q = v.begin() + static_cast<std::ptrdiff_t>(std::floor(0.8 * static_cast<double>(v.size() - 1)));
+    std::nth_element(v.begin(), q, v.end());
+    tops.push_back(*q);
+  }
+  if (seen == 0) return std::nullopt;
+  constexpr double kBinM = 0.005;
+  std::sort(tops.begin(), tops.end(), std::greater<>());
+  const auto needed = static_cast<std::size_t>(std::ceil(min_share * seen));
+  for (std::size_t i = 0; i < tops.size();) {
+    std::size_t j = i;
+    while (j < tops.size() && tops[i] - tops[j] < kBinM) ++j;
+    if (j - i >= needed && tops[i] > min_h) return (tops[i] + tops[j - 1]) / 2.0;
+    i = j;
+  }
+  return std::nullopt;
 }
 
 }  // namespace
@@ -107,6 +144,7 @@ void PickBehaviorConfig::validate() const {
   require(pile_tolerance_m >= 0.0, "pile_tolerance_m", "must be >= 0");
   require(support_gap_px >= 0, "support_gap_px", "must be >= 0");
   require(support_ring_m > 0.0, "support_ring_m", "must be positive");
+  require(support_band_m > 0.0, "support_band_m", "must be positive");
   require(support_min_share > 0.0 && support_min_share <= 1.0, "support_min_share", "must be in (0, 1]");
   require(recheck_range_m > 0.0, "recheck_range_m", "must be positive");
   require(max_candidate_retries >= 0, "max_candidate_retries", "must be >= 0");
@@ -277,7 +315,11 @@ std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const visio
   cv::distanceTransform(outside, dist, cv::DIST_L2, cv::DIST_MASK_5);
   const double h_top = plane_m - top_m;
   Surroundings s{-std::numeric_limits<double>::infinity(), std::nullopt};
-  std::vector<double> low;  // support-ring heights below the object's top
+  // The band right outside the mask, per direction from the centroid: where a
+  // stacked object sticks out over its support, the support shows there.
+  const double band_out = config_.support_gap_px + std::max(2.0, config_.support_band_m * px_per_m);
+  const cv::Point2d c = vision.objects[static_cast<std::size_t>(label - 1)].centroid_px - cv::Point2d(roi.tl());
+  std::vector<std::vector<double>> sectors(kSupportSectors);
   int usable = 0;
   for (int y = 0; y < roi.height; ++y)
     for (int x = 0; x < roi.width; ++x) {
@@ -288,23 +330,13 @@ std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const visio
       if (d <= pile_out) s.highest_m = std::max(s.highest_m, h);
       if (d > support_out) continue;
       ++usable;
-      if (h < h_top - config_.min_object_height_m) low.push_back(h);
+      if (d > band_out) continue;
+      const double a = std::atan2(y - c.y, x - c.x);  // (-pi, pi]
+      const int k = std::clamp(static_cast<int>((a + kPi) / (2.0 * kPi) * kSupportSectors), 0, kSupportSectors - 1);
+      sectors[static_cast<std::size_t>(k)].push_back(h);
     }
   if (usable == 0) return std::nullopt;
-  // The highest 5 mm bin holding support_min_share of the ring (thesis §6.1:
-  // the grasp height is the middle of the object's side, so its support matters).
-  constexpr double kBinM = 0.005;
-  std::sort(low.begin(), low.end(), std::greater<>());
-  const auto needed = static_cast<std::size_t>(std::ceil(config_.support_min_share * usable));
-  for (std::size_t i = 0; i < low.size();) {
-    std::size_t j = i;
-    while (j < low.size() && low[i] - low[j] < kBinM) ++j;
-    if (j - i >= needed && low[i] > config_.min_object_height_m) {
-      s.support_m = (low[i] + low[j - 1]) / 2.0;
-      break;
-    }
-    i = j;
-  }
+  s.support_m = boundary_support(sectors, h_top, config_.min_object_height_m, config_.support_min_share);
   return s;
 }
 

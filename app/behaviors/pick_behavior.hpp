@@ -20,10 +20,11 @@
 // grasp angle a is 0 or 180°; a changes at da/dt = +wz, so eroll = -a wrapped
 // to (-90°, 90°]. The object's height is h = plane - Z (measured while high
 // above it and then kept). What it stands on, b (0: the table), is read from
-// the depth in a narrow ring around its mask (VisionResult::labels): a stacked
-// object's support shows where it sticks out, as the highest flat surface
-// there below the object's top (a histogram of the ring's heights; the side
-// walls seen in perspective spread over many bins and form no peak). Its
+// the depth in a thin band just outside its mask (VisionResult::labels), per
+// direction around it: a stacked object's support shows there wherever the
+// object sticks out over it, even as a sliver, as the highest surface below
+// the object's top in enough directions (a neighbour's top a few mm away is
+// outside the band; the side walls seen in perspective are in the mask). Its
 // thickness is t = h - b, its grasp height b + t/2 (the middle of its side,
 // thesis §6.1), where the camera-to-top distance is camera_offset_m - t/2:
 // ez = Z - (offset - t/2).
@@ -186,13 +187,17 @@ struct PickBehaviorConfig {
   // pile_tolerance_m (depth noise) within pile_ring_m of its mask.
   double pile_ring_m = 0.02;
   double pile_tolerance_m = 0.005;
-  // The support (see the file comment): the ring from support_gap_px to
-  // support_gap_px + support_ring_m around the mask (the gap skips the mask's
-  // ragged edge); a flat surface counts when at least support_min_share of
-  // the ring's usable samples lie within its 5 mm bin.
+  // The support (see the file comment): the band from support_gap_px to
+  // support_gap_px + support_band_m around the mask (the gap skips the mask's
+  // ragged edge), split into 5° directions around the centroid; a flat
+  // surface counts when it is the highest surface below the object's top in
+  // at least support_min_share of the directions that see any (within one
+  // 5 mm bin). support_ring_m bounds the ring whose usable samples make the
+  // surroundings known at all.
   int support_gap_px = 3;
   double support_ring_m = 0.015;
-  double support_min_share = 0.08;
+  double support_min_share = 0.025;
+  double support_band_m = 0.005;  // the support cue's band (sectors of it), beyond the gap
   // The descent re-checks the clearance once the camera is this close to the
   // target's top (or at its start when already closer).
   double recheck_range_m = 0.30;

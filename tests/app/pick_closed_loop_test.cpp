@@ -487,7 +487,9 @@ TEST(PickClosedLoop, PausedEstopLongerThanThePhaseTimeoutWhileCentringThenComple
 // fingers' way, so fewer are picked: 6 of these 20 seeds with the nearest
 // object chosen and its support read under the fingers, 9 with the top of the
 // pile ranked first, the support read around the mask and the close-up
-// re-check (the floor leaves room for small changes). But every miss must say
+// re-check, 11 with the support read per direction in a thin band around the
+// mask (a stacked target's grasp height; the floor leaves room for small
+// changes). But every miss must say
 // why: the behaviour failed for a reason it detected (a blocked descent, a
 // collision foreseen close up, the target lost, no depth), or it finished and
 // the world refused the grasp (the reason the simulator gives). Never by a timeout (stuck without knowing why,
@@ -496,7 +498,7 @@ TEST(PickClosedLoop, PausedEstopLongerThanThePhaseTimeoutWhileCentringThenComple
 TEST(PickClosedLoop, ClutteredScenesFailOnlyForNamedReasons) {
   const std::vector<SceneOutcome> outcomes = run_scenes("pick", true, 20, full_pick);
   RecordProperty("cluttered_held_of_20", count_held(outcomes));
-  EXPECT_GE(count_held(outcomes), 7);
+  EXPECT_GE(count_held(outcomes), 9);
   const std::vector<std::string> detected = {"descent blocked ", "descent would collide: ", "target lost while ",
                                              "no depth for the descent"};
   for (const SceneOutcome& o : outcomes) {
@@ -510,6 +512,53 @@ TEST(PickClosedLoop, ClutteredScenesFailOnlyForNamedReasons) {
     EXPECT_TRUE(std::any_of(detected.begin(), detected.end(),
                             [&](const std::string& prefix) { return o.reason.rfind(prefix, 0) == 0; }));
   }
+}
+
+// The height goal on a scene, checked against the simulator's ground truth:
+// where the fingertips stopped against the grasp height (the middle of the
+// side: bottom + thickness / 2) of the object the behaviour targets.
+struct HeightCheck {
+  bool done = false;
+  std::string failure;
+  int target = -1;              // world object id (1-based)
+  double bottom_m = 0.0;        // what it truly stands on (0: the table)
+  double tcp_error_m = 0.0;     // fingertips minus its grasp height
+  double thickness_m = 0.0;     // as the behaviour measured it
+};
+HeightCheck descend_and_check(std::uint64_t seed, bool cluttered) {
+  const vision::TabletopRenderer renderer;
+  SimPick scene(seed, cluttered, renderer);
+  HeightCheck c;
+  const AutonomousStep s = scene.run_goal(PickGoal::kDescend);
+  c.done = s.phase == PickPhase::kDone;
+  c.failure = s.failure;
+  c.target = scene.target_object();
+  if (c.target > 0) {
+    c.bottom_m = scene.world().object_bottom_m(c.target);
+    c.tcp_error_m = scene.arm_pose().z_m - scene.world().grasp_height_m(c.target);
+  }
+  c.thickness_m = scene.pick().object_height_m().value_or(0.0);
+  std::printf("[pick height] %s seed %2llu: %s target %d on %.4f m, thickness %.4f m, fingertips %+.4f m off %s\n",
+              cluttered ? "cluttered" : "uncluttered", static_cast<unsigned long long>(seed), c.done ? "done" : "FAIL",
+              c.target, c.bottom_m, c.thickness_m, c.tcp_error_m, c.failure.c_str());
+  std::fflush(stdout);
+  return c;
+}
+
+// To look at the heights: VAP_PICK_CLUTTERED=1 for the cluttered profile.
+TEST(PickClosedLoop, DISABLED_HeightTable) {
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) descend_and_check(seed, std::getenv("VAP_PICK_CLUTTERED") != nullptr);
+}
+
+// Cluttered seed 2: the target stands on another object (3.6 cm high) of
+// which only a sliver shows beside it (152 of the ~8,700 ring samples); read
+// as the table, the grasp went 1.8 cm too low. The fingertips must stop
+// within the simulator's grasp height tolerance of the middle of its side.
+TEST(PickClosedLoop, ClutteredSeed2StackedTargetIsGraspedAtTheMiddleOfItsSide) {
+  const HeightCheck c = descend_and_check(2, true);
+  ASSERT_TRUE(c.done) << c.failure;
+  EXPECT_GT(c.bottom_m, 0.02);  // the premise: stacked
+  EXPECT_LT(std::abs(c.tcp_error_m), sim::SimConfig{}.height_tolerance_m);
 }
 
 // ---------------------------------------------------------------------------
