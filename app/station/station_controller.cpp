@@ -603,11 +603,7 @@ void StationController::update_hud(const StationStatus& status) {
     h.left_m = r.distances.left_m;
     h.right_m = r.distances.right_m;
     for (const vision::DetectedObject& o : r.objects) h.objects.push_back(ui::to_hud_object(o));
-    if (r.target && !r.target->track.lost) {
-      for (const vision::DetectedObject& o : r.objects) {
-        if (o.id == r.target->object_id) h.target = ui::to_hud_object(o);
-      }
-    }
+    if (const vision::DetectedObject* t = r.tracked_object()) h.target = ui::to_hud_object(*t);
   }
   const teleop::Twist& v = c.last.arm;
   h.speed_mps = std::sqrt(v.vx * v.vx + v.vy * v.vy + v.vz * v.vz);

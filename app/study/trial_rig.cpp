@@ -298,12 +298,10 @@ app::LinkSnapshot TrialRig::Impl::snapshot() {
 // object under the pick runner's target, which the operator watched it choose.
 void TrialRig::Impl::hud_target(simop::OperatorView& v) const {
   const vision::VisionResult& r = frame->result;
-  const vision::DetectedObject* target = nullptr;
-  if (r.target && !r.target->track.lost) {
-    for (const vision::DetectedObject& o : r.objects) {
-      if (o.id == r.target->object_id) target = &o;
-    }
-  } else if (const auto pick = runner.pick_status(); pick && pick->target_px) {
+  const vision::DetectedObject* target = r.tracked_object();
+  if (target == nullptr && !(r.target && !r.target->track.lost)) {
+    const auto pick = runner.pick_status();
+    if (!pick || !pick->target_px) return;
     double best = kTargetGatePx;
     for (const vision::DetectedObject& o : r.objects) {
       const double d = cv::norm(o.centroid_px - *pick->target_px);

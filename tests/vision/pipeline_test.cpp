@@ -456,3 +456,23 @@ TEST(Mailbox, ConcurrentPostAndTakeLoseNoCount) {
   EXPECT_TRUE(ordered);
   EXPECT_EQ(taken + mailbox.dropped(), static_cast<std::uint64_t>(kPosts));
 }
+
+// The HUD's target box: the object the tracker follows, by its id, and none
+// while the tracker has lost it or follows a point selection (object_id 0).
+TEST(VisionResult, TrackedObjectIsTheTargetsObjectWhileTracked) {
+  VisionResult r;
+  r.objects.resize(3);
+  for (int i = 0; i < 3; ++i) r.objects[static_cast<std::size_t>(i)].id = i + 1;
+  EXPECT_EQ(r.tracked_object(), nullptr);  // nothing selected
+  r.target = TrackedTarget{};
+  r.target->object_id = 2;
+  ASSERT_NE(r.tracked_object(), nullptr);
+  EXPECT_EQ(r.tracked_object(), &r.objects[1]);
+  r.target->track.lost = true;
+  EXPECT_EQ(r.tracked_object(), nullptr);
+  r.target->track.lost = false;
+  r.target->object_id = 0;  // a point selection
+  EXPECT_EQ(r.tracked_object(), nullptr);
+  r.target->object_id = 7;  // no such object in this frame
+  EXPECT_EQ(r.tracked_object(), nullptr);
+}

@@ -84,6 +84,14 @@ void VisionPipelineConfig::validate() const {
 VisionPipeline::VisionPipeline(VisionPipelineConfig config)
     : config_((config.validate(), std::move(config))), tracker_(config_.tracker) {}
 
+const DetectedObject* VisionResult::tracked_object() const {
+  if (!target || target->track.lost) return nullptr;
+  for (const DetectedObject& o : objects) {
+    if (o.id == target->object_id) return &o;
+  }
+  return nullptr;
+}
+
 VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth) {
   const Clock::time_point start = Clock::now();
   if (color.empty()) throw std::invalid_argument("pipeline: empty colour frame");

@@ -134,6 +134,10 @@ struct VisionResult {
   StageTimings timings;
   bool used_depth = false;
   cv::Mat labels;  // CV_32SC1, 0 = background, k = objects[k - 1]
+
+  // The detected object the tracker follows, or nullptr (no target, a lost
+  // one, or a point selection: object_id 0 matches no object).
+  const DetectedObject* tracked_object() const;
 };
 
 class VisionPipeline {
