@@ -76,6 +76,7 @@ void SimOperator::begin_trial(int practice) {
   key_free_s_ = 0.0;
   moving_ = false;
   chosen_px_.reset();
+  line_memory_.reset();
   // The internal model of the modes' rates is kept: it is part of practice.
 }
 
@@ -112,6 +113,7 @@ void SimOperator::start_attempt(const OperatorView& view) {
   thickness_looks_ = 0;
   lift_ref_m_.reset();
   pending_click_.reset();
+  if (behavior_ == "object_selection") line_memory_.reset();  // a new object, a new line
 }
 
 OperatorAction SimOperator::act(const OperatorView& view) {
@@ -339,12 +341,22 @@ std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) 
   return chosen_px_ = o->centroid_px;
 }
 
+// The grasp line on screen; while the object is out of sight (close up, the
+// turning view can lose it), the line last seen turned back by how far the
+// roll dial has turned since (the line turns against the roll).
 std::optional<double> SimOperator::target_angle_deg(const OperatorView& view) {
-  if (view.target_grasp_deg) return view.target_grasp_deg;
-  const std::optional<cv::Point2d> t = follow_target(view);
-  const vision::DetectedObject* o = t ? nearest_object(view, *t, kFollowGatePx) : nullptr;
-  if (o == nullptr) return std::nullopt;
-  return o->grasp_angle_deg;
+  std::optional<double> seen = view.target_grasp_deg;
+  if (!seen) {
+    const std::optional<cv::Point2d> t = follow_target(view);
+    const vision::DetectedObject* o = t ? nearest_object(view, *t, kFollowGatePx) : nullptr;
+    if (o != nullptr) seen = o->grasp_angle_deg;
+  }
+  if (seen) {
+    line_memory_ = LineMemory{*seen, view.roll_rad};
+    return seen;
+  }
+  if (!line_memory_) return std::nullopt;
+  return line_memory_->angle_deg - (view.roll_rad - line_memory_->roll_rad) * 180.0 / kPi;
 }
 
 SimOperator::Steer SimOperator::steer_kind() const {

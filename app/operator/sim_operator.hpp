@@ -15,8 +15,9 @@
 //    object);
 //  - xy_positioning: mode button to ARM XY, steers the target to the image
 //    centre (the reticle: the gripper is under it), trigger;
-//  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level,
-//    trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
+//  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level
+//    (while the view has lost the object: the line last seen, turned by the
+//    roll dial since), trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
 //    proposed line onto the grasp line, trigger, and the robot turns;
 //  - height: ARM Z, lowers until the centre read-out says the fingertips are
 //    at half the object's height (thickness = side read-out - centre read-out;
@@ -213,6 +214,12 @@ class SimOperator {
   double rate_xy_px_s_ = 130.0, rate_z_m_s_ = 0.05, rate_roll_deg_s_ = 34.0, rate_yaw_deg_s_ = 86.0;
   // Memory of the scene.
   std::optional<cv::Point2d> chosen_px_;  // the object it chose, followed frame to frame
+  // The chosen object's grasp line when last seen, and the roll dial then.
+  struct LineMemory {
+    double angle_deg = 0.0;
+    double roll_rad = 0.0;
+  };
+  std::optional<LineMemory> line_memory_;
   double thickness_sum_m_ = 0.0;          // of this attempt's looks (side read-out - centre read-out)
   int thickness_looks_ = 0;
   std::optional<double> lift_ref_m_;

@@ -180,6 +180,20 @@ TEST(PickSceneRegression, UnclutteredValidationScene9AllAutonomousIsNotRefusedCl
   for (const std::string& n : run.notes) EXPECT_EQ(n.find("descent would collide"), std::string::npos) << n;
 }
 
+// Subject s's (k+1)-th all-manual calibration trial (study.cpp
+// calibration_work: scene derive_seed(seed, 1, s, 2k), branch rotation
+// s * trials_per_mode + k, practice k + 1).
+TrialSpec manual_calibration_spec(const Protocol& protocol, int s, int k) {
+  TrialSpec spec;
+  spec.plan = planner::all_manual_plan(protocol.task);
+  spec.info = {0, "fixed"};
+  spec.scene_seed =
+      derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(2 * k));
+  spec.branch_rotation = s * protocol.calibration.trials_per_mode + k;
+  spec.practice = k + 1;
+  return spec;
+}
+
 // Calibration subject s01's fifth trial of the --quick study (all manual:
 // scene derive_seed(1, 1, 0, 4), branch rotation 2 = s * 3 + k, practice 3):
 // the operator's yaw twist stops a finger against object 1's side (a hard
@@ -189,13 +203,7 @@ TEST(PickSceneRegression, UnclutteredValidationScene9AllAutonomousIsNotRefusedCl
 // it and no other module is charged.
 TEST(PickSceneRegression, AFaultDuringTheResetMoveIsNotChargedToTheNextModule) {
   const Protocol& protocol = uncluttered();
-  TrialSpec spec;
-  spec.plan = planner::all_manual_plan(protocol.task);
-  spec.info = {0, "fixed"};
-  spec.scene_seed = derive_seed(protocol.seed, 1, 0, 4);
-  spec.branch_rotation = 2;
-  spec.practice = 3;
-  const SceneRun run = study_trial(protocol, 1, 0, spec);
+  const SceneRun run = study_trial(protocol, 1, 0, manual_calibration_spec(protocol, 0, 2));
   int during_reset = 0, hard_faults = 0;
   for (const std::string& n : run.notes) {
     during_reset += n.rfind("during the reset move: collision", 0) == 0;
@@ -209,6 +217,25 @@ TEST(PickSceneRegression, AFaultDuringTheResetMoveIsNotChargedToTheNextModule) {
     if (e.value("event", "") != "module_end" || e.value("outcome", "") != "hard_fault") continue;
     EXPECT_GT(e.value("duration", 0.0), 0.1) << e.dump();
   }
+}
+
+// Calibration subject s15's first trial (all manual: scene derive_seed(1, 1,
+// 14, 0), branch rotation 42 = s * 3 + k, practice 1): the manual yaw module
+// never converged; the operator gave up after give_up_s (29.3 s) and pressed
+// E, and every retry did the same until the 240 s limit (seven soft errors in
+// a row). A retry is now a fresh attempt and the steering converges.
+TEST(PickSceneRegression, UnclutteredStudySubject15Trial1ManualYawConverges) {
+  const Protocol& protocol = uncluttered();
+  const SceneRun run = study_trial(protocol, 1, 14, manual_calibration_spec(protocol, 14, 0));
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  int yaw_soft_errors_in_a_row = 0, most_in_a_row = 0;
+  for (const nlohmann::json& e : run.events) {
+    if (e.value("event", "") != "module_end") continue;
+    const bool yaw_soft_error = e.value("subtask", "") == "yaw" && e.value("outcome", "") == "soft_error";
+    yaw_soft_errors_in_a_row = yaw_soft_error ? yaw_soft_errors_in_a_row + 1 : 0;
+    most_in_a_row = std::max(most_in_a_row, yaw_soft_errors_in_a_row);
+  }
+  EXPECT_LE(most_in_a_row, 2);
 }
 
 }  // namespace

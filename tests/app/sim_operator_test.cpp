@@ -246,6 +246,8 @@ struct SyntheticStation {
   double dx = 0.0, dy = 0.0, angle_deg = 0.0, thickness_m = 0.03, camera_z_m = 0.50;
   bool gripper_closed = false;
   bool target_shown = true;             // object selection: the HUD's box appears on the click
+  bool object_shown = true;             // false: the vision lost the object (no box, no target)
+  double roll_rad = 0.0;                // the roll dial (the grasp line turns against it)
   std::optional<double> roll_goal_deg;  // after a confirmed gesture: turn by this much
   int attempt = 1;
   int soft_errors = 0;
@@ -271,6 +273,12 @@ struct SyntheticStation {
     if (yaw.active()) v.yaw_proposal_rad = yaw.proposal_rad();
     v.gripper_closed = gripper_closed;
     if (!target_shown) v.target_px.reset();
+    v.roll_rad = roll_rad;
+    if (!object_shown) {
+      v.objects.clear();
+      v.target_px.reset();
+      v.target_grasp_deg.reset();
+    }
     return v;
   }
 
@@ -310,6 +318,7 @@ struct SyntheticStation {
     dy -= v.vy * kTickS;
     camera_z_m = std::max(thickness_m + 0.12, camera_z_m - v.vz * kTickS);
     angle_deg += v.wz * kTickS * 180.0 / kPi;
+    roll_rad -= v.wz * kTickS;
     if (roll_goal_deg) {
       const double turn = std::clamp(*roll_goal_deg, -speeds.arm_roll_radps * kTickS * 180.0 / kPi,
                                      speeds.arm_roll_radps * kTickS * 180.0 / kPi);
@@ -392,6 +401,24 @@ TEST(SimOperator, TurnsTheFingersAcrossTheObjectEitherWay) {
       if (std::abs(wrap_half_turn_deg(s.angle_deg)) < 10.0) ++level;  // the sim's angle tolerance
     }
     EXPECT_GE(level, 10) << "gesture " << gesture;  // the others misjudged the angle
+  }
+}
+
+// Close up, the turning view can lose the object (the study's s15, trial 1:
+// no box from 37 deg of roll on, and the operator waited for it until it gave
+// up, again and again). The operator turns on by the roll dial from the line
+// it saw last and confirms a level line (failed before: no percept, no turn,
+// E after give_up_s).
+TEST(SimOperator, TurnsOnByTheRollDialWhenTheObjectIsLost) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SimOperator op({"t", OperatorParams{}}, seed);
+    SyntheticStation s("yaw_rotation", {ControlMode::kArmRoll});
+    s.angle_deg = 50.0;
+    while (std::abs(wrap_half_turn_deg(s.angle_deg)) > 30.0 && s.time_s < 10.0) s.step(op.act(s.view()));
+    s.object_shown = false;
+    ASSERT_TRUE(s.run(op, 30.0)) << seed;
+    EXPECT_LE(s.soft_errors, 1) << seed;  // a second look that disagrees: E, and a fresh attempt
+    EXPECT_LT(std::abs(wrap_half_turn_deg(s.angle_deg)), 10.0) << seed;
   }
 }
 
