@@ -16,6 +16,15 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr int kSupportSectors = 72;  // 5° directions around a mask (the support cue)
 
+// The value at fraction q of `v` in ascending order (index floor(q (n - 1)));
+// reorders v. v must not be empty.
+template <typename T>
+T order_statistic(std::vector<T>& v, double q) {
+  const auto nth = v.begin() + static_cast<std::ptrdiff_t>(std::floor(q * static_cast<double>(v.size() - 1)));
+  std::nth_element(v.begin(), nth, v.end());
+  return *nth;
+}
+
 void require(bool ok, const char* key, const char* what) {
   if (!ok) throw std::invalid_argument(std::string("PickBehaviorConfig.") + key + ": " + what);
 }
@@ -55,9 +64,7 @@ std::optional<double> boundary_support(std::vector<std::vector<double>>& sectors
     ++seen;
     v.erase(std::remove_if(v.begin(), v.end(), [&](double h) { return h >= h_top - min_h; }), v.end());
     if (v.empty()) continue;  // only the object's own edge or something taller there
-    auto q = v.begin() + static_cast<std::ptrdiff_t>(std::floor(0.8 * static_cast<double>(v.size() - 1)));
-    std::nth_element(v.begin(), q, v.end());
-    tops.push_back(*q);
+    tops.push_back(order_statistic(v, 0.8));
   }
   if (seen == 0) return std::nullopt;
   constexpr double kBinM = 0.005;
@@ -291,9 +298,7 @@ std::optional<double> PickBehavior::depth_at(const cv::Mat& depth, cv::Point2d p
       if (mm != 0 && m >= config_.depth_min_m && m <= config_.depth_max_m) values.push_back(mm);
     }
   if (total == 0 || values.size() * 3 < static_cast<std::size_t>(total)) return std::nullopt;  // < 1/3 usable
-  auto nth = values.begin() + static_cast<std::ptrdiff_t>((values.size() - 1) / 2);
-  std::nth_element(values.begin(), nth, values.end());
-  return *nth / 1000.0;
+  return order_statistic(values, 0.5) / 1000.0;
 }
 
 std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const vision::VisionResult& vision, int label,
@@ -368,9 +373,7 @@ std::optional<double> PickBehavior::column_top(const cv::Mat& depth, cv::Point2d
   // Fewer samples than a third of the disc seen at far_m: unknown (holes, out of view, hidden).
   const double expected = kPi * radius_m * radius_m * k.fx * k.fy / (far_m * far_m);
   if (values.empty() || 3.0 * static_cast<double>(values.size()) < expected) return std::nullopt;
-  auto nth = values.begin() + static_cast<std::ptrdiff_t>(std::floor(0.05 * static_cast<double>(values.size() - 1)));
-  std::nth_element(values.begin(), nth, values.end());
-  return *nth / 1000.0;  // the highest surface there, robust to a few noisy samples
+  return order_statistic(values, 0.05) / 1000.0;  // the highest surface there, robust to a few noisy samples
 }
 
 std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
