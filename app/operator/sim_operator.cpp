@@ -126,6 +126,13 @@ OperatorAction SimOperator::act(const OperatorView& view) {
     return out;
   }
   if (view.manual_behavior != behavior_ || view.module_attempt != attempt_) start_attempt(view);
+  // A person watches the object while doing the modules before the yaw: its
+  // grasp line stays in mind when the yaw's close-up view then loses it (the
+  // study's s08 trial 3: a yaw after the height saw no box from its first
+  // tick, gave up and retried the same empty view until the trial's limit).
+  if (behavior_ != "object_selection" && view.target_grasp_deg) {
+    line_memory_ = LineMemory{*view.target_grasp_deg, view.roll_rad};
+  }
   if (!view.estop) advance(view, out);
   hold_keys(view.time_s, out);
   return out;

@@ -16,8 +16,8 @@
 //  - xy_positioning: mode button to ARM XY, steers the target to the image
 //    centre (the reticle: the gripper is under it), trigger;
 //  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level
-//    (while the view has lost the object: the line last seen, turned by the
-//    roll dial since), trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
+//    (while the view has lost the object: the line last seen, in this module
+//    or the ones since the selection, turned by the roll dial since), trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
 //    proposed line onto the grasp line, trigger, and the robot turns;
 //  - height: ARM Z, lowers until the centre read-out says the fingertips are
 //    at half the object's height (thickness = side read-out - centre read-out;

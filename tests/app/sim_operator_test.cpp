@@ -422,6 +422,29 @@ TEST(SimOperator, TurnsOnByTheRollDialWhenTheObjectIsLost) {
   }
 }
 
+// The yaw after the height starts close up, where the view may show no box
+// at all (the study's s08, trial 3: seven identical give-ups until the
+// trial's limit). The operator saw the object's line during the height and
+// turns by it (failed before: no percept from the first tick, E after
+// give_up_s, again and again).
+TEST(SimOperator, TurnsByTheLineSeenDuringTheHeightWhenTheYawViewShowsNoObject) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SimOperator op({"t", OperatorParams{}}, seed);
+    SyntheticStation s("height", {ControlMode::kArmZ});
+    s.modes.cycle();
+    s.angle_deg = 40.0;
+    ASSERT_TRUE(s.run(op)) << seed;
+    s.behavior = "yaw_rotation";
+    s.modes.set_allowed({ControlMode::kArmRoll});
+    s.confirmed = false;
+    ++s.attempt;
+    s.object_shown = false;
+    ASSERT_TRUE(s.run(op, s.time_s + 30.0)) << seed;
+    EXPECT_LE(s.soft_errors, 1) << seed;
+    EXPECT_LT(std::abs(wrap_half_turn_deg(s.angle_deg)), 10.0) << seed;
+  }
+}
+
 TEST(SimOperator, LowersToHalfTheObjectsHeight) {
   int near = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
