@@ -2,8 +2,8 @@
 // bin-picking-uncluttered.yaml, seed 1) on which an all-autonomous trial used
 // to fail the same way on every attempt (the planning model, E = A/(1-F), takes
 // each attempt after a reset as a fresh draw): calibration subject s04's and
-// s23's fourth trials, and validation scene j = 9. Each runs in the lockstep
-// rig as vap-study runs it, with a shorter trial limit.
+// s23's fourth trials, s23's second, and validation scene j = 9. Each runs in
+// the lockstep rig as vap-study runs it, with a shorter trial limit.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -236,6 +236,26 @@ TEST(PickSceneRegression, UnclutteredStudySubject15Trial1ManualYawConverges) {
     most_in_a_row = std::max(most_in_a_row, yaw_soft_errors_in_a_row);
   }
   EXPECT_LE(most_in_a_row, 2);
+}
+
+// Calibration subject s23's second trial (all autonomous: scene
+// derive_seed(1, 1, 22, 1), branch rotation 66 = s * 3 + k, practice 1): the
+// robot chose object 4, an irregular 7-sided outline 7.6 x 5.3 cm, and the
+// vision's grasp line (the short side of its minimal-area box) was ~31 deg
+// off the line across its least width, which the simulator's grasp tests: the
+// grasp failed "not aligned: closing axis 30.5-31.1 deg off the short side" 8
+// times. The grasp line is now across the least width.
+TEST(PickSceneRegression, UnclutteredStudySubject23Trial2GraspsTheIrregularObjectAligned) {
+  const Protocol& protocol = uncluttered();
+  TrialSpec spec;
+  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
+  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
+  spec.scene_seed = derive_seed(protocol.seed, 1, 22, 1);
+  spec.branch_rotation = 22 * protocol.calibration.trials_per_mode;
+  spec.practice = 1;
+  const SceneRun run = study_trial(protocol, 1, 22, spec);
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  for (const std::string& n : run.notes) EXPECT_EQ(n.find("not aligned"), std::string::npos) << n;
 }
 
 }  // namespace

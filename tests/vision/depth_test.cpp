@@ -11,6 +11,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace vap::vision {
 namespace {
@@ -135,6 +136,7 @@ TEST(Depth, ConfigValidationNamesTheKey) {
   with([](DepthConfig& c) { c.plane_min_border_fraction = std::nan(""); }, "plane_min_border_fraction");
   with([](DepthConfig& c) { c.plane_peak_window_bins = -1; }, "plane_peak_window_bins");
   with([](DepthConfig& c) { c.plane_stride = 0; }, "plane_stride");
+  with([](DepthConfig& c) { c.plane_max_object_height_m = -0.01; }, "plane_max_object_height_m");
   with([](DepthConfig& c) { c.hud_center_fraction = 1.5; }, "hud_center_fraction");
   with([](DepthConfig& c) { c.hud_side_fraction = 0.6; }, "hud_side_fraction");
   with([](DepthConfig& c) { c.hud_stride = 0; }, "hud_stride");
@@ -249,9 +251,34 @@ TEST(Depth, PlaneOfATableSeenWholeInsideTheFloor) {
   }
 }
 
+// Close up (the fingertips at a large box's grasp height), its top runs out
+// of the view at two sides and holds 55% of the frame: nearer than the table,
+// a large part of the outline and the most pixels. It was taken as the plane
+// (the box then measured 0 cm tall); it stands on the table 7 cm behind it.
+TEST(Depth, PlaneIsTheTableUnderALargeTopCutByTheFrame) {
+  cv::Mat d(480, 640, CV_32FC1, cv::Scalar(0.235f));
+  const std::vector<cv::Point> top = {{60, -80}, {560, -20}, {600, 560}, {80, 520}};
+  cv::fillConvexPoly(d, top, cv::Scalar(0.165f));
+  ASSERT_GT(cv::countNonZero(d < 0.2f), 0.5 * 640 * 480);
+  for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+    cv::Mat noisy = d.clone();
+    add_noise(noisy, 0.001, seed);
+    punch_holes(noisy, 0.05, seed + 100);
+    for (const cv::Mat& in : {noisy, to_mm(noisy)}) {
+      const auto p = plane_distance_m(in);
+      ASSERT_TRUE(p.has_value());
+      EXPECT_NEAR(*p, 0.235, 0.005) << "seed " << seed << " type " << mat_type_name(in.type());
+    }
+  }
+  DepthConfig nearest;  // the chain off: the nearest candidate, the top
+  nearest.plane_max_object_height_m = 0.0;
+  EXPECT_NEAR(*plane_distance_m(d, nearest), 0.165, 0.005);
+}
+
 TEST(Depth, PlaneBorderFractionZeroIsThePlainNearestPeak) {
   DepthConfig c;
   c.plane_min_border_fraction = 0.0;
+  c.plane_max_object_height_m = 0.0;  // and no object-height chain
   const auto p = plane_distance_m(table_with_large_top(0.2), c);
   ASSERT_TRUE(p.has_value());
   EXPECT_NEAR(*p, 0.5, 0.005);

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -172,6 +173,44 @@ TEST(Fusion, RejectsMismatchedSizesTypesAndConfigs) {
   config = {};
   config.max_depth_region_fraction = 0.0;
   EXPECT_THROW(fuse(c, cv::Mat(), config), std::invalid_argument);
+}
+
+// Depth-only surfaces: a raised block colour missed becomes an object; one
+// colour found (in part) is left to colour, and so are a flat sheet (under
+// the least height) and the table.
+TEST(Fusion, RaisedBlockThatColourMissedIsAnObjectOfItsOwn) {
+  cv::Mat color = labels_mat(), depth_labels = labels_mat();
+  cv::Mat depth(120, 160, CV_32FC1, cv::Scalar(0.5f));
+  depth(cv::Rect(10, 10, 40, 20)).setTo(0.45f);  // missed by colour
+  depth(cv::Rect(80, 10, 40, 30)).setTo(0.44f);  // found by colour, in part
+  fill(color, {82, 12, 20, 26}, 1);
+  depth(cv::Rect(10, 70, 50, 30)).setTo(0.498f);  // a sheet of paper, 2 mm
+  depth.at<float>(100, 100) = std::numeric_limits<float>::quiet_NaN();
+  Fusion f = fuse(patches_from(color), depth_labels);
+  ASSERT_EQ(f.surfaces.size(), 1u);
+  add_depth_only_surfaces(f, depth, 0.5);
+  ASSERT_EQ(f.surfaces.size(), 2u);
+  const FusedSurface& s = f.surfaces[1];
+  EXPECT_EQ(s.id, 2);
+  EXPECT_TRUE(s.patch_ids.empty());
+  EXPECT_EQ(s.area_px, 40 * 20);
+  EXPECT_EQ(s.bbox, cv::Rect(10, 10, 40, 20));
+  EXPECT_NEAR(s.centroid_px.x, 29.5, 1e-9);
+  EXPECT_TRUE(s.grasp.valid);
+  EXPECT_NEAR(s.grasp.angle_deg, 90.0, 1.0);  // 40 x 20: the fingers close along y
+  EXPECT_EQ(cv::countNonZero(f.labels == 2), 40 * 20);
+  EXPECT_EQ(cv::countNonZero(f.labels == 1), 20 * 26);  // colour's object is not grown
+
+  FusionConfig off;
+  off.depth_only_surfaces = false;
+  Fusion g = fuse(patches_from(color), depth_labels);
+  add_depth_only_surfaces(g, depth, 0.5, off);
+  EXPECT_EQ(g.surfaces.size(), 1u);
+  EXPECT_THROW(add_depth_only_surfaces(g, cv::Mat::zeros(120, 160, CV_16UC1), 0.5), std::invalid_argument);
+  EXPECT_THROW(add_depth_only_surfaces(g, cv::Mat::zeros(60, 80, CV_32FC1), 0.5), std::invalid_argument);
+  FusionConfig bad;
+  bad.depth_only_min_area_px = 0;
+  EXPECT_THROW(add_depth_only_surfaces(g, depth, 0.5, bad), std::invalid_argument);
 }
 
 TEST(Fusion, RenderedSceneHalvesOfOneObjectJoin) {

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <vector>
 
+#include "vision/tabletop_renderer.hpp"
+
 namespace vap::vision {
 namespace {
 
@@ -131,6 +133,33 @@ TEST(Grasp, StubbyEllipseNearTheImageAxesIsNotSnappedToThem) {
     ASSERT_TRUE(g.valid);
     EXPECT_FALSE(g.ambiguous);
     EXPECT_LE(angle_diff180(g.angle_deg, -img_angle + 90.0), 2.0) << "ellipse angle " << img_angle;
+  }
+}
+
+// An irregular 7-sided object (a 7.6 x 5.3 cm polygon of the uncluttered
+// study's scenes), rendered from above without noise and turned through 60
+// deg: the fingers must close across its least width, which is what the
+// renderer's truth and the simulator's grasp test take. Its minimal-area box
+// (82 x 76 px) was turned 32 deg from that: the autonomous grasp failed "not
+// aligned" on it on every attempt.
+TEST(Grasp, IrregularPolygonClosesAcrossItsLeastWidth) {
+  TabletopScene scene;
+  TabletopObject o;
+  o.kind = ShapeKind::kPolygon;
+  o.vertices_m = {{0.0370, -0.0047},  {0.0308, 0.0118},   {-0.0041, 0.0252}, {-0.0263, 0.0171},
+                  {-0.0349, -0.0005}, {-0.0129, -0.0240}, {0.0135, -0.0220}};
+  o.color_bgr = {51, 52, 48};
+  o.height_m = 0.054;
+  o.yaw_rad = 272.0 * 3.14159265358979 / 180.0;
+  scene.objects.push_back(o);
+  RenderOptions options;
+  options.noise = NoiseOptions::none();
+  const TabletopRenderer renderer(options);
+  for (int roll_deg = 0; roll_deg >= -60; roll_deg -= 6) {
+    const TabletopFrame f = renderer.render(scene, CameraPose{0.0, 0.0, 0.5, roll_deg * 3.14159265358979 / 180.0});
+    const GraspPose g = grasp_from_mask(f.labels == 1);
+    ASSERT_TRUE(g.valid);
+    EXPECT_LE(angle_diff180(g.angle_deg, f.objects[0].grasp_angle_deg), 2.0) << "roll " << roll_deg << " deg";
   }
 }
 

@@ -476,3 +476,91 @@ TEST(VisionResult, TrackedObjectIsTheTargetsObjectWhileTracked) {
   r.target->object_id = 7;  // no such object in this frame
   EXPECT_EQ(r.tracked_object(), nullptr);
 }
+
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+// The detected object at the image centre (0: none) and the intersection over
+// union of its pixels with the truth object's `label` pixels.
+double centre_object_iou(const VisionResult& result, const TabletopFrame& frame, int label) {
+  const int id = result.labels.at<int>(frame.color.rows / 2, frame.color.cols / 2);
+  if (id == 0) return 0.0;
+  const cv::Mat found = result.labels == id;
+  const cv::Mat truth = frame.labels == label;
+  const double both = cv::countNonZero(found & truth);
+  return both / cv::countNonZero(found | truth);
+}
+
+}  // namespace
+
+// The close-up view while the gripper turns (the manual yaw after the manual
+// height, the camera 20 cm above the fingertips): a pink 6.8 x 3.4 cm box,
+// 6.1 cm tall, of the uncluttered study turned through the roll at which its
+// edges run along the image axes. There its colour contrast against the wood
+// gives the smallest Sobel response (L1 62-90 against the upper Canny
+// threshold 76 on the outline, 94-116 at 45 deg), the outline opened in gaps
+// of up to 22 px, longer than the closing bridges, and colour lost the box
+// from -40 to -48 deg of roll: the operator saw nothing to steer by. Its depth
+// step (6 cm) is sharp at every roll.
+TEST(Pipeline, CloseUpBoxIsDetectedAtEveryRollOfTheTurn) {
+  TabletopScene scene;
+  TabletopObject o;
+  o.length_m = 0.06818;
+  o.width_m = 0.03425;
+  o.height_m = 0.06119;
+  o.x_m = -0.08422;
+  o.y_m = -0.14503;
+  o.yaw_rad = 226.297 * kDegToRad;
+  o.color_bgr = {173, 124, 235};
+  scene.objects.push_back(o);
+  const TabletopRenderer renderer;  // the uncluttered profile's lighting and noise
+  VisionPipeline pipeline;
+  for (int roll_deg = -32; roll_deg >= -56; roll_deg -= 4) {
+    const CameraPose camera{o.x_m, o.y_m, o.height_m / 2.0 + 0.20, roll_deg * kDegToRad};
+    const TabletopFrame frame = renderer.render(scene, camera, static_cast<std::uint64_t>(1000 + roll_deg));
+    const VisionResult result = pipeline.process(frame.color, frame.depth);
+    EXPECT_GE(centre_object_iou(result, frame, 1), 0.9) << "roll " << roll_deg << " deg";
+    for (const DetectedObject& d : result.objects) {
+      if (d.id != result.labels.at<int>(240, 320)) continue;
+      EXPECT_LE(std::abs(std::remainder(d.grasp_angle_deg - frame.objects[0].grasp_angle_deg, 180.0)), 2.0)
+          << "roll " << roll_deg << " deg";
+    }
+  }
+}
+
+// A large box centred under the camera through the heights of the pick's
+// descent, down to the fingertips at its grasp height: close up it fills up to
+// 72% of the view and the frame border cuts it. Colour fills only outlines the
+// border does not cut, and the plane was the nearest surface holding a large
+// part of the frame's outline or the most pixels: the box's top. It must stay
+// detected, and the plane must be the table's (the thickness the height
+// module measures is plane minus top).
+TEST(Pipeline, LargeBoxFillingTheCloseUpViewIsDetectedOnTheTable) {
+  const TabletopRenderer renderer;
+  const cv::Vec3b purple{150, 60, 135};
+  int frames = 0;
+  for (const double length_m : {0.11, 0.15}) {
+    for (const double height_m : {0.03, 0.07}) {
+      TabletopScene scene;
+      TabletopObject o;
+      o.length_m = length_m;
+      o.width_m = length_m / 1.4;
+      o.height_m = height_m;
+      o.yaw_rad = 1.2;
+      o.color_bgr = purple;
+      scene.objects.push_back(o);
+      for (const double above_grasp_m : {0.08, 0.0}) {
+        const CameraPose camera{0.0, 0.0, height_m / 2.0 + 0.20 + above_grasp_m, 0.3};
+        const TabletopFrame frame = renderer.render(scene, camera, static_cast<std::uint64_t>(++frames));
+        VisionPipeline pipeline;
+        const VisionResult result = pipeline.process(frame.color, frame.depth);
+        const std::string where = "box " + std::to_string(length_m) + " m, " + std::to_string(height_m) +
+                                  " m tall, camera at " + std::to_string(camera.z_m) + " m";
+        EXPECT_GE(centre_object_iou(result, frame, 1), 0.9) << where;
+        ASSERT_TRUE(result.distances.plane_m.has_value()) << where;
+        EXPECT_NEAR(*result.distances.plane_m, frame.table_distance_m, 0.01) << where;
+      }
+    }
+  }
+}

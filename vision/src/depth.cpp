@@ -106,6 +106,8 @@ void DepthConfig::validate() const {
   require(plane_peak_window_bins >= 0 && plane_peak_window_bins <= 1000, "plane_peak_window_bins",
           "must be in [0, 1000]");
   require(plane_stride >= 1, "plane_stride", "must be >= 1");
+  require(std::isfinite(plane_max_object_height_m) && plane_max_object_height_m >= 0.0, "plane_max_object_height_m",
+          "must be finite and >= 0");
   require(std::isfinite(hud_center_fraction) && hud_center_fraction > 0.0 && hud_center_fraction <= 1.0,
           "hud_center_fraction", "must be in (0, 1]");
   require(std::isfinite(hud_side_fraction) && hud_side_fraction > 0.0 && hud_side_fraction <= 0.5, "hud_side_fraction",
@@ -177,12 +179,17 @@ cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config) {
 // an object top holding more than plane_min_peak_fraction of the frame, e.g.
 // a large box in a heap, is nearer than the table and would be taken as the
 // plane (as happens in cluttered scenes).
-// Known limits: an object that is itself cut by the frame on a large part of
-// the outline (a close-up) or that holds more pixels than any other surface
-// is still taken as the plane; a table that does not reach the border and is
-// smaller than the floor around it is passed over for the floor; a support
-// surface that is strongly tilted spreads over many bins and may form no peak
-// (nullopt, or a nearer flat surface).
+// Of candidates at most plane_max_object_height_m apart, the farther is taken
+// (the nearer one is an object top standing on it): close up, a large object
+// top cut by the frame holds a large part of the outline and may hold more
+// pixels than the table around it (a 13 x 9.3 x 7 cm box at the grasp height
+// fills 55% of the view), and was taken as the plane, so the object measured
+// 0 cm tall.
+// Known limits: an object top that fills the view so far that the table
+// around it holds no peak is taken as the plane; a table that does not reach
+// the border and is smaller than the floor around it is passed over for the
+// floor; a support surface that is strongly tilted spreads over many bins and
+// may form no peak (nullopt, or a nearer flat surface).
 std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& config) {
   config.validate();
   check_depth(depth);
@@ -302,11 +309,23 @@ std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& 
   if (peaks.empty()) return std::nullopt;
   long max_mass = 0;
   for (const Peak& p : peaks) max_mass = std::max(max_mass, p.mass);
+  const auto depth_of = [&](const Peak& p) {
+    return (prefix_sum[hi_i(p.bin)] - prefix_sum[lo_i(p.bin)]) / static_cast<double>(p.mass);
+  };
+  // The nearest candidate; but a candidate with another one at most an
+  // object's height behind it is an object top standing on that one (close
+  // up, a large top cut by the frame holds much of the outline, or more
+  // pixels than the table around it), so the farther one is taken, and so on
+  // along the chain. A floor beyond the table's edge is far more than an
+  // object's height behind the table and ends the chain.
+  std::optional<double> plane;
   for (const Peak& p : peaks) {
     if (static_cast<double>(p.outline) < outline_needed && p.mass != max_mass) continue;
-    return (prefix_sum[hi_i(p.bin)] - prefix_sum[lo_i(p.bin)]) / static_cast<double>(p.mass);
+    const double d = depth_of(p);
+    if (plane && d - *plane > config.plane_max_object_height_m) break;
+    plane = d;
   }
-  return std::nullopt;  // unreachable: the most massive peak is a candidate
+  return plane;  // set: the most massive peak is a candidate
 }
 
 HudDistances hud_distances(const cv::Mat& depth, const DepthConfig& config) {

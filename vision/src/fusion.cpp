@@ -58,6 +58,26 @@ bool intersects(const cv::Rect2d& a, const cv::Rect2d& b) {
   return a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height;
 }
 
+// The outline of surface s in labels: its largest outer contour, the
+// minimal-area rectangle and the grasp over all its outer contours.
+void describe_outline(FusedSurface& s, const cv::Mat& labels, const FusionConfig& config) {
+  const cv::Mat mask = labels(s.bbox) == s.id;
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, s.bbox.tl());
+  std::vector<cv::Point> all;
+  double best_area = -1.0;
+  for (const auto& contour : contours) {
+    all.insert(all.end(), contour.begin(), contour.end());
+    const double a = cv::contourArea(contour);
+    if (a > best_area) {
+      best_area = a;
+      s.contour = contour;
+    }
+  }
+  if (!all.empty()) s.min_area_rect = cv::minAreaRect(all);
+  s.grasp = grasp_from_contour(all, config.grasp, labels.size());
+}
+
 }  // namespace
 
 void FusionConfig::validate() const {
@@ -70,6 +90,10 @@ void FusionConfig::validate() const {
   if (!(max_depth_region_fraction > 0.0 && max_depth_region_fraction <= 1.0)) {
     throw std::invalid_argument("fusion config: max_depth_region_fraction must be in (0, 1]");
   }
+  if (!(depth_only_min_height_m >= 0.0) || !std::isfinite(depth_only_min_height_m)) {
+    throw std::invalid_argument("fusion config: depth_only_min_height_m must be finite and >= 0");
+  }
+  if (depth_only_min_area_px < 1) throw std::invalid_argument("fusion config: depth_only_min_area_px must be >= 1");
   grasp.validate();
 }
 
@@ -235,23 +259,64 @@ Fusion fuse(const ColorSegmentation& color, const cv::Mat& depth_labels, const F
 
   for (FusedSurface& s : out.surfaces) {
     s.centroid_px *= 1.0 / s.area_px;
-    const cv::Mat mask = out.labels(s.bbox) == s.id;
-    std::vector<std::vector<cv::Point>> contours;
-    cv::findContours(mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE, s.bbox.tl());
-    std::vector<cv::Point> all;
-    double best_area = -1.0;
-    for (const auto& contour : contours) {
-      all.insert(all.end(), contour.begin(), contour.end());
-      const double a = cv::contourArea(contour);
-      if (a > best_area) {
-        best_area = a;
-        s.contour = contour;
-      }
-    }
-    if (!all.empty()) s.min_area_rect = cv::minAreaRect(all);
-    s.grasp = grasp_from_contour(all, config.grasp);
+    describe_outline(s, out.labels, config);
   }
   return out;
+}
+
+void add_depth_only_surfaces(Fusion& fusion, const cv::Mat& depth_m, double plane_m, const FusionConfig& config) {
+  config.validate();
+  if (!config.depth_only_surfaces || depth_m.empty() || fusion.labels.empty()) return;
+  if (depth_m.type() != CV_32FC1 || depth_m.size() != fusion.labels.size()) {
+    throw std::invalid_argument("fusion: depth of type " + mat_type_name(depth_m.type()) + " and size " +
+                                size_text(depth_m) + " (expected CV_32FC1 of the labels' size " +
+                                size_text(fusion.labels) + ")");
+  }
+  // Raised: nearer than the plane by the least height (NaN holes compare false).
+  cv::Mat raised;
+  cv::compare(depth_m, plane_m - config.depth_only_min_height_m, raised, cv::CMP_LT);
+  cv::Mat components;
+  const int count = cv::connectedComponents(raised, components, 8, CV_32S);
+  std::vector<int> area(static_cast<std::size_t>(count), 0), covered(area.size(), 0);
+  for (int y = 0; y < components.rows; ++y) {
+    const int* c = components.ptr<int>(y);
+    const int* f = fusion.labels.ptr<int>(y);
+    for (int x = 0; x < components.cols; ++x) {
+      ++area[static_cast<std::size_t>(c[x])];
+      covered[static_cast<std::size_t>(c[x])] += f[x] > 0;
+    }
+  }
+  // A raised component that colour found (in part) is colour's; one it missed
+  // is an object of its own.
+  std::vector<int> surface_of(area.size(), 0);
+  const std::size_t first_new = fusion.surfaces.size();
+  for (std::size_t k = 1; k < area.size(); ++k) {
+    const bool missed = covered[k] < config.min_mode_fraction * area[k];
+    if (!missed || area[k] - covered[k] < config.depth_only_min_area_px) continue;
+    FusedSurface s;
+    s.id = static_cast<int>(fusion.surfaces.size()) + 1;
+    fusion.surfaces.push_back(s);
+    surface_of[k] = s.id;
+  }
+  if (first_new == fusion.surfaces.size()) return;
+  for (int y = 0; y < components.rows; ++y) {
+    const int* c = components.ptr<int>(y);
+    int* f = fusion.labels.ptr<int>(y);
+    for (int x = 0; x < components.cols; ++x) {
+      const int id = surface_of[static_cast<std::size_t>(c[x])];
+      if (id == 0 || f[x] != 0) continue;
+      FusedSurface& s = fusion.surfaces[static_cast<std::size_t>(id - 1)];
+      f[x] = id;
+      s.bbox = s.area_px == 0 ? cv::Rect(x, y, 1, 1) : (s.bbox | cv::Rect(x, y, 1, 1));
+      s.centroid_px += cv::Point2d(x, y);
+      ++s.area_px;
+    }
+  }
+  for (std::size_t k = first_new; k < fusion.surfaces.size(); ++k) {
+    FusedSurface& s = fusion.surfaces[k];
+    s.centroid_px *= 1.0 / s.area_px;
+    describe_outline(s, fusion.labels, config);
+  }
 }
 
 }  // namespace vap::vision

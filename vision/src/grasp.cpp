@@ -14,6 +14,11 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kRadToDeg = 180.0 / kPi;
+// How much narrower than the chosen box the hull must be across one of its
+// edges for that edge to set the grasp (see grasp_box): the 7-sided outline
+// there is 4.5% narrower at its least favourable roll; a one-pixel margin
+// alone let a half-hidden ellipse's grasp line flip between frames.
+constexpr double kLeastWidthMargin = 0.03;
 
 // [0, 180)
 double mod180(double deg) {
@@ -59,6 +64,44 @@ std::array<cv::Point2f, 4> box_along(const std::vector<cv::Point2f>& hull, const
           cv::Point2f(u * umin + v * vmax)};
 }
 
+// Whether the segment a-b lies along one side of a frame of this size (pixel
+// centres 0..size-1): a cut by the frame border, not a side of the object.
+bool on_frame_border(const cv::Point2f& a, const cv::Point2f& b, const cv::Size& frame) {
+  if (frame.width <= 0 || frame.height <= 0) return false;
+  const auto at = [](float v, float edge) { return std::abs(v - edge) < 0.5f; };
+  const float right = static_cast<float>(frame.width - 1), bottom = static_cast<float>(frame.height - 1);
+  return (at(a.x, 0.0f) && at(b.x, 0.0f)) || (at(a.x, right) && at(b.x, right)) || (at(a.y, 0.0f) && at(b.y, 0.0f)) ||
+         (at(a.y, bottom) && at(b.y, bottom));
+}
+
+// The box around `hull` with one side on the hull edge across which the hull
+// is narrowest (rotating calipers on the width, not the area; edges along the
+// border of `frame`, when given, are cuts and are passed over); `width` gets
+// that least width.
+std::array<cv::Point2f, 4> least_width_box(const std::vector<cv::Point2f>& hull, const cv::Size& frame, double& width) {
+  width = 1e300;
+  cv::Point2d best_u(1.0, 0.0);
+  const std::size_t n = hull.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    if (on_frame_border(hull[i], hull[(i + 1) % n], frame)) continue;
+    const cv::Point2d e = cv::Point2d(hull[(i + 1) % n]) - cv::Point2d(hull[i]);
+    const double len = std::hypot(e.x, e.y);
+    if (len <= 0.0) continue;
+    const cv::Point2d u = e / len, v(-u.y, u.x);
+    double vmin = 1e300, vmax = -1e300;
+    for (const cv::Point2d p : hull) {
+      vmin = std::min(vmin, p.dot(v));
+      vmax = std::max(vmax, p.dot(v));
+    }
+    if (vmax - vmin < width) {
+      width = vmax - vmin;
+      best_u = u;
+    }
+  }
+  double area = 0.0;
+  return box_along(hull, best_u, area);
+}
+
 // The box to take the grasp from. The minimal box (§4.1.5) is aligned with a
 // straight edge of the outline, and for a straight-edged outline it is sharply
 // defined: turning it grows its area in proportion to the turn. A rounded
@@ -71,7 +114,25 @@ std::array<cv::Point2f, 4> box_along(const std::vector<cv::Point2f>& hull, const
 // unless the minimal box is smaller by more than the outline's uncertainty
 // (each side known to about a pixel: an area of one pixel times the box's
 // half perimeter), i.e. unless an edge really defines the orientation.
-std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const std::array<cv::Point2f, 4>& minimal) {
+//
+// Then the width: the fingers close across the region's least width (the
+// simulator's grasp tests exactly that, and a parallel gripper needs it).
+// For a rectangle, the thesis's objects, the minimal box's short side is the
+// least width; for an irregular polygon it need not be: a 7-sided outline
+// 66 px across its narrowest edge had a minimal box of 82 x 76 px turned
+// 32 deg from that edge (the least width 4.5-12.5% below the box's short
+// side as it turns).
+// So when the hull is narrower, across one of its edges, than the chosen
+// box's short side by more than a pixel and kLeastWidthMargin of that side,
+// the box along that edge is used. A rounded outline's least width is within
+// that of its principal box, so ellipses keep the principal axis. The margin
+// is relative because an outline cut by an occluding object or by the frame
+// border is a few percent narrower across its straight cut, which is no side
+// of the object: with a one-pixel margin the grasp line of a half-hidden
+// ellipse flipped by 30 deg from frame to frame and its descent never
+// aligned. Edges along the frame border are passed over for the same reason.
+std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const std::array<cv::Point2f, 4>& minimal,
+                                     const cv::Size& frame) {
   if (hull.size() < 3) return minimal;
   const cv::Moments m = cv::moments(hull);
   if (m.m00 <= 0.0) return minimal;
@@ -80,10 +141,15 @@ std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const
   const std::array<cv::Point2f, 4> principal = box_along(hull, {std::cos(phi), std::sin(phi)}, principal_area);
   const double side_a = cv::norm(minimal[1] - minimal[0]), side_b = cv::norm(minimal[2] - minimal[1]);
   const double uncertainty_px2 = 1.0 * (side_a + side_b);
-  return principal_area - side_a * side_b <= uncertainty_px2 ? principal : minimal;
+  const std::array<cv::Point2f, 4>& chosen = principal_area - side_a * side_b <= uncertainty_px2 ? principal : minimal;
+  const double chosen_short = std::min(cv::norm(chosen[1] - chosen[0]), cv::norm(chosen[2] - chosen[1]));
+  double least_width = 0.0;
+  const std::array<cv::Point2f, 4> narrowest = least_width_box(hull, frame, least_width);
+  const double margin_px = std::max(1.0, kLeastWidthMargin * chosen_short);
+  return least_width < chosen_short - margin_px ? narrowest : chosen;
 }
 
-GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspConfig& config) {
+GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspConfig& config, const cv::Size& frame) {
   config.validate();
   if (points.empty()) return GraspPose{};
   for (const auto& p : points) {
@@ -92,7 +158,7 @@ GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspC
   std::vector<cv::Point2f> hull;
   cv::convexHull(points, hull);
   const std::array<cv::Point2f, 4> minimal = minimal_area_box(hull);
-  GraspPose pose = grasp_from_box(grasp_box(hull, minimal), config);
+  GraspPose pose = grasp_from_box(grasp_box(hull, minimal, frame), config);
   const GraspPose checked = grasp_from_box(minimal, config);  // the cross-check is of the minimal box
   if (checked.valid && !checked.ambiguous) {
     const double long_axis = mod180(checked.angle_deg + 90.0);
@@ -255,13 +321,14 @@ GraspPose grasp_from_box(const std::array<cv::Point2f, 4>& corners, const GraspC
   return pose;
 }
 
-GraspPose grasp_from_contour(const std::vector<cv::Point2f>& contour, const GraspConfig& config) {
-  return grasp_from_points(contour, config);
+GraspPose grasp_from_contour(const std::vector<cv::Point2f>& contour, const GraspConfig& config,
+                             const cv::Size& frame) {
+  return grasp_from_points(contour, config, frame);
 }
 
-GraspPose grasp_from_contour(const std::vector<cv::Point>& contour, const GraspConfig& config) {
+GraspPose grasp_from_contour(const std::vector<cv::Point>& contour, const GraspConfig& config, const cv::Size& frame) {
   std::vector<cv::Point2f> pts(contour.begin(), contour.end());
-  return grasp_from_points(pts, config);
+  return grasp_from_points(pts, config, frame);
 }
 
 GraspPose grasp_from_mask(const cv::Mat& mask, const GraspConfig& config) {
@@ -286,7 +353,7 @@ GraspPose grasp_from_mask(const cv::Mat& mask, const GraspConfig& config) {
     pts.emplace_back(static_cast<float>(first), static_cast<float>(y));
     if (last != first) pts.emplace_back(static_cast<float>(last), static_cast<float>(y));
   }
-  return grasp_from_points(pts, config);
+  return grasp_from_points(pts, config, mask.size());
 }
 
 }  // namespace vap::vision

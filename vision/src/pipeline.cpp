@@ -167,6 +167,11 @@ VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth)
 
   Clock::time_point t = Clock::now();
   Fusion fusion = fuse(segmentation_, depth_labels, config_.fusion);
+  if (use_depth && result.distances.plane_m && config_.fusion.depth_only_surfaces) {
+    cv::Mat metres = depth_to_meters(depth, config_.depth);
+    if (metres.size() != processing) cv::resize(metres, metres, processing, 0.0, 0.0, cv::INTER_NEAREST);
+    add_depth_only_surfaces(fusion, metres, *result.distances.plane_m, config_.fusion);
+  }
   result.timings.fusion_ms = ms_since(t);
   if (processing != bgr.size()) {
     cv::resize(fusion.labels, result.labels, bgr.size(), 0.0, 0.0, cv::INTER_NEAREST);

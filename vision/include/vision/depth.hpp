@@ -39,6 +39,11 @@ struct DepthConfig {
   // off (the nearest peak with enough mass, whatever it is).
   double plane_min_border_fraction = 0.2;
   int plane_peak_window_bins = 2;
+  // Of two candidates at most this far apart the farther is the support (the
+  // nearer is an object top standing on it): more than an object stack
+  // (bin-picking objects up to 7 cm, stacks up to 12 cm), less than a table's
+  // height above the floor. 0: always the nearest candidate. >= 0.
+  double plane_max_object_height_m = 0.15;
   int plane_stride = 2;  // sample every n-th pixel in x and y
 
   // --- HUD distances ---
@@ -78,13 +83,14 @@ cv::Mat valid_depth_mask(const cv::Mat& depth, const DepthConfig& config = {});
 // plane_min_border_fraction of the frame-outline samples, or the most massive
 // peak; the result is the candidate nearest the camera (smallest depth), so
 // the floor seen beyond the table's edge is never chosen over the table, and
-// an object top inside the view, however large, is not taken for the table.
-// The value is the mean depth of the pixels within the candidate's window.
+// an object top inside the view, however large, is not taken for the table;
+// but of candidates at most plane_max_object_height_m apart the farther one
+// is taken (close up, a large top cut by the frame stands on the table behind
+// it). The value is the mean depth of the pixels within the candidate's window.
 // nullopt when no peak qualifies (no valid pixel, or no depth holding enough
 // of them). Holes never count.
-// Known limits: an object top that is the most massive surface in view or
-// that runs out of the view along a large part of the outline is taken as the
-// plane; a table that reaches no border and holds fewer pixels than the floor
+// Known limits: an object top that fills the view so far that the table
+// around it holds no peak is taken as the plane; a table that reaches no border and holds fewer pixels than the floor
 // around it is passed over for the floor; a strongly tilted support surface
 // spreads over many bins and may form no peak.
 std::optional<double> plane_distance_m(const cv::Mat& depth, const DepthConfig& config = {});

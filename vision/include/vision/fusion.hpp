@@ -50,6 +50,12 @@ struct FusionConfig {
   // Depth regions larger than this fraction of the frame join nothing (see
   // above). (0, 1]; 1 = the thesis as printed.
   double max_depth_region_fraction = 0.2;
+  // Depth-only surfaces (add_depth_only_surfaces): raised parts of the depth
+  // that colour missed. The least height keeps flat clutter (paper, cards:
+  // 1-3 mm) and depth noise out.
+  bool depth_only_surfaces = true;
+  double depth_only_min_height_m = 0.01;
+  int depth_only_min_area_px = 150;
   GraspConfig grasp;
 
   // Throws std::invalid_argument naming the offending key.
@@ -76,5 +82,21 @@ struct Fusion {
 // Surfaces are numbered in the order of their smallest patch id. Only label
 // values listed in color.regions are patches; other values are ignored.
 Fusion fuse(const ColorSegmentation& color, const cv::Mat& depth_labels, const FusionConfig& config = {});
+
+// Adds to `fusion` the object tops that only depth sees. Colour needs a
+// closed outline, and loses an object whose outline has gaps longer than its
+// closing bridges (a weak colour contrast along an edge parallel to an image
+// axis, where the Sobel response is smallest) or that the frame border cuts
+// (close up, a large object); the depth step of its side stays sharp there.
+// The raised pixels of depth_m (CV_32FC1, metres, NaN = hole, of
+// fusion.labels' size), nearer than the support plane at plane_m by at least
+// depth_only_min_height_m, form 8-connected components; a component of which
+// the colour surfaces hold less than min_mode_fraction becomes a surface of
+// its own on its free pixels (at least depth_only_min_area_px of them),
+// numbered after the others, without patches (depth_label 0). One that
+// colour found, even in part, is left to colour. Nothing is added when
+// depth_only_surfaces is off. Throws std::invalid_argument for depth of
+// another type or size (the message names both).
+void add_depth_only_surfaces(Fusion& fusion, const cv::Mat& depth_m, double plane_m, const FusionConfig& config = {});
 
 }  // namespace vap::vision

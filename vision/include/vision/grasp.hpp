@@ -3,7 +3,10 @@
 // grasp angle, cross-checked against cv::minAreaRect. For a rounded outline
 // (an ellipse) the minimal box's orientation is not defined by the outline to
 // within its pixel uncertainty; the box along the region's principal axis
-// (second moments) is used then (see grasp_box in grasp.cpp).
+// (second moments) is used then. And when the region is narrower across one
+// of its hull edges than that box's short side (an irregular polygon), the
+// box along that edge: the fingers close across the least width (see
+// grasp_box in grasp.cpp).
 //
 // Angle convention (the contract): angle_deg in [0, 180) is the direction of
 // the line along which the gripper fingers close, i.e. ACROSS the object's
@@ -56,9 +59,14 @@ struct GraspPose {
 
 // All non-zero pixels of a CV_8UC1 mask form the region (pixel centres).
 GraspPose grasp_from_mask(const cv::Mat& mask, const GraspConfig& config = {});
-// Points of a contour (any order; the convex hull is used).
-GraspPose grasp_from_contour(const std::vector<cv::Point>& contour, const GraspConfig& config = {});
-GraspPose grasp_from_contour(const std::vector<cv::Point2f>& contour, const GraspConfig& config = {});
+// Points of a contour (any order; the convex hull is used). With a frame
+// size, hull edges along that frame's border are cuts by the border, not
+// sides of the object (see grasp_box in grasp.cpp); the mask's size is the
+// frame of grasp_from_mask.
+GraspPose grasp_from_contour(const std::vector<cv::Point>& contour, const GraspConfig& config = {},
+                             const cv::Size& frame = {});
+GraspPose grasp_from_contour(const std::vector<cv::Point2f>& contour, const GraspConfig& config = {},
+                             const cv::Size& frame = {});
 // Eq. 4.3-4.9 on the four corners (in order around the box) of a rotated box,
 // e.g. from cv::RotatedRect::points. Corners not finite: valid == false.
 GraspPose grasp_from_box(const std::array<cv::Point2f, 4>& corners, const GraspConfig& config = {});

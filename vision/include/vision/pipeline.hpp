@@ -7,8 +7,10 @@
 //
 // Stages of process(): colour segmentation (§4.1.2); with depth (and
 // use_depth): depth segmentation (§4.1.3), fusion (§4.1.4), plane and HUD
-// distances (§4.1.1); grasp poses (§4.1.5, inside fusion); tracking of the
-// selected target (§4.1.7). Without depth the colour patches are the objects.
+// distances (§4.1.1), then the object tops only depth sees
+// (add_depth_only_surfaces: colour lost them, e.g. close up); grasp poses
+// (§4.1.5, inside fusion); tracking of the selected target (§4.1.7). Without
+// depth the colour patches are the objects.
 //
 // Errors (std::invalid_argument): an empty colour frame; colour or depth of an
 // unsupported type (from segment_color / the depth functions, the message names
