@@ -224,18 +224,37 @@ TEST(PickSceneRegression, AFaultDuringTheResetMoveIsNotChargedToTheNextModule) {
 // never converged; the operator gave up after give_up_s (29.3 s) and pressed
 // E, and every retry did the same until the 240 s limit (seven soft errors in
 // a row). A retry is now a fresh attempt and the steering converges.
+// The longest run of yaw soft errors one after the other in a trial.
+int most_yaw_soft_errors_in_a_row(const SceneRun& run) {
+  int in_a_row = 0, most = 0;
+  for (const nlohmann::json& e : run.events) {
+    if (e.value("event", "") != "module_end") continue;
+    const bool yaw_soft_error = e.value("subtask", "") == "yaw" && e.value("outcome", "") == "soft_error";
+    in_a_row = yaw_soft_error ? in_a_row + 1 : 0;
+    most = std::max(most, in_a_row);
+  }
+  return most;
+}
+
 TEST(PickSceneRegression, UnclutteredStudySubject15Trial1ManualYawConverges) {
   const Protocol& protocol = uncluttered();
   const SceneRun run = study_trial(protocol, 1, 14, manual_calibration_spec(protocol, 14, 0));
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
-  int yaw_soft_errors_in_a_row = 0, most_in_a_row = 0;
-  for (const nlohmann::json& e : run.events) {
-    if (e.value("event", "") != "module_end") continue;
-    const bool yaw_soft_error = e.value("subtask", "") == "yaw" && e.value("outcome", "") == "soft_error";
-    yaw_soft_errors_in_a_row = yaw_soft_error ? yaw_soft_errors_in_a_row + 1 : 0;
-    most_in_a_row = std::max(most_in_a_row, yaw_soft_errors_in_a_row);
+  EXPECT_LE(most_yaw_soft_errors_in_a_row(run), 2);
+}
+
+// Calibration subjects s08's second and s17's third all-manual trials
+// (session trials 3 and 5; manual_calibration_spec(protocol, 7, 1) and
+// (16, 2)): after a hard fault and the restart, the manual yaw gave up and
+// was retried with identical durations (25.5 s and 21.4 s, six and seven
+// times) until the 240 s limit; the yaw's view showed no box from its first
+// tick, and the operator had seen the line only in earlier modules.
+TEST(PickSceneRegression, UnclutteredStudyManualYawAfterARestartDoesNotLoop) {
+  const Protocol& protocol = uncluttered();
+  for (const auto& [s, k] : {std::pair{7, 1}, std::pair{16, 2}}) {
+    const SceneRun run = study_trial(protocol, 1, s, manual_calibration_spec(protocol, s, k));
+    EXPECT_LE(most_yaw_soft_errors_in_a_row(run), 2) << "s" << s + 1;
   }
-  EXPECT_LE(most_in_a_row, 2);
 }
 
 // Calibration subject s23's second trial (all autonomous: scene
