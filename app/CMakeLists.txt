@@ -20,6 +20,12 @@ target_link_libraries(vap-vision PRIVATE vap::vision vap::warnings)
 add_executable(vision-eval vision_eval_main.cpp)
 target_link_libraries(vision-eval PRIVATE vap::vision vap::warnings)
 
+# Child processes and a private roscore, for the programs that start their own
+# ROS stack (vap-study's ROS mode) and the ROS tests; no ROS code.
+add_library(vap_support STATIC support/processes.cpp)
+target_include_directories(vap_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_support PRIVATE Threads::Threads vap::warnings)
+
 # --- ROS link and simulated robot ---
 include(cmake/ros1.cmake)
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc)
@@ -91,7 +97,7 @@ target_include_directories(vap_operator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_operator PUBLIC vap::vision vap::teleop PRIVATE vap::warnings)
 
 # A study in lockstep (rig, protocol, phases); no ROS, no Qt.
-add_library(vap_study STATIC study/trial_rig.cpp study/rig_joystick.cpp study/protocol.cpp study/study.cpp)
+add_library(vap_study STATIC study/rig_common.cpp study/trial_rig.cpp study/rig_joystick.cpp study/protocol.cpp study/study.cpp)
 target_include_directories(vap_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_study PUBLIC vap_sim vap_trial vap_session vap_operator vap_behaviors vap::planner
                                 PRIVATE yaml-cpp nlohmann_json::nlohmann_json vap::warnings)
@@ -103,5 +109,12 @@ target_include_directories(vap_study_report PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(vap_study_report PUBLIC Qt6::Charts Qt6::Gui Qt6::Widgets
                                        PRIVATE nlohmann_json::nlohmann_json vap::warnings)
 
-add_executable(vap-study vap_study_main.cpp)
-target_link_libraries(vap-study PRIVATE vap_study vap_study_report vap::warnings)
+# vap-study's ROS mode: the station's core over the ROS link against
+# vap-sim-robot on a private roscore.
+add_library(vap_study_ros STATIC study/ros_trial_rig.cpp)
+target_include_directories(vap_study_ros PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(vap_study_ros PUBLIC vap_study vap_link vap_core vap_support PRIVATE vap::warnings)
+
+add_executable(vap-study vap_study_main.cpp ${VAP_XMLRPC_BIND})
+target_link_libraries(vap-study PRIVATE vap_study_ros vap_study_report vap::warnings)
+add_dependencies(vap-study vap-sim-robot)  # the ROS mode runs it from vap-study's folder

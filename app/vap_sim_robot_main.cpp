@@ -47,8 +47,16 @@ Subscribes:
   base/cmd_vel              geometry_msgs/Twist in the base frame (REP 103)
   gripper/command           std_msgs/Bool, true = close
   A Twist older than ~command_timeout_s counts as zero (watchdog).
-Service:
-  sim/reset                 std_srvs/Trigger: a new scene, seed = ~seed + resets
+Services:
+  sim/reset                 std_srvs/Trigger: a new scene, seed = ~next_scene_seed
+                            when that parameter is set (it is then deleted:
+                            set it just before each call), else ~seed + resets;
+                            the reply names the seed ("scene seed N: ...")
+  sim/home_arm              std_srvs/Trigger: the reset move after a hard fault:
+                            gripper open, the arm carried to the scene's imaging
+                            pose over ~home_move_s (default 3) of node time, up
+                            first, then across; replies when it is there, one
+                            line per hard fault of the move after the first
 
 Private parameters (e.g. _seed:=7):
   ~seed               integer >= 0, default 1
@@ -57,6 +65,8 @@ Private parameters (e.g. _seed:=7):
   ~rate_hz            camera rate, default 30
   ~physics_hz         physics rate, default 100
   ~command_timeout_s  default 0.5
+  ~next_scene_seed    the next sim/reset's seed (decimal string or integer)
+  ~home_move_s        seconds of sim/home_arm's move, read at each call
   ~real_time_factor   default 1; only with /use_sim_time true, where the node
                       publishes /clock and runs this many times real time
   ~profile            a scene profile (e.g. uncluttered, cluttered): scene

@@ -12,6 +12,7 @@ add_library(vap_teleop STATIC
   src/modes.cpp
   src/safety.cpp
   src/teleop_config.cpp
+  src/virtual_joystick.cpp
   src/yaml_reader.cpp
 )
 add_library(vap::teleop ALIAS vap_teleop)

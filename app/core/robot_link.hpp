@@ -109,9 +109,9 @@ class RobotLink : public teleop::CommandSink {
   // is the operator's, at the station.
   virtual void set_estop_listener(std::function<void()> listener) = 0;
   // Calls a trigger service of the robot (e.g. the simulator's scene reset)
-  // and waits for it at most timeout_s; "" on success, else why not. Blocks
-  // the caller.
-  virtual std::string call_trigger(const std::string& service, double timeout_s) = 0;
+  // and waits for it at most timeout_s; "" on success, else why not. The
+  // service's reply message goes to `message` when given. Blocks the caller.
+  virtual std::string call_trigger(const std::string& service, double timeout_s, std::string* message = nullptr) = 0;
   // The robot's clock in seconds (the clock of the image stamps); 0 while
   // unknown.
   virtual double ros_now_s() const = 0;

@@ -93,11 +93,14 @@ void StationCore::process_frame(vision::VisionPipeline& pipeline, const vision::
   const teleop::Clock::time_point taken = teleop::Clock::now();
   std::optional<cv::Point> click;
   std::uint64_t request = 0;
+  bool clear = false;
   {
     std::lock_guard<std::mutex> lock(vision_mutex_);
     click.swap(pending_click_);
     request = click_requests_;
+    clear = std::exchange(pending_clear_, false);
   }
+  if (clear) pipeline.clear_target();
   if (click) {
     SelectionOutcome outcome{request, pipeline.select_target(*click)};
     std::lock_guard<std::mutex> lock(vision_mutex_);
@@ -178,6 +181,12 @@ void StationCore::request_target(cv::Point click) {
   std::lock_guard<std::mutex> lock(vision_mutex_);
   pending_click_ = click;
   ++click_requests_;
+}
+
+void StationCore::clear_target() {
+  std::lock_guard<std::mutex> lock(vision_mutex_);
+  pending_click_.reset();
+  pending_clear_ = true;
 }
 
 StationCore::SelectionOutcome StationCore::last_selection() const {

@@ -124,6 +124,10 @@ class StationCore {
     std::optional<vision::TargetSelection> selection;  // nullopt: nothing selectable there
   };
   SelectionOutcome last_selection() const;
+  // Asks the vision worker to drop its tracked target before the next frame
+  // (VisionPipeline::clear_target), e.g. on a new scene; a click requested
+  // earlier and not yet served is dropped with it.
+  void clear_target();
   // Called on the vision worker thread after every processed frame (keep it
   // short: it delays the next frame). nullptr detaches; returns once no call
   // of the previous listener is running.
@@ -153,6 +157,7 @@ class StationCore {
   std::optional<vision::VisionResult> result_;
   cv::Mat result_color_;
   std::optional<cv::Point> pending_click_;
+  bool pending_clear_ = false;
   std::uint64_t click_requests_ = 0;
   SelectionOutcome selection_;
   std::vector<double> latency_ms_;  // ring, kLatencyWindow

@@ -970,7 +970,30 @@ void RosLink::set_estop_listener(std::function<void()> listener) {
 
 LinkStatus RosLink::status() const { return impl_->snapshot(); }
 
-std::string RosLink::call_trigger(const std::string& service, double timeout_s) {
+namespace {
+
+// ros::param::set gives no answer; the master's own call says whether it took it.
+std::string set_master_param(bool started, const std::string& name, const XmlRpc::XmlRpcValue& value) {
+  if (!started) return "ROS is not started (no master yet)";
+  XmlRpc::XmlRpcValue params, result, payload;
+  params[0] = ros::this_node::getName();
+  params[1] = ros::names::resolve(name);
+  params[2] = value;
+  if (!ros::master::execute("setParam", params, result, payload, true)) return "the master refused to set " + name;
+  return {};
+}
+
+}  // namespace
+
+std::string RosLink::set_param(const std::string& name, const std::string& value) {
+  return set_master_param(impl_->started_.load(), name, XmlRpc::XmlRpcValue(value));
+}
+
+std::string RosLink::set_param(const std::string& name, double value) {
+  return set_master_param(impl_->started_.load(), name, XmlRpc::XmlRpcValue(value));
+}
+
+std::string RosLink::call_trigger(const std::string& service, double timeout_s, std::string* message) {
   if (!impl_->started_.load()) return "ROS is not started (no master yet)";
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
   if (!ros::service::waitForService(service, ros::Duration(timeout_s))) return "no service " + service;
@@ -978,20 +1001,24 @@ std::string RosLink::call_trigger(const std::string& service, double timeout_s) 
   // owns everything it touches, and is left to finish by itself (detached)
   // when the server does not answer in time, so no caller, and no shutdown
   // waiting for one, hangs on a stuck server.
-  auto answer = std::make_shared<std::promise<std::string>>();
-  std::future<std::string> result = answer->get_future();
+  using Answer = std::pair<std::string, std::string>;  // why not, the reply's message
+  auto answer = std::make_shared<std::promise<Answer>>();
+  std::future<Answer> result = answer->get_future();
   std::thread([service, answer] {
     std_srvs::Trigger srv;
     if (!ros::service::call(service, srv)) {
-      answer->set_value("the call to " + service + " failed");
+      answer->set_value({"the call to " + service + " failed", {}});
     } else {
-      answer->set_value(srv.response.success ? std::string() : service + " refused: " + srv.response.message);
+      answer->set_value(
+          {srv.response.success ? std::string() : service + " refused: " + srv.response.message, srv.response.message});
     }
   }).detach();
   if (result.wait_until(deadline) != std::future_status::ready) {
     return "no answer from " + service + " within " + std::to_string(timeout_s) + " s";
   }
-  return result.get();
+  const Answer a = result.get();
+  if (message != nullptr) *message = a.second;
+  return a.first;
 }
 
 double RosLink::ros_now_s() const {

@@ -103,8 +103,13 @@ class RosLink : public RobotLink {
   // Calls a std_srvs/Trigger service (e.g. the simulator's sim/reset, a
   // remappable name) and waits for it at most timeout_s; "" on success,
   // else why not (ROS not started, no such service, refused: its message).
-  // Blocks the caller: not for the GUI thread of an operator.
-  std::string call_trigger(const std::string& service, double timeout_s) override;
+  // The reply's message goes to `message` when given. Blocks the caller: not
+  // for the GUI thread of an operator.
+  std::string call_trigger(const std::string& service, double timeout_s, std::string* message = nullptr) override;
+  // Sets a parameter on the master (e.g. the simulator's ~next_scene_seed
+  // before its sim/reset) and waits for its answer; "" on success, else why not.
+  std::string set_param(const std::string& name, const std::string& value);
+  std::string set_param(const std::string& name, double value);
   // ROS time in seconds (simulated time under use_sim_time): the clock of the
   // image stamps. 0 before ROS has started or while no /clock has arrived.
   double ros_now_s() const override;

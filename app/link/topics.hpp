@@ -27,7 +27,10 @@ struct Topics {
   // Anyone -> station.
   std::string estop = "station/estop";  // std_msgs/Bool: true engages the e-stop; false does nothing
   // Simulator services.
-  std::string reset_service = "sim/reset";  // std_srvs/Trigger: a new scene (seed = ~seed parameter + count)
+  // std_srvs/Trigger: a new scene (seed = ~next_scene_seed when set, else ~seed parameter + count)
+  std::string reset_service = "sim/reset";
+  // std_srvs/Trigger: the reset move after a hard fault (gripper open, arm to the imaging pose)
+  std::string home_arm_service = "sim/home_arm";
 };
 
 }  // namespace vap::app

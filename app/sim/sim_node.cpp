@@ -12,14 +12,18 @@
 #include <std_srvs/Trigger.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <iostream>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "sim/scene_profile.hpp"
 
@@ -136,7 +140,9 @@ class SimNode {
     base_sub_ = nh.subscribe(t.base_cmd_vel, 10, &SimNode::on_base, this, ros::TransportHints().tcpNoDelay());
     gripper_sub_ = nh.subscribe(t.gripper_command, 10, &SimNode::on_gripper, this);
     reset_srv_ = nh.advertiseService(t.reset_service, &SimNode::on_reset, this);
+    home_srv_ = nh.advertiseService(t.home_arm_service, &SimNode::on_home_arm, this);
     sim_now_ = ros::Time(ros::WallTime::now().toSec());
+    home_ = world_.arm_local();
   }
 
   int run(const std::atomic<bool>& stop) {
@@ -152,6 +158,7 @@ class SimNode {
     while (!stop.load() && ros::ok() && !failed_.load()) std::this_thread::sleep_for(std::chrono::milliseconds(20));
     done_.store(true);
     tick_cv_.notify_all();
+    home_cv_.notify_all();
     physics.join();
     camera.join();
     spinner.stop();
@@ -188,10 +195,47 @@ class SimNode {
       ROS_INFO("vap-sim-robot: grasp failed: %s", r.reason.c_str());
     state_dirty_ = true;
   }
+  // ~next_scene_seed (a decimal string, as an XML-RPC integer holds only 32
+  // bits, or an integer >= 0), taken and deleted: the seed of the next reset,
+  // so that a study rig gets the scene its trial asks for. False with `error`
+  // when it is set but not a seed.
+  bool take_next_seed(std::optional<std::uint64_t>* seed, std::string* error) {
+    XmlRpc::XmlRpcValue v;
+    if (!pnh_.getParam("next_scene_seed", v)) return true;
+    pnh_.deleteParam("next_scene_seed");
+    const std::string name = pnh_.resolveName("next_scene_seed");
+    if (v.getType() == XmlRpc::XmlRpcValue::TypeInt && static_cast<int>(v) >= 0) {
+      *seed = static_cast<std::uint64_t>(static_cast<int>(v));
+      return true;
+    }
+    if (v.getType() == XmlRpc::XmlRpcValue::TypeString) {
+      const std::string text = static_cast<std::string>(v);
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long n = std::strtoull(text.c_str(), &end, 10);
+      if (!text.empty() && text[0] != '-' && *end == '\0' && errno == 0) {
+        *seed = n;
+        return true;
+      }
+    }
+    *error = "parameter " + name + ": must be a seed (an integer >= 0, or its decimal digits as a string)";
+    return false;
+  }
+
   bool on_reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+    std::optional<std::uint64_t> given;
+    std::string error;
+    if (!take_next_seed(&given, &error)) {  // read before the lock: a master round trip
+      res.success = false;
+      res.message = error;
+      return true;
+    }
     std::lock_guard<std::mutex> lock(mutex_);
-    const std::uint64_t seed = opt_.world.seed + world_.reset_count() + 1;
+    const std::uint64_t seed = given.value_or(opt_.world.seed + world_.reset_count() + 1);
     world_.reset(seed);
+    home_ = world_.arm_local();
+    homing_.reset();
+    home_cv_.notify_all();
     arm_active_ = base_active_ = false;
     state_dirty_ = true;
     std::ostringstream m;
@@ -201,6 +245,52 @@ class SimNode {
     res.message = m.str();
     ROS_INFO("vap-sim-robot: reset: %s", res.message.c_str());
     return true;
+  }
+
+  // sim/home_arm: the reset move after a hard fault (thesis §6.2.1), as the
+  // lockstep rig makes it: the gripper opens (what is held drops), commands
+  // are ignored, and the physics thread carries the arm to the scene's
+  // imaging pose over ~home_move_s (read at each call) of node time along
+  // reset_move_pose. Answers when the arm is there: the first line says so,
+  // each further line is a hard fault of the move ("collision: ...").
+  bool on_home_arm(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+    double move_s = 3.0;
+    std::string error;
+    if (!read_double(pnh_, "home_move_s", &move_s, &error) || !(move_s >= 0.0) || move_s > 600.0) {
+      res.success = false;
+      res.message = error.empty() ? "parameter " + pnh_.resolveName("home_move_s") + ": must be in [0, 600]" : error;
+      return true;
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    world_.zero_commands();
+    world_.set_gripper(false);
+    arm_active_ = base_active_ = false;
+    state_dirty_ = true;
+    homing_ = Homing{world_.arm_local(), home_, 0.0, move_s, false, {}};
+    home_cv_.wait(lock, [&] { return done_.load() || !homing_ || homing_->finished; });
+    if (!homing_) {
+      res.success = false;
+      res.message = done_.load() ? "shutting down" : "the scene was reset during the move";
+      return true;
+    }
+    std::ostringstream m;
+    m << "arm at the imaging pose after " << homing_->move_s << " s, gripper open";
+    for (const std::string& f : homing_->faults) m << "\n" << f;
+    homing_.reset();
+    res.success = true;
+    res.message = m.str();
+    return true;
+  }
+
+  // One physics step of the reset move (under the lock): the pose along the
+  // move, then the step, which notes what the fingers hit on the way.
+  void step_homing(double dt) {
+    homing_->t_s = std::min(homing_->t_s + dt, homing_->move_s);
+    const double f = homing_->move_s > 0.0 ? homing_->t_s / homing_->move_s : 1.0;
+    world_.zero_commands();
+    world_.set_arm_pose(reset_move_pose(homing_->from, homing_->home, f));
+    world_.step(dt);
+    homing_->finished = f >= 1.0;
   }
 
   void physics_loop() {
@@ -229,6 +319,7 @@ class SimNode {
       std::vector<Fault> faults;
       FaultCounts counts;
       bool colliding = false;
+      bool homing = false;
       ros::Time stamp;
       {
         std::lock_guard<std::mutex> lock(mutex_);
@@ -243,7 +334,12 @@ class SimNode {
           world_.set_base_command({});
           base_active_ = false;
         }
-        world_.step(dt);
+        homing = homing_ && !homing_->finished;
+        if (homing) {
+          step_homing(dt);
+        } else {
+          world_.step(dt);
+        }
         const ArmPose a = world_.arm_pose();
         pose.header.stamp = stamp;
         pose.header.frame_id = opt_.frame_table;
@@ -257,10 +353,16 @@ class SimNode {
         publish_state = state_dirty_ || tick % static_cast<std::uint64_t>(state_every) == 0;
         state_dirty_ = false;
         faults = world_.take_faults();
+        if (homing) {
+          for (const Fault& f : faults) {
+            if (is_hard_fault(f.kind)) homing_->faults.push_back(std::string(to_string(f.kind)) + ": " + f.message);
+          }
+        }
         counts = world_.fault_counts();
         colliding = world_.in_collision();
       }
       tick_cv_.notify_all();
+      if (homing) home_cv_.notify_all();
       if (opt_.use_sim_time) {
         rosgraph_msgs::Clock c;
         c.clock = stamp;
@@ -379,11 +481,22 @@ class SimNode {
     }
   }
 
+  struct Homing {        // a reset move under way (sim/home_arm)
+    ArmPose from, home;  // base frame
+    double t_s = 0.0, move_s = 0.0;
+    bool finished = false;            // the arm is at `home`
+    std::vector<std::string> faults;  // hard faults of the move, "kind: message"
+  };
+
   SimNodeOptions opt_;
-  ros::NodeHandle nh_;  // owns the publishers, subscribers and the service
-  std::mutex mutex_;    // guards world_, sim_now_ and the command stamps
+  ros::NodeHandle nh_;        // owns the publishers, subscribers and the services
+  ros::NodeHandle pnh_{"~"};  // ~next_scene_seed, ~home_move_s
+  std::mutex mutex_;          // guards world_, sim_now_ and the command stamps
   std::condition_variable tick_cv_;
+  std::condition_variable home_cv_;  // a reset move advanced or ended
   SimWorld world_;
+  ArmPose home_;  // the scene's imaging pose (base frame)
+  std::optional<Homing> homing_;
   const vision::TabletopRenderer renderer_;
   ros::Time sim_now_;
   ros::Time arm_stamp_, base_stamp_;
@@ -394,7 +507,7 @@ class SimNode {
   std::atomic<std::uint64_t> frames_{0};
   ros::Publisher color_pub_, depth_pub_, info_pub_, pose_pub_, gripper_pub_, held_pub_, faults_pub_, clock_pub_;
   ros::Subscriber arm_sub_, base_sub_, gripper_sub_;
-  ros::ServiceServer reset_srv_;
+  ros::ServiceServer reset_srv_, home_srv_;
 };
 
 }  // namespace

@@ -15,6 +15,20 @@
 // 1/physics_hz per step, publishes /clock every step and paces the steps at
 // real_time_factor times real time; every stamp and the watchdog use it.
 //
+// Services (std_srvs/Trigger). sim/reset: a new scene; its seed is the
+// private parameter ~next_scene_seed when set (decimal digits as a string, an
+// XML-RPC integer having 32 bits; taken and deleted by the call, so a client
+// sets it just before each call), else ~seed + the resets so far; the reply
+// names it ("scene seed N: ..."). vap-study's ROS rig asks for each trial's
+// scene so, as the lockstep rig resets its world (docs/studies.md).
+// sim/home_arm: the reset move after a hard fault (thesis §6.2.1: "the entire
+// process must be restarted"): the gripper opens and the physics thread
+// carries the arm to the scene's imaging pose over ~home_move_s (read at each
+// call, default 3 s of node time) along sim::reset_move_pose, ignoring
+// commands meanwhile; the reply comes when the arm is there, its first line
+// saying so and one more line per hard fault of the move ("collision: ...",
+// also published on robot/faults as every fault is).
+//
 // Watchdog: an arm or base Twist older than command_timeout_s (0.5 s, in the
 // node's time) is replaced by zero, as a real robot driver does.
 #pragma once

@@ -152,6 +152,18 @@ double lagged(double target, double tau, double dt, double* v) {
 
 }  // namespace
 
+ArmPose reset_move_pose(const ArmPose& from, const ArmPose& home, double f) {
+  f = std::clamp(f, 0.0, 1.0);
+  ArmPose p = from;
+  const double up = std::min(1.0, 2.0 * f);
+  const double across = std::max(0.0, 2.0 * f - 1.0);
+  p.z_m = from.z_m + (home.z_m - from.z_m) * up;
+  p.x_m = from.x_m + (home.x_m - from.x_m) * across;
+  p.y_m = from.y_m + (home.y_m - from.y_m) * across;
+  p.roll_rad = from.roll_rad + std::remainder(home.roll_rad - from.roll_rad, 2.0 * kPi) * across;
+  return p;
+}
+
 const char* to_string(FaultKind kind) {
   switch (kind) {
     case FaultKind::kCollision:

@@ -158,6 +158,14 @@ struct ArmPose {  // TCP in the world frame
   double x_m = 0.0, y_m = 0.0, z_m = 0.0, roll_rad = 0.0;
 };
 
+// The reset move after a hard fault (thesis §6.2.1: "the entire process must
+// be restarted"), a timed, perception-free move of the TCP back to the
+// scene's imaging pose `home` (base frame), at fraction f in [0, 1] of its
+// time: up to the imaging height first (nothing is below the fingers' way
+// up), then across and turning (at the imaging height nothing is in the way).
+// The lockstep study rig and vap-sim-robot's sim/home_arm both move so.
+ArmPose reset_move_pose(const ArmPose& from, const ArmPose& home, double f);
+
 struct BasePose {  // base in the world frame
   double x_m = 0.0, y_m = 0.0, yaw_rad = 0.0;
 };

@@ -11,6 +11,7 @@
 
 #include "planner/task_loader.hpp"
 #include "session/atomic_file.hpp"
+#include "station/link_snapshot.hpp"
 #include "teleop/keyboard_input.hpp"
 #include "teleop/safety.hpp"
 #include "ui/autonomy_panel.hpp"
@@ -471,19 +472,6 @@ void StationController::on_trial_ended(bool success) {
   if (options_.auto_trials > 0 && stats_.trials_ended >= options_.auto_trials) emit auto_trials_done();
 }
 
-LinkSnapshot StationController::snapshot(const LinkStatus& link) const {
-  LinkSnapshot s;
-  s.link_up = link.link_up;
-  s.camera = link.camera;
-  s.robot_faults = link.robot.faults;
-  s.last_fault = link.robot.last_fault;
-  if (link.robot.have_pose) {
-    s.robot_roll = link.robot.roll;
-    s.arm_pose = behaviors::ArmPoseSample{link.robot.x, link.robot.y, link.robot.z, link.robot.roll};
-  }
-  return s;
-}
-
 // Headless runs: the next trial once the camera is up; with a reset service,
 // the call runs on a worker (up to 5 s) and the trial starts on the new
 // scene's frames.
@@ -529,7 +517,7 @@ void StationController::tick() {
   ++stats_.ui_ticks;
   const StationStatus status = core_.status();
   auto_trial_tick(status);
-  runner_.tick(snapshot(status.link));
+  runner_.tick(link_snapshot(status.link));
   // New frames update the HUD as they come; without them (camera lost) the
   // tick does, so that the "no camera" state shows.
   if (status.link.since_last_color_s < 0.0 || status.link.since_last_color_s > options_.no_camera_after_s) {

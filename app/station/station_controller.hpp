@@ -137,7 +137,6 @@ class StationController : public QObject {
   std::string session_text(const session::AsyncRecorderStatus& st) const;
   void reload_task_file();
   void run_in_background(std::function<void()> work);
-  LinkSnapshot snapshot(const LinkStatus& link) const;
 
   StationCore& core_;
   ui::MainWindow& window_;

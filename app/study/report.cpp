@@ -161,7 +161,9 @@ std::string cell(const std::string& text) {
 
 std::string mode_text(const std::string& mode) {
   if (mode == "fast") return "fast (lockstep in one process, no ROS)";
-  if (mode == "ros") return "ros (the station against vap-sim-robot over a private roscore)";
+  if (mode == "ros")
+    return "ros (the station's core against vap-sim-robot over a private roscore; durations in the simulator's "
+           "time, the control loop in real time, so not bit-reproducible)";
   return mode;
 }
 

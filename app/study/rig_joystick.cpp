@@ -9,12 +9,39 @@
 
 namespace vap::study {
 
-double shaped_deflection(double deflection, const teleop::AxisShaping& shaping) {
+std::int16_t device_reading(double deflection, const teleop::AxisShaping& shaping) {
   // An inverted axis is one whose device reads negative for a positive
   // deflection (the flight stick's y: pushed forward reads negative).
   const double device = std::clamp(shaping.invert ? -deflection : deflection, -1.0, 1.0);
-  const auto raw = static_cast<std::int16_t>(std::lround(device * 32767.0));
-  return teleop::shape_axis(raw, shaping);
+  return static_cast<std::int16_t>(std::lround(device * 32767.0));
+}
+
+double shaped_deflection(double deflection, const teleop::AxisShaping& shaping) {
+  return teleop::shape_axis(device_reading(deflection, shaping), shaping);
+}
+
+namespace {
+
+// A virtual device with every axis and button the mapping names.
+teleop::VirtualJoystick operator_device(const teleop::JoystickMapping& m) {
+  const int axes = 1 + std::max({m.x.index, m.y.index, m.twist.index});
+  const teleop::ButtonMapping& b = m.buttons;
+  const int buttons = 1 + std::max({b.trigger, b.mode_cycle, b.gripper_toggle, b.estop, b.deadman.value_or(0)});
+  return teleop::VirtualJoystick("VAP simulated operator", 0x1209, 0x0a50, axes, buttons);
+}
+
+}  // namespace
+
+OperatorStick::OperatorStick(teleop::JoystickMapping mapping)
+    : mapping_((mapping.validate(), std::move(mapping))), device_(operator_device(mapping_)) {}
+
+void OperatorStick::hold(const simop::OperatorAction& a) {
+  device_.axis(mapping_.x.index, device_reading(a.x, mapping_.x.shaping));
+  device_.axis(mapping_.y.index, device_reading(a.y, mapping_.y.shaping));
+  device_.axis(mapping_.twist.index, device_reading(a.twist, mapping_.twist.shaping));
+  device_.button(mapping_.buttons.trigger, a.trigger);
+  device_.button(mapping_.buttons.mode_cycle, a.mode_cycle);
+  device_.button(mapping_.buttons.gripper_toggle, a.gripper_toggle);
 }
 
 RigJoystick::RigJoystick(teleop::JoystickMapping mapping) : mapping_(std::move(mapping)) {

@@ -49,6 +49,8 @@ double seconds_since(Clock::time_point t0) { return std::chrono::duration<double
 
 }  // namespace
 
+const char* to_string(StudyMode mode) { return mode == StudyMode::kRos ? "ros" : "fast"; }
+
 std::string progress_line(const Progress& p) {
   std::ostringstream os;
   os << "vap-study: " << p.phase << ": trial " << p.done << "/" << p.total << ", elapsed " << clock_text(p.elapsed_s)
@@ -292,13 +294,21 @@ void PhaseRunner::trial_done(const TrialResult& r) {
 
 void PhaseRunner::run_subject(const SubjectWork& w, std::uint64_t phase_id) {
   try {
-    TrialRig rig(w.config, subjects_.at(static_cast<std::size_t>(w.subject)),
-                 derive_seed(seed_, phase_id, static_cast<std::uint64_t>(w.subject)));
+    const simop::Subject& subject = subjects_.at(static_cast<std::size_t>(w.subject));
+    const std::uint64_t seed = derive_seed(seed_, phase_id, static_cast<std::uint64_t>(w.subject));
+    std::unique_ptr<Rig> rig;
+    if (options_.make_rig) {
+      rig = options_.make_rig(w.config, subject, seed);
+    } else if (options_.mode == StudyMode::kFast) {
+      rig = std::make_unique<TrialRig>(w.config, subject, seed);
+    } else {
+      throw std::logic_error("the ROS mode needs its rig factory (StudyOptions::make_rig)");
+    }
     for (const TrialSpec& spec : w.trials) {
       if (stopped()) break;
-      trial_done(rig.run_trial(spec));
+      trial_done(rig->run_trial(spec));
     }
-    rig.close();
+    rig->close();
   } catch (...) {
     const std::lock_guard<std::mutex> lock(mutex_);
     if (!error_) error_ = std::current_exception();
@@ -318,7 +328,9 @@ bool PhaseRunner::run(const std::string& phase, std::uint64_t phase_id, const st
     for (std::size_t i = next++; i < work.size() && !stopped(); i = next++) run_subject(work[i], phase_id);
   };
   std::vector<std::thread> threads;
-  const int jobs = std::max(1, std::min<int>(options_.jobs, static_cast<int>(work.size())));
+  // The ROS mode has one station (one roscpp, one joystick service) per process.
+  const int wanted = options_.mode == StudyMode::kRos ? 1 : options_.jobs;
+  const int jobs = std::max(1, std::min<int>(wanted, static_cast<int>(work.size())));
   for (int j = 0; j < jobs; ++j) threads.emplace_back(worker);
   for (std::thread& t : threads) t.join();
   result.simulated_s += simulated_;
@@ -474,7 +486,7 @@ StudyResult initial_result(const Protocol& protocol, const StudyOptions& options
   r.task = protocol.task.name;
   r.protocol = protocol.path;
   r.profile = protocol.profile.name;
-  r.mode = "fast";
+  r.mode = to_string(options.mode);
   r.seed = protocol.seed;
   r.quick = options.quick;
   return r;

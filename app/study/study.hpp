@@ -14,13 +14,16 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "planner/session_stats.hpp"
+#include "operator/sim_operator.hpp"
 #include "planner/task.hpp"
 #include "study/protocol.hpp"
+#include "study/rig.hpp"
 #include "study/study_result.hpp"
 
 namespace vap::study {
@@ -39,7 +42,22 @@ struct Progress {
 // "vap-study: calibration: trial 3/10, elapsed 0:42, remaining ~1:38".
 std::string progress_line(const Progress& progress);
 
+// How the trials run: `fast`, the lockstep TrialRig in this process
+// (simulated time, reproducible); `ros`, a RosTrialRig per subject on the
+// real ROS stack (study/ros_trial_rig.hpp), one rig at a time.
+enum class StudyMode { kFast, kRos };
+const char* to_string(StudyMode mode);  // "fast", "ros"
+
+// Makes the rig of one subject's session (RigConfig), for the subject, with
+// the seed of its trials' noise.
+using RigFactory =
+    std::function<std::unique_ptr<Rig>(const RigConfig& config, const simop::Subject& subject, std::uint64_t seed)>;
+
 struct StudyOptions {
+  StudyMode mode = StudyMode::kFast;
+  // The rigs of the ROS mode (vap-study makes them over its RosStation); the
+  // fast mode makes TrialRigs when this is empty.
+  RigFactory make_rig;
   std::string out_dir;                    // created; must be empty or absent
   std::optional<std::uint64_t> seed;      // replaces the protocol's seed
   bool quick = false;                     // kQuick* sizes
@@ -48,7 +66,7 @@ struct StudyOptions {
   std::optional<int> trials_per_level;    // validation, after --quick
   std::optional<std::vector<int>> levels;  // validation levels, replacing the protocol's
   std::optional<double> max_trial_s;      // simulated seconds before a trial is stopped
-  int jobs = 2;                           // worker threads over subjects
+  int jobs = 2;                           // worker threads over subjects (the ROS mode: 1)
   int interval_samples = 2000;            // Monte Carlo draws per predicted interval
   const std::atomic<bool>* stop = nullptr;  // set: running trials abort, no new ones start
   // Called after every trial, from the worker threads one at a time.

@@ -1,20 +1,17 @@
 #include "study/trial_rig.hpp"
 
-#include <time.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
 #include <optional>
 #include <stdexcept>
 #include <utility>
-#include <variant>
 
 #include "behaviors/pick_behavior.hpp"
 #include "session/recorder.hpp"
 #include "sim/sim_world.hpp"
 #include "station/trial_runner.hpp"
+#include "study/rig_common.hpp"
 #include "study/rig_joystick.hpp"
 #include "teleop/control_loop.hpp"
 #include "teleop/teleop_config.hpp"
@@ -32,25 +29,6 @@ namespace {
 constexpr double kRateHz = 30.0;
 constexpr double kDt = 1.0 / kRateHz;
 constexpr int kPhysicsSubsteps = 3;
-constexpr double kPi = 3.14159265358979323846;
-// The HUD's target when the pipeline tracks none: the object under the pick
-// runner's target within this many pixels.
-constexpr double kTargetGatePx = 40.0;
-
-
-// The reset move's pose at fraction f of its time: up to the imaging height
-// first (nothing is below the fingers' way up), then across and turning (at
-// the imaging height nothing is in the way).
-sim::ArmPose reset_pose(const sim::ArmPose& from, const sim::ArmPose& home, double f) {
-  sim::ArmPose p = from;
-  const double up = std::min(1.0, 2.0 * f);
-  const double across = std::max(0.0, 2.0 * f - 1.0);
-  p.z_m = from.z_m + (home.z_m - from.z_m) * up;
-  p.x_m = from.x_m + (home.x_m - from.x_m) * across;
-  p.y_m = from.y_m + (home.y_m - from.y_m) * across;
-  p.roll_rad = from.roll_rad + std::remainder(home.roll_rad - from.roll_rad, 2.0 * kPi) * across;
-  return p;
-}
 
 // What the control loop sends is what the simulated robot is given (the ROS
 // link's arm/base twists and gripper command).
@@ -68,14 +46,6 @@ class WorldSink : public teleop::CommandSink {
   sim::SimWorld& world_;
 };
 
-// CPU seconds of the calling thread: the rig's cost whatever else runs on
-// the machine (vap-study runs rigs on worker threads).
-double thread_cpu_s() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + static_cast<double>(ts.tv_nsec) * 1e-9;
-}
-
 vision::TabletopRenderer make_renderer(const sim::SceneProfile& profile) {
   vision::RenderOptions r = profile.render;
   r.noise = profile.noise;
@@ -84,32 +54,17 @@ vision::TabletopRenderer make_renderer(const sim::SceneProfile& profile) {
 
 }  // namespace
 
-// The rig is the runner's recording (a TrialRecording like the station's
-// SessionRecording): it sees the executive's events as they are recorded, so
-// it runs the reset move between a hard fault's module_end and the next
-// module_start, and it notes each manual module start for the operator's view.
-struct TrialRig::Impl : app::TrialRecording {
+// The lockstep rig: the world, renderer and pipeline stepped under the
+// station's control loop and trial runner on one simulated clock; the shared
+// RigRecording runs reset_arm() after a hard fault.
+struct TrialRig::Impl {
   Impl(RigConfig c, simop::Subject subject, std::uint64_t seed);
 
-  // TrialRecording
-  void record(const planner::ExecutiveEvent& event) override;
-  void estop(bool engaged, const std::string& source) override { recorder.estop(engaged, source); }
-  void estop_resolved(int trial, const std::string& choice) override { recorder.estop_resolved(trial, choice); }
-  void note(const std::string& text) override { recorder.note(text); }
-  bool failed() const override {
-    const session::RecorderStatus st = recorder.status();
-    return st.failed || !st.open;
-  }
-
-  void open_session();
   TrialResult run(const TrialSpec& spec);
   void begin(const TrialSpec& spec);
   void tick();
   void operate(teleop::Clock::time_point now);
-  simop::OperatorView view() const;
-  void hud_target(simop::OperatorView& v) const;
   app::LinkSnapshot snapshot();
-  void choose_branch();
   void render_frame();
   void step_world();
   void reset_arm(double cost_s);
@@ -130,6 +85,8 @@ struct TrialRig::Impl : app::TrialRecording {
   app::TrialRunner runner;
   session::Recorder recorder;
   simop::SimOperator op;
+  RigRecording recording;
+  BranchRotation branches;
 
   struct Frame {  // the last tick's processed frame
     vision::VisionResult result;
@@ -144,15 +101,7 @@ struct TrialRig::Impl : app::TrialRecording {
   TrialSpec spec;
   sim::ArmPose home;  // the imaging pose of the scene (base frame)
   std::uint64_t scene_frames = 0;
-  bool reset_pending = false;  // a hard fault's module_end was recorded
-  double failure_cost_paid = 0.0;
-  int manual_starts = 0;
-  int runs_seen = 0;  // executive module runs whose branch choice was made
-  int branch_choices = 0;
   bool soft_error_held = false;
-  double trial_start_s = 0.0;
-  std::optional<planner::TrialEndEvent> ended;
-  double ended_s = 0.0;
 };
 
 namespace {
@@ -165,14 +114,6 @@ session::RecorderOptions recorder_options(const double& now_s, teleop::Clock::ti
   return o;
 }
 
-app::TrialRunnerOptions runner_options(const sim::SceneProfile& profile) {
-  app::TrialRunnerOptions o;
-  o.pick.camera_offset_m = profile.world.camera_offset_m;  // the nominal mount (its error is the world's)
-  o.pick.controller = teleop::TeleopConfig{}.arm;          // the station's default teleop configuration
-  o.log_events = false;  // the session holds the events; rigs run side by side
-  return o;
-}
-
 }  // namespace
 
 TrialRig::Impl::Impl(RigConfig c, simop::Subject s, std::uint64_t seed)
@@ -182,53 +123,13 @@ TrialRig::Impl::Impl(RigConfig c, simop::Subject s, std::uint64_t seed)
       world(config.profile.world),
       sink(world),
       loop(teleop::TeleopConfig{}.loop, joystick, sink),
-      runner(config.task, loop, runner_options(config.profile), [this] { return clock(now_s); }),
+      runner(config.task, loop, rig_runner_options(config.profile), [this] { return clock(now_s); }),
       recorder(recorder_options(now_s, epoch)),
-      op(subject, seed) {
+      op(subject, seed),
+      recording(recorder, runner, [this] { return now_s; }, [this](double cost_s) { reset_arm(cost_s); }) {
   loop.set_link_up(true);
-  open_session();
-  runner.set_recording(this);
-}
-
-void TrialRig::Impl::open_session() {
-  namespace fs = std::filesystem;
-  if (fs::exists(fs::path(config.session_dir) / session::kSessionFile) ||
-      fs::exists(fs::path(config.session_dir) / session::kEventsFile)) {
-    throw std::runtime_error("trial rig: " + config.session_dir + " already holds a session");
-  }
-  session::SessionInfo info;
-  info.subject = subject.id;
-  info.condition = config.condition;
-  info.task_name = config.task.name;
-  info.task_path = config.task_path;
-  info.station_version = "vap-study lockstep rig (profile " + config.profile.name + ")";
-  if (!recorder.open(config.session_dir, info)) {
-    throw std::runtime_error("trial rig: cannot record to " + config.session_dir + ": " + recorder.status().error);
-  }
-}
-
-void TrialRig::Impl::record(const planner::ExecutiveEvent& event) {
-  // thesis §6.2.1: after a hard fault "the entire process must be restarted":
-  // the arm goes back to the imaging pose, taking the failure's cost, before
-  // the next module starts (none when the fault ended the trial).
-  if (std::exchange(reset_pending, false) && !std::holds_alternative<planner::TrialEndEvent>(event)) {
-    const double paid = runner.executive().state().failure_cost;
-    reset_arm(paid - failure_cost_paid);
-    failure_cost_paid = paid;
-  }
-  if (const auto* end = std::get_if<planner::ModuleEndEvent>(&event)) {
-    reset_pending = end->outcome == planner::ModuleOutcome::HardFault;
-  } else if (const auto* start = std::get_if<planner::ModuleStartEvent>(&event)) {
-    if (start->mode == planner::Mode::Manual) ++manual_starts;
-  } else if (std::holds_alternative<planner::TrialStartEvent>(event)) {
-    trial_start_s = now_s;
-  } else if (const auto* t = std::get_if<planner::TrialEndEvent>(&event)) {
-    ended = *t;
-    ended_s = now_s;
-  }
-  recorder.record(event);
-  // Why the module failed (the runner's strip text): the session says it.
-  if (reset_pending) recorder.note("hard fault: " + runner.last_failure());
+  open_rig_session(recorder, config, subject.id, "vap-study lockstep rig (profile " + config.profile.name + ")");
+  runner.set_recording(&recording);
 }
 
 // The reset move (a timed, perception-free move: the task files' reset cost
@@ -248,7 +149,7 @@ void TrialRig::Impl::reset_arm(double cost_s) {
     loop.set_autonomous(open);
     loop.step(now);
     world.zero_commands();
-    world.set_arm_pose(reset_pose(from, home, static_cast<double>(i) / ticks));
+    world.set_arm_pose(sim::reset_move_pose(from, home, static_cast<double>(i) / ticks));
     step_world();
   }
   loop.set_autonomous(std::nullopt);
@@ -256,7 +157,7 @@ void TrialRig::Impl::reset_arm(double cost_s) {
   // the restart of the failed attempt, not a fault of the module that starts
   // next: the session notes it, and it is not charged to that module.
   for (const sim::Fault& f : world.take_faults()) {
-    if (sim::is_hard_fault(f.kind)) recorder.note("during the reset move: " + std::string(sim::to_string(f.kind)) + ": " + f.message);
+    if (sim::is_hard_fault(f.kind)) recording.note_reset_fault(std::string(sim::to_string(f.kind)) + ": " + f.message);
   }
 }
 
@@ -293,86 +194,23 @@ app::LinkSnapshot TrialRig::Impl::snapshot() {
   return s;
 }
 
-// The HUD's target (StationController::update_hud): the object the pipeline
-// tracks; while it tracks none (the robot selected the object itself), the
-// object under the pick runner's target, which the operator watched it choose.
-void TrialRig::Impl::hud_target(simop::OperatorView& v) const {
-  const vision::VisionResult& r = frame->result;
-  const vision::DetectedObject* target = r.tracked_object();
-  if (target == nullptr && !(r.target && !r.target->track.lost)) {
-    const auto pick = runner.pick_status();
-    if (!pick || !pick->target_px) return;
-    double best = kTargetGatePx;
-    for (const vision::DetectedObject& o : r.objects) {
-      const double d = cv::norm(o.centroid_px - *pick->target_px);
-      if (d < best) {
-        best = d;
-        target = &o;
-      }
-    }
-  }
-  if (target == nullptr) return;
-  v.target_px = target->centroid_px;
-  v.target_grasp_deg = target->grasp_angle_deg;
-}
-
-// What the station's screen shows (StationController::update_hud and the
-// task strip): the frame with the object boxes, the target, the distance
-// read-outs, the roll dial, the yaw proposal, mode, gripper and e-stop, and
-// which manual module is asked for.
-simop::OperatorView TrialRig::Impl::view() const {
-  simop::OperatorView v;
-  v.time_s = now_s;
-  const vision::CameraIntrinsics& in = renderer.options().intrinsics;
-  v.image_size = cv::Size(in.width, in.height);
-  if (frame) {
-    v.colour = frame->colour;
-    v.objects = frame->result.objects;
-    v.centre_m = frame->result.distances.center_m;
-    v.left_m = frame->result.distances.left_m;
-    v.right_m = frame->result.distances.right_m;
-    hud_target(v);
-  }
-  const teleop::ControlStatus c = loop.status();
-  v.roll_rad = world.arm_pose().roll_rad;
-  v.yaw_proposal_rad = c.yaw_proposal_rad;
-  v.mode = c.mode;
-  v.gripper_closed = c.gripper == teleop::Gripper::kClosed;
-  v.estop = c.estop;
-  v.motion_held = c.last.zero_reasons != teleop::kZeroNone;
-  const planner::ExecutiveState& s = runner.executive().state();
-  if (s.phase == planner::Phase::Running && s.mode == planner::Mode::Manual && runner.view().can_report) {
-    v.manual_behavior = config.task.subtasks[static_cast<std::size_t>(s.subtask)].behavior;
-  }
-  v.module_attempt = manual_starts;
-  return v;
-}
-
-// The operator's hands: the stick and buttons through the rig's joystick, a
-// click through the HUD's selection path (the pipeline's tracker, then the
-// runner's target, as StationController does), E through the task strip's
-// soft-error report (a key press: its edge).
+// The operator's hands: the stick and buttons through the rig's joystick,
+// clicks and E as on the station (apply_clicks_and_keys), on what the
+// station's screen shows now.
 void TrialRig::Impl::operate(teleop::Clock::time_point now) {
-  const simop::OperatorAction a = op.act(view());
-  joystick.hold(a, now);
-  if (a.click_px) {
-    pipeline.select_target(
-        cv::Point(static_cast<int>(std::lround(a.click_px->x)), static_cast<int>(std::lround(a.click_px->y))));
-    runner.set_target(*a.click_px);
+  StationScreen screen;
+  screen.time_s = now_s;
+  const vision::CameraIntrinsics& in = renderer.options().intrinsics;
+  screen.image_size = cv::Size(in.width, in.height);
+  if (frame) {
+    screen.result = &frame->result;
+    screen.colour = frame->colour;
   }
-  if (a.soft_error && !soft_error_held) runner.report(planner::ModuleOutcome::SoftError);
-  soft_error_held = a.soft_error;
-}
-
-// At a module node with several enabled groups the k-th choice of the trial
-// takes (branch_rotation + k) % count (TrialSpec), made as the module starts.
-void TrialRig::Impl::choose_branch() {
-  const planner::ExecutiveState& s = runner.executive().state();
-  if (spec.branch_rotation < 0 || s.phase != planner::Phase::Running || s.module_runs == runs_seen) return;
-  runs_seen = s.module_runs;
-  const std::size_t count = runner.executive().enabled_groups().size();
-  if (count < 2) return;
-  runner.choose_branch(static_cast<int>(static_cast<std::size_t>(spec.branch_rotation + branch_choices++) % count));
+  screen.roll_rad = world.arm_pose().roll_rad;
+  screen.control = loop.status();
+  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts()));
+  joystick.hold(a, now);
+  apply_clicks_and_keys(a, runner, [this](cv::Point p) { pipeline.select_target(p); }, soft_error_held);
 }
 
 void TrialRig::Impl::tick() {
@@ -381,7 +219,7 @@ void TrialRig::Impl::tick() {
   operate(now);
   loop.step(now);
   runner.tick(snapshot());
-  choose_branch();
+  branches.choose(runner);
   render_frame();
   step_world();
 }
@@ -393,18 +231,15 @@ void TrialRig::Impl::begin(const TrialSpec& s) {
   world.reset(spec.scene_seed);
   home = world.arm_local();
   scene_frames = 0;
-  reset_pending = false;
-  failure_cost_paid = 0.0;
-  runs_seen = 0;
-  branch_choices = 0;
-  ended.reset();
+  recording.begin_trial();
+  branches.begin(spec.branch_rotation);
   pipeline.clear_target();
   op.begin_trial(spec.practice);
   runner.set_plan(spec.plan, spec.info);
   runner.tick(snapshot());  // the runner sees the camera before the trial starts
   const std::string refusal = runner.start_trial();
   if (!refusal.empty()) throw std::runtime_error("trial rig: the trial did not start: " + refusal);
-  choose_branch();
+  branches.choose(runner);
   // The first module sees the scene's first frame at the next tick, as every
   // module started by a tick does.
   render_frame();
@@ -415,31 +250,8 @@ TrialResult TrialRig::Impl::run(const TrialSpec& s) {
   const auto wall_start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_s();
   begin(s);
-  while (runner.trial_running()) {
-    if (config.stop != nullptr && config.stop->load()) {
-      runner.abort_trial();
-    } else if (now_s - trial_start_s >= config.max_trial_s) {
-      runner.stop_trial("trial timeout: " + std::to_string(config.max_trial_s) + " s of simulated time");
-    } else {
-      tick();
-    }
-  }
-  const planner::ExecutiveState& st = runner.executive().state();
-  TrialResult r;
-  r.outcome = st.outcome.value_or(planner::TrialOutcome::Aborted);
-  r.duration_s = ended_s - trial_start_s;
-  r.modules = st.module_runs;
-  r.soft_errors = st.soft_errors;
-  r.hard_faults = st.hard_faults;
-  // The executive's reason, else (a fault without a way on) the runner's last failure.
-  if (ended && !ended->reason.empty()) {
-    r.reason = ended->reason;
-  } else if (r.outcome != planner::TrialOutcome::Success) {
-    r.reason = runner.last_failure();
-  }
-  r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  r.cpu_s = thread_cpu_s() - cpu_start;
-  return r;
+  run_until_end(runner, config, recording, [this] { tick(); });
+  return recording.result(wall_start, cpu_start);
 }
 
 TrialRig::TrialRig(RigConfig config, simop::Subject subject, std::uint64_t seed)

@@ -12,7 +12,7 @@ add_executable(app_tests
   recorder_test.cpp
   bag_recorder_test.cpp
 )
-target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_behaviors vap_session nlohmann_json::nlohmann_json GTest::gtest_main vap::warnings)
+target_link_libraries(app_tests PRIVATE vap_sim vap_link vap_support vap_behaviors vap_session nlohmann_json::nlohmann_json GTest::gtest_main vap::warnings)
 # Writes sessions until killed: the recorder's crash-safety test (recorder_test.cpp).
 add_executable(session_crash_driver session_crash_driver.cpp)
 target_link_libraries(session_crash_driver PRIVATE vap_session vap::warnings)
@@ -30,7 +30,7 @@ gtest_discover_tests(app_tests DISCOVERY_TIMEOUT 60
 
 # The pick through ROS with vap-station-cli: real time, so alone.
 add_executable(ros_pick_tests ros_pick_test.cpp)
-target_link_libraries(ros_pick_tests PRIVATE GTest::gtest_main vap::warnings)
+target_link_libraries(ros_pick_tests PRIVATE vap_support GTest::gtest_main vap::warnings)
 target_compile_definitions(ros_pick_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
   VAP_STATION_CLI_EXE="$<TARGET_FILE:vap-station-cli>")
@@ -49,7 +49,7 @@ gtest_discover_tests(trial_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(station_tests station_e2e_test.cpp ${PROJECT_SOURCE_DIR}/tests/ui/ui_test_main.cpp)
 find_package(Qt6 REQUIRED COMPONENTS Test)
-target_link_libraries(station_tests PRIVATE vap_station_ui Qt6::Test GTest::gtest vap::warnings)
+target_link_libraries(station_tests PRIVATE vap_station_ui vap_support Qt6::Test GTest::gtest vap::warnings)
 target_compile_definitions(station_tests PRIVATE
   VAP_SIM_ROBOT_EXE="$<TARGET_FILE:vap-sim-robot>"
   VAP_STATS_EXE="$<TARGET_FILE:vap-stats>"
@@ -106,3 +106,18 @@ target_compile_definitions(study_tests PRIVATE
 add_dependencies(study_tests vap-study vap-stats vap-plan)
 gtest_discover_tests(study_tests DISCOVERY_TIMEOUT 60
   PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen" TIMEOUT 900)
+
+# vap-study's ROS mode on a tiny study: its own roscore on a free port and
+# vap-sim-robot on simulated time, so it may run beside other tests (label
+# ros: `ctest -L ros`).
+add_executable(study_ros_tests study_ros_test.cpp)
+target_link_libraries(study_ros_tests PRIVATE vap_study nlohmann_json::nlohmann_json GTest::gtest_main vap::warnings)
+target_compile_definitions(study_ros_tests PRIVATE
+  VAP_RESOURCES_DIR="${PROJECT_SOURCE_DIR}/resources"
+  VAP_STUDY_EXE="$<TARGET_FILE:vap-study>"
+  VAP_STATS_EXE="$<TARGET_FILE:vap-stats>"
+  VAP_PLAN_EXE="$<TARGET_FILE:vap-plan>")
+add_dependencies(study_ros_tests vap-study vap-sim-robot vap-stats vap-plan)
+gtest_discover_tests(study_ros_tests DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "QT_QPA_PLATFORM=offscreen;SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy" TIMEOUT 300
+  LABELS ros)

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "ros_harness.hpp"
+#include "sim/sim_world.hpp"
 
 namespace vap::test_support {
 namespace {
@@ -74,6 +75,22 @@ Pose read_pose() {
   p.x = field(s, "x", pos);
   p.y = field(s, "y", pos);
   p.z = field(s, "z", pos);
+  return p;
+}
+
+// `rostopic pub -r 20 /arm/cmd_vel` of `twist` (YAML) until the child stops.
+std::unique_ptr<Child> publish_twist(const std::string& twist) {
+  return std::make_unique<Child>(
+      std::vector<std::string>{"/usr/bin/rostopic", "pub", "-r", "20", "/arm/cmd_vel", "geometry_msgs/Twist", twist},
+      log_path(test_name() + "-pub"));
+}
+
+// The arm's pose once its x is more than `dx` from `from`'s (the publisher
+// takes a moment to start), or the last pose read after 15 s.
+Pose wait_moved(const Pose& from, double dx) {
+  const auto deadline = std::chrono::steady_clock::now() + 15s;
+  Pose p = read_pose();
+  while (!(std::abs(p.x - from.x) > dx) && std::chrono::steady_clock::now() < deadline) p = read_pose();
   return p;
 }
 
@@ -147,17 +164,12 @@ TEST(SimRobot, ArmTwistMovesThePoseByTheIntegratedAmount) {
 
   // Camera frame at roll 0: +x image right = world +x, +y image down = world -y.
   const double vx = 0.05, vy = 0.02;
-  Child pub({"/usr/bin/rostopic", "pub", "-r", "20", "/arm/cmd_vel", "geometry_msgs/Twist",
-             "{linear: {x: " + std::to_string(vx) + ", y: " + std::to_string(vy) + "}}"},
-            log_path(test_name() + "-pub"));
-  // Wait until it moves (the publisher takes a moment to start).
-  const auto deadline = std::chrono::steady_clock::now() + 15s;
-  Pose a = read_pose();
-  while (std::abs(a.x - start.x) < 1e-4 && std::chrono::steady_clock::now() < deadline) a = read_pose();
+  auto pub = publish_twist("{linear: {x: " + std::to_string(vx) + ", y: " + std::to_string(vy) + "}}");
+  const Pose a = wait_moved(start, 1e-4);
   ASSERT_GT(std::abs(a.x - start.x), 1e-4) << "the arm did not move";
   std::this_thread::sleep_for(2s);
   const Pose b = read_pose();
-  pub.stop();
+  pub->stop();
   const double dt = b.t - a.t;
   ASSERT_GT(dt, 1.5);
   const double dx = b.x - a.x, dy = b.y - a.y;
@@ -191,6 +203,70 @@ TEST(SimRobot, ResetServiceLoadsANewSeededScene) {
   EXPECT_GT(std::abs(second.z - first.z), 1e-3) << first.z << " vs " << second.z;
   ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/reset", &out, 15), 0) << out;
   EXPECT_NE(out.find("scene seed 3"), std::string::npos) << out;
+  EXPECT_TRUE(sim->running());
+}
+
+// ~next_scene_seed: the next reset's scene is SimWorld::reset(that seed)
+// (vap-study's ROS rig asks for each trial's scene so), the parameter is
+// used once, and a value that is not a seed is refused by name.
+TEST(SimRobot, ResetTakesTheSeedAskedForInNextSceneSeed) {
+  PrivateRosMaster master;
+  auto sim = start_sim({"_seed:=1"});
+  ASSERT_TRUE(wait_for_sim(*sim)) << "see " << log_path(test_name());
+  const std::uint64_t seed = 12345678901234567890ull;  // beyond an XML-RPC integer: given as a string
+  std::string out;
+  ASSERT_EQ(
+      run_command("/usr/bin/rosparam set /vap_sim_robot/next_scene_seed \"'" + std::to_string(seed) + "'\"", &out, 15),
+      0)
+      << out;
+  ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/reset", &out, 15), 0) << out;
+  EXPECT_NE(out.find("success: True"), std::string::npos) << out;
+  EXPECT_NE(out.find("scene seed " + std::to_string(seed) + ":"), std::string::npos) << out;
+  // The scene is the world's of that seed: the arm starts at its imaging pose.
+  sim::SimWorld world;
+  world.reset(seed);
+  std::this_thread::sleep_for(200ms);
+  EXPECT_NEAR(read_pose().z, world.arm_pose().z_m, 1e-9);
+  EXPECT_NE(run_command("/usr/bin/rosparam get /vap_sim_robot/next_scene_seed", &out, 15), 0) << "not deleted: " << out;
+
+  // Without it, the seed counts on from ~seed (1 + resets so far + 1).
+  ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/reset", &out, 15), 0) << out;
+  EXPECT_NE(out.find("scene seed 3:"), std::string::npos) << out;
+
+  ASSERT_EQ(run_command("/usr/bin/rosparam set /vap_sim_robot/next_scene_seed \"'x7'\"", &out, 15), 0) << out;
+  ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/reset", &out, 15), 0) << out;
+  EXPECT_NE(out.find("success: False"), std::string::npos) << out;
+  EXPECT_NE(out.find("/vap_sim_robot/next_scene_seed: must be a seed"), std::string::npos) << out;
+  EXPECT_TRUE(sim->running());
+}
+
+// sim/home_arm, the reset move after a hard fault: the gripper opens and the
+// arm is back at the scene's imaging pose when the reply comes, after
+// ~home_move_s of the node's time.
+TEST(SimRobot, HomeArmOpensTheGripperAndCarriesTheArmToTheImagingPose) {
+  PrivateRosMaster master;
+  auto sim = start_sim();
+  ASSERT_TRUE(wait_for_sim(*sim)) << "see " << log_path(test_name());
+  const Pose home = read_pose();
+  std::string out;
+  ASSERT_EQ(run_command("/usr/bin/rostopic pub -1 /gripper/command std_msgs/Bool true", &out, 15), 0) << out;
+  auto pub = publish_twist("{linear: {x: 0.05, y: 0.05}, angular: {z: 0.3}}");
+  wait_moved(home, 0.02);
+  pub->stop();
+  const Pose moved = read_pose();
+  ASSERT_GT(std::abs(moved.x - home.x), 0.02) << "the arm did not move";
+  EXPECT_NE(echo_once("/gripper/state").find("data: True"), std::string::npos);
+
+  ASSERT_EQ(run_command("/usr/bin/rosparam set /vap_sim_robot/home_move_s 1.5", &out, 15), 0) << out;
+  ASSERT_EQ(run_command("/usr/bin/rosservice call /sim/home_arm", &out, 30), 0) << out;
+  EXPECT_NE(out.find("success: True"), std::string::npos) << out;
+  EXPECT_NE(out.find("arm at the imaging pose after 1.5 s, gripper open"), std::string::npos) << out;
+  const Pose back = read_pose();
+  EXPECT_NEAR(back.x, home.x, 1e-9);
+  EXPECT_NEAR(back.y, home.y, 1e-9);
+  EXPECT_NEAR(back.z, home.z, 1e-9);
+  EXPECT_GE(back.t - moved.t, 1.5);  // the move took its time in the node's clock
+  EXPECT_NE(echo_once("/gripper/state").find("data: False"), std::string::npos);
   EXPECT_TRUE(sim->running());
 }
 

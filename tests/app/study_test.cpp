@@ -20,22 +20,19 @@
 #include "planner/session_stats.hpp"
 #include "planner/task_loader.hpp"
 #include "study/protocol.hpp"
+#include "tiny_study.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
 namespace study = vap::study;
 namespace planner = vap::planner;
+using vap::test_support::Outcome;
+using vap::test_support::read_file;
+using vap::test_support::run;
 
 namespace {
 
 const std::string kResources = VAP_RESOURCES_DIR;
-
-std::string read_file(const fs::path& p) {
-  std::ifstream in(p);
-  std::ostringstream os;
-  os << in.rdbuf();
-  return os.str();
-}
 
 void write_file(const fs::path& p, const std::string& text) {
   fs::create_directories(p.parent_path());
@@ -110,22 +107,6 @@ study::Protocol one_pick_protocol(const fs::path& dir, int estimate_from_trial) 
 
 const planner::Module& module(const planner::Task& task, planner::Mode mode) {
   return *task.subtasks.at(0).module(mode);
-}
-
-struct Outcome {
-  int code = -1;
-  std::string out, err;
-};
-
-// Runs a command line through the shell; its exit code and output.
-Outcome run(const std::string& command, const fs::path& dir) {
-  const fs::path out = dir / "stdout.txt", err = dir / "stderr.txt";
-  const int status = std::system((command + " >" + out.string() + " 2>" + err.string()).c_str());
-  Outcome r;
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_file(out);
-  r.err = read_file(err);
-  return r;
 }
 
 }  // namespace
@@ -282,18 +263,38 @@ TEST(StudySteps, ProgressLine) {
 
 // ---- vap-study, the binary
 
-TEST(StudyCli, RefusesWithoutFastAndSaysSoInItsHelp) {
+TEST(StudyCli, HelpDescribesBothModesAndTheirOptionsAreChecked) {
   TempDir tmp;
-  const std::string protocol = kResources + "/studies/bin-picking-uncluttered.yaml";
-  const Outcome refused = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --out " + (tmp.path / "o").string(), tmp.path);
-  EXPECT_EQ(refused.code, 2);
-  EXPECT_NE(refused.err.find("ROS mode is not built yet; use --fast"), std::string::npos) << refused.err;
-  EXPECT_FALSE(fs::exists(tmp.path / "o"));
-
   const Outcome help = run(std::string(VAP_STUDY_EXE) + " --help", tmp.path);
   EXPECT_EQ(help.code, 0);
-  EXPECT_NE(help.out.find("ROS mode is not built yet"), std::string::npos) << help.out;
-  EXPECT_NE(help.out.find("130"), std::string::npos) << help.out;
+  for (const char* text : {"ROS mode (the default)", "--fast", "--real-time-factor", "NOT bit-reproducible",
+                           "One subject's rig at a time", "virtual joystick", "130"}) {
+    EXPECT_NE(help.out.find(text), std::string::npos) << text << "\n" << help.out;
+  }
+  const std::string protocol = kResources + "/studies/bin-picking-uncluttered.yaml";
+  const Outcome both = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --fast --real-time-factor 2 --out " +
+                               (tmp.path / "o").string(),
+                           tmp.path);
+  EXPECT_EQ(both.code, 2);
+  EXPECT_NE(both.err.find("--real-time-factor is for the ROS mode"), std::string::npos) << both.err;
+  const Outcome zero = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --real-time-factor 0 --out " +
+                               (tmp.path / "o").string(),
+                           tmp.path);
+  EXPECT_EQ(zero.code, 2);
+  EXPECT_NE(zero.err.find("--real-time-factor"), std::string::npos) << zero.err;
+  EXPECT_FALSE(fs::exists(tmp.path / "o"));
+}
+
+// The ROS mode runs vap-sim-robot from vap-study's own folder: a vap-study
+// without it says so and exits 1, before starting anything.
+TEST(StudyCli, RosModeWithoutTheSimulatorNextToItExitsOne) {
+  TempDir tmp;
+  fs::copy_file(VAP_STUDY_EXE, tmp.path / "vap-study");
+  const Outcome r = run((tmp.path / "vap-study").string() + " " + kResources +
+                            "/studies/bin-picking-uncluttered.yaml --out " + (tmp.path / "o").string(),
+                        tmp.path);
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find((tmp.path / "vap-sim-robot").string() + " does not exist"), std::string::npos) << r.err;
 }
 
 TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
@@ -327,17 +328,6 @@ TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
   }
 }
 
-namespace {
-
-// The --eval argument of vap-plan for a level's autonomous subtasks.
-std::string eval_plan(const json& autonomous) {
-  std::string plan;
-  for (const json& id : autonomous) plan += (plan.empty() ? "" : ",") + id.get<std::string>() + "=autonomous";
-  return plan.empty() ? "xy=manual" : plan;
-}
-
-}  // namespace
-
 // A tiny real study end to end on each bundled protocol, resized from the
 // command line: 2 subjects, 1 calibration trial per mode, 1 trial at level 0
 // and at level 5, trials stopped after a simulated minute (the test's time
@@ -348,73 +338,10 @@ TEST_P(TinyStudy, MatchesVapPlanAndLoadsInVapStats) {
   TempDir tmp;
   const fs::path out = tmp.path / "study";
   const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + kResources + "/studies/bin-picking-" + GetParam() +
-                            ".yaml --fast --seed 5 --subjects 2 --trials-per-mode 1 --trials-per-level 1 "
-                            "--levels 0,5 --max-trial-s 60 --out " + out.string(),
+                            ".yaml --fast --subjects 2 " + vap::test_support::kTinyStudyArgs + " --out " + out.string(),
                         tmp.path);
   ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_NE(r.err.find("vap-study: validation: trial 2/2"), std::string::npos) << r.err;
-
-  const json s = json::parse(read_file(out / "study.json"));
-  EXPECT_EQ(s.at("format"), "vap-study/1");
-  EXPECT_EQ(s.at("task"), "bin-picking-" + GetParam() + "-trial3");
-  EXPECT_EQ(s.at("mode"), "fast");
-  EXPECT_EQ(s.at("seed"), 5);
-  EXPECT_EQ(s.at("estimated_task"), "estimated-task.yaml");
-  EXPECT_EQ(s.at("calibration").at("sessions"), json({"calibration/s01", "calibration/s02"}));
-  EXPECT_EQ(s.at("calibration").at("trials"), 4);
-  const json& levels = s.at("levels");
-  ASSERT_EQ(levels.size(), 2u);
-  double abs_sum = 0.0;
-  int with_error = 0;
-  for (std::size_t k = 0; k < levels.size(); ++k) {
-    const json& l = levels[k];
-    EXPECT_EQ(l.at("level"), static_cast<int>(5 * k));
-    EXPECT_EQ(l.at("autonomous").size(), 5 * k);
-    // With one trial per mode an interval need not hold the point estimate
-    // (a module seen once succeeding has p = 1, its posterior less), so
-    // only its order is checked.
-    EXPECT_LE(l.at("predicted_ci")[0].get<double>(), l.at("predicted_ci")[1].get<double>());
-    EXPECT_EQ(l.at("trials"), 1);
-    const double measured = l.at("measured_mean").get<double>();
-    EXPECT_GT(measured, 0.0);
-
-    // The prediction is what vap-plan says of the level's plan on the estimated task
-    // (null when the plan is infeasible: a module estimated never to succeed).
-    const Outcome plan = run(std::string(VAP_PLAN_EXE) + " " + (out / "estimated-task.yaml").string() + " --eval " +
-                                 eval_plan(l.at("autonomous")) + " --json",
-                             tmp.path);
-    ASSERT_EQ(plan.code, 0) << plan.err;
-    const json expected = json::parse(plan.out).at("expected_cost");
-    if (expected.is_null()) {
-      EXPECT_TRUE(l.at("predicted").is_null()) << k;
-      EXPECT_TRUE(l.at("error_pct").is_null()) << k;
-      continue;
-    }
-    const double predicted = l.at("predicted").get<double>();
-    EXPECT_NEAR(expected.get<double>(), predicted, 1e-9 * predicted) << k;
-    EXPECT_NEAR(l.at("error_pct").get<double>(), 100.0 * (measured - predicted) / measured, 1e-6);
-    abs_sum += std::abs(l.at("error_pct").get<double>());
-    ++with_error;
-  }
-  if (with_error > 0) {
-    EXPECT_NEAR(s.at("mean_abs_error_pct").get<double>(), abs_sum / with_error, 1e-6);
-  }
-  EXPECT_GE(s.at("predicted_optimum").get<int>(), 0);
-  EXPECT_GE(s.at("measured_optimum").get<int>(), 0);
-  EXPECT_TRUE(fs::exists(out / "report.md"));
-  EXPECT_TRUE(fs::exists(out / "cost-curves.png"));
-
-  // The sessions are ordinary sessions: vap-stats reads them without a bad line.
-  const Outcome calib = run(std::string(VAP_STATS_EXE) + " --strict --json " + (out / "calibration" / "s01").string() +
-                            " " + (out / "calibration" / "s02").string(),
-                        tmp.path);
-  ASSERT_EQ(calib.code, 0) << calib.err;
-  EXPECT_EQ(json::parse(calib.out).at("trials"), 4);
-  std::string validation;
-  for (const fs::directory_entry& d : fs::directory_iterator(out / "validation")) validation += " " + d.path().string();
-  const Outcome valid = run(std::string(VAP_STATS_EXE) + " --strict --json" + validation, tmp.path);
-  ASSERT_EQ(valid.code, 0) << valid.err;
-  EXPECT_EQ(json::parse(valid.out).at("levels").size(), 2u);
+  vap::test_support::expect_tiny_study(out, tmp.path, GetParam(), "fast", 2, r.err);
 }
 
 INSTANTIATE_TEST_SUITE_P(BundledProtocols, TinyStudy, ::testing::Values("uncluttered", "cluttered"));

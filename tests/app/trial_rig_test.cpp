@@ -9,6 +9,7 @@
 // Each trial prints its wall seconds per simulated second (the study's speed).
 #include "study/trial_rig.hpp"
 
+#include <SDL.h>
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -22,6 +23,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "operator/population.hpp"
@@ -29,6 +31,7 @@
 #include "planner/task_loader.hpp"
 #include "sim/scene_profile.hpp"
 #include "study/rig_joystick.hpp"
+#include "teleop/joystick.hpp"
 
 namespace vap::study {
 namespace {
@@ -332,6 +335,17 @@ TEST(TrialRigJoystick, DeflectionsAreShapedAsTheJoystickServiceShapesThem) {
   EXPECT_NEAR(shaped_deflection(0.575, m.twist.shaping), 0.5, 1e-4);  // (0.575 - 0.15) / 0.85
 }
 
+// Polls (5 s at most) until the service reads the stick let go.
+bool wait_for_release(const teleop::JoystickService& service) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+  for (;;) {
+    const teleop::JoystickState s = service.state();
+    if (s.x == 0.0 && s.y == 0.0 && s.twist == 0.0 && !s.trigger && !s.gripper_toggle) return true;
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+}
+
 TEST(TrialRigJoystick, HeldButtonsBecomeOnePressAndOneReleaseEach) {
   RigJoystick js;
   const teleop::Clock::time_point t0{};
@@ -356,6 +370,50 @@ TEST(TrialRigJoystick, HeldButtonsBecomeOnePressAndOneReleaseEach) {
   EXPECT_FALSE(js.state().trigger);
   EXPECT_TRUE(js.state().connected);
   EXPECT_EQ(js.state().stamp, t0 + std::chrono::milliseconds(66));
+}
+
+// The ROS mode's hands: the operator's SDL virtual joystick read through the
+// real JoystickService gives the same shaped state as RigJoystick, for a
+// shaped, an inverted (y) and a twist axis, and the held buttons.
+TEST(TrialRigJoystick, OperatorStickThroughTheJoystickServiceReadsAsTheRigJoystick) {
+  SDL_SetHint(SDL_HINT_NO_SIGNAL_HANDLERS, "1");
+  ASSERT_EQ(SDL_InitSubSystem(SDL_INIT_JOYSTICK), 0) << SDL_GetError();
+  if (SDL_NumJoysticks() != 0) {
+    SDL_QuitSubSystem(SDL_INIT_JOYSTICK);
+    GTEST_SKIP() << "a joystick is attached; the operator's stick must be device 0";
+  }
+  {
+    OperatorStick stick;
+    teleop::JoystickService service(teleop::JoystickMapping{});
+    simop::OperatorAction a;
+    a.x = 0.55;
+    a.y = 0.8;
+    a.twist = -0.575;
+    a.trigger = true;
+    a.gripper_toggle = true;
+    stick.hold(a);
+    RigJoystick rig;
+    rig.hold(a, teleop::Clock::now());
+    const teleop::JoystickState want = rig.state();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    teleop::JoystickState got = service.state();
+    while ((got.x != want.x || got.y != want.y || got.twist != want.twist || !got.trigger) &&
+           std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      got = service.state();
+    }
+    EXPECT_TRUE(got.connected);
+    EXPECT_DOUBLE_EQ(got.x, want.x);
+    EXPECT_DOUBLE_EQ(got.y, want.y);
+    EXPECT_DOUBLE_EQ(got.twist, want.twist);
+    EXPECT_NEAR(got.y, (0.8 - 0.1) / 0.9, 1e-4);  // the inverted axis reads forward as +y
+    EXPECT_TRUE(got.trigger);
+    EXPECT_TRUE(got.gripper_toggle);
+    EXPECT_FALSE(got.mode_cycle);
+    stick.release();
+    ASSERT_TRUE(wait_for_release(service));
+  }
+  SDL_QuitSubSystem(SDL_INIT_JOYSTICK);
 }
 
 }  // namespace
