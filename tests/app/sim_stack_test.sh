@@ -162,7 +162,10 @@ external)
 
   launch withsim --sim --headless --duration 8
   wait_for_line withsim "^link UP" 60 || { cat "$tmp/withsim.log"; fail "with --sim the station never saw the link up"; }
-  nodes | grep -qx /vap_sim_robot || fail "with --sim no simulator registered on the external master"
+  # Not `nodes | grep -q`: under pipefail, grep's early exit breaks the pipe of
+  # a python still printing, and the pipeline fails although the node is there.
+  registered=$(nodes)
+  grep -qx /vap_sim_robot <<<"$registered" || fail "with --sim no simulator registered on the external master"
   wait "$script_pid"
   status=$?
   cat "$tmp/withsim.log"
