@@ -128,6 +128,22 @@ TEST(Evaluation, DistractorsCountForPrecisionOnlyAndHiddenObjectsNotAtAll) {
   EXPECT_EQ(e.angle_errors_deg.size(), 2u);
 }
 
+// The tail share counts matched detections strictly beyond the bound (5 deg
+// off counts as within), and the angle error folds across 180 deg.
+TEST(Evaluation, AngleErrorShareAboveCountsOnlyErrorsBeyondTheBound) {
+  DetectionEval e;
+  EXPECT_TRUE(std::isnan(e.angle_error_share_above(5.0)));
+  e.angle_errors_deg = {0.5, 5.0, 5.5, 12.0};
+  EXPECT_DOUBLE_EQ(e.angle_error_share_above(5.0), 0.5);
+  EXPECT_DOUBLE_EQ(e.angle_error_share_above(10.0), 0.25);
+  HandMadeFrame h;
+  const Detection d = h.predict(1, cv::Rect(10, 10, 20, 20), 30.0 + 174.0);  // 6 deg off through 180
+  DetectionEval one;
+  one.add(h.predicted, {d}, h.frame);
+  EXPECT_DOUBLE_EQ(one.angle_error_share_above(5.0), 1.0);
+  EXPECT_DOUBLE_EQ(one.angle_error_share_above(6.5), 0.0);
+}
+
 TEST(Evaluation, WrongLabelTypeOrSizeThrows) {
   HandMadeFrame h;
   DetectionEval e;

@@ -147,6 +147,8 @@ std::string fixed(double v, int decimals) {
   return buf;
 }
 
+std::string percent(double share) { return std::isfinite(share) ? fixed(100.0 * share, 1) + "%" : "n/a"; }
+
 const char* mark(bool pass) { return pass ? "PASS" : "FAIL"; }
 
 class JsonWriter {
@@ -211,6 +213,7 @@ void json_detection(JsonWriter& w, const std::string& key, const DetectionEval& 
   w.value("precision", e.precision());
   w.value("median_centroid_error_px", e.median_centroid_error());
   w.value("median_angle_error_deg", e.median_angle_error());
+  w.value("angle_error_share_above_5_deg", e.angle_error_share_above(5.0));
   w.end();
 }
 
@@ -246,6 +249,12 @@ double median(std::vector<double> values) {
     m = 0.5 * (m + *std::max_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(mid)));
   }
   return m;
+}
+
+double DetectionEval::angle_error_share_above(double deg) const {
+  if (angle_errors_deg.empty()) return kNaN;
+  const auto above = std::count_if(angle_errors_deg.begin(), angle_errors_deg.end(), [deg](double e) { return e > deg; });
+  return static_cast<double>(above) / static_cast<double>(angle_errors_deg.size());
 }
 
 void DetectionEval::add(const cv::Mat& labels, const std::vector<Detection>& found, const TabletopFrame& frame) {
@@ -436,6 +445,9 @@ std::string format_report_text(const EvaluationReport& r) {
   std::snprintf(buf, sizeof buf, "  median angle error deg    %-13s <= %-5s %s  %s",
                 fixed(u.median_angle_error(), 2).c_str(), fixed(t.max_angle_error_deg, 1).c_str(),
                 mark(u.median_angle_error() <= t.max_angle_error_deg), fixed(c.median_angle_error(), 2).c_str());
+  line(buf);
+  std::snprintf(buf, sizeof buf, "  angle error > 5 deg       %-13s (reported)  %s",
+                percent(u.angle_error_share_above(5.0)).c_str(), percent(c.angle_error_share_above(5.0)).c_str());
   line(buf);
   std::snprintf(buf, sizeof buf, "  (objects found %d/%d, true detections %d/%d | cluttered %d/%d, %d/%d)",
                 u.found_objects, u.objects, u.true_positives, u.detections, c.found_objects, c.objects,

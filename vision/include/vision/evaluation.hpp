@@ -48,6 +48,9 @@ struct DetectionEval {
   double precision() const { return detections == 0 ? 0.0 : true_positives / static_cast<double>(detections); }
   double median_centroid_error() const { return median(centroid_errors_px); }  // NaN without matches
   double median_angle_error() const { return median(angle_errors_deg); }
+  // Share of matched detections whose grasp angle is more than `deg` off
+  // (the tail the median hides: the simulated grasp fails beyond 10 deg).
+  double angle_error_share_above(double deg) const;
 
   // Accumulates one frame. labels: CV_32SC1 of the frame's size, 0 =
   // background. Throws std::invalid_argument for another type or size.
