@@ -529,6 +529,44 @@ TEST(Pipeline, CloseUpBoxIsDetectedAtEveryRollOfTheTurn) {
   }
 }
 
+// A green 6.5 x 3.9 cm ellipse, 5.4 cm tall (object 1 of the uncluttered
+// study's calibration subject s25, trial 5), under the camera from the
+// imaging height down to the fingertips at its grasp height, turned through
+// half a turn of roll. Its segmented mask's axis-aligned box was 2-4% smaller
+// than the box along its axes, so the minimal box snapped to the image axes
+// and the grasp line was 6-20 deg off its short side wherever the ellipse lay
+// within 20 deg of them: ten manual grasps in a row failed on it.
+TEST(Pipeline, RenderedEllipseGraspLineIsNotDrawnToTheImageAxes) {
+  TabletopScene scene;
+  TabletopObject o;
+  o.kind = ShapeKind::kEllipse;
+  o.length_m = 0.06465;
+  o.width_m = 0.03901;
+  o.height_m = 0.05372;
+  o.yaw_rad = 200.563 * kDegToRad;
+  o.color_bgr = {56, 156, 48};
+  scene.objects.push_back(o);
+  const TabletopRenderer renderer;
+  VisionPipeline pipeline;
+  double worst = 0.0;
+  for (const double camera_z : {0.45, 0.35, o.height_m / 2.0 + 0.20}) {
+    for (int roll_deg = -90; roll_deg <= 90; roll_deg += 15) {
+      const CameraPose camera{0.0, 0.0, camera_z, roll_deg * kDegToRad};
+      const TabletopFrame frame = renderer.render(scene, camera, static_cast<std::uint64_t>(500 + roll_deg));
+      const VisionResult result = pipeline.process(frame.color, frame.depth);
+      const int id = result.labels.at<int>(240, 320);
+      ASSERT_NE(id, 0) << "camera at " << camera_z << " m, roll " << roll_deg << " deg";
+      for (const DetectedObject& d : result.objects) {
+        if (d.id != id) continue;
+        const double error = std::abs(std::remainder(d.grasp_angle_deg - frame.objects[0].grasp_angle_deg, 180.0));
+        EXPECT_LE(error, 3.0) << "camera at " << camera_z << " m, roll " << roll_deg << " deg";
+        worst = std::max(worst, error);
+      }
+    }
+  }
+  std::printf("[ellipse grasp line] worst error %.2f deg over 39 views\n", worst);
+}
+
 // A large box centred under the camera through the heights of the pick's
 // descent, down to the fingertips at its grasp height: close up it fills up to
 // 72% of the view and the frame border cuts it. Colour fills only outlines the

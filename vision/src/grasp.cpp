@@ -19,6 +19,8 @@ constexpr double kRadToDeg = 180.0 / kPi;
 // there is 4.5% narrower at its least favourable roll; a one-pixel margin
 // alone let a half-hidden ellipse's grasp line flip between frames.
 constexpr double kLeastWidthMargin = 0.03;
+// An outline this close to its fitted ellipse is one (see elliptic_outline).
+constexpr double kEllipseIou = 0.95;
 
 // [0, 180)
 double mod180(double deg) {
@@ -111,9 +113,14 @@ std::array<cv::Point2f, 4> least_width_box(const std::vector<cv::Point2f>& hull,
 // the pixel staircase (it snaps towards the image axes) and is off by up to
 // ~10 deg. The region's principal axis (second moments of the hull, an
 // integral over its area) is not. So the box along the principal axis is used
-// unless the minimal box is smaller by more than the outline's uncertainty
-// (each side known to about a pixel: an area of one pixel times the box's
-// half perimeter), i.e. unless an edge really defines the orientation.
+// for an outline that is an ellipse (elliptic_outline), and otherwise unless
+// the minimal box is smaller by more than the outline's uncertainty (each
+// side known to about a pixel: an area of one pixel times the box's half
+// perimeter), i.e. unless an edge really defines the orientation. The area
+// test alone did not catch a segmented ellipse: a 6.5 x 3.9 cm one's mask
+// (the study's s25 trial 5) had an axis-aligned box 2-4% smaller than the box
+// along its axes, 1.2-1.9 times that uncertainty, and its grasp line was
+// 6-20 deg off at every view within 20 deg of the image axes.
 //
 // Then the width: the fingers close across the region's least width (the
 // simulator's grasp tests exactly that, and a parallel gripper needs it).
@@ -131,8 +138,35 @@ std::array<cv::Point2f, 4> least_width_box(const std::vector<cv::Point2f>& hull,
 // of the object: with a one-pixel margin the grasp line of a half-hidden
 // ellipse flipped by 30 deg from frame to frame and its descent never
 // aligned. Edges along the frame border are passed over for the same reason.
-std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const std::array<cv::Point2f, 4>& minimal,
-                                     const cv::Size& frame) {
+// Whether the outline is an ellipse: its hull overlaps the ellipse fitted to
+// its points (cv::fitEllipse) by an intersection over union of at least
+// kEllipseIou. On vision-eval's 100 uncluttered scenes (imaging height and
+// 15 cm lower) the masks' overlap with their fitted ellipse was 0.96-0.98 for
+// most ellipses (below for ones cut by the frame or hidden in part),
+// 0.87-0.94 for the irregular polygons (1 of 320 above 0.95) and 0.80-0.85
+// for boxes. A count of the polygon's corners did not separate them: the
+// segmentation rounds corners, so boxes had up to 11 and polygons up to 14.
+bool elliptic_outline(const std::vector<cv::Point2f>& points, const std::vector<cv::Point2f>& hull) {
+  if (points.size() < 5 || hull.size() < 3) return false;
+  const cv::RotatedRect e = cv::fitEllipse(points);
+  if (!(std::isfinite(e.size.width) && std::isfinite(e.size.height) && e.size.width > 0.0f && e.size.height > 0.0f))
+    return false;
+  std::vector<cv::Point2d> ring;
+  cv::ellipse2Poly(cv::Point2d(e.center), cv::Size2d(e.size.width / 2.0, e.size.height / 2.0),
+                   static_cast<int>(std::lround(e.angle)), 0, 360, 5, ring);
+  if (ring.size() > 1 && ring.front() == ring.back()) ring.pop_back();  // ellipse2Poly closes the ring
+  std::vector<cv::Point2f> ellipse(ring.begin(), ring.end());
+  // cv::intersectConvexConvex finds nothing between rings turning opposite ways.
+  if ((cv::contourArea(ellipse, true) > 0.0) != (cv::contourArea(hull, true) > 0.0))
+    std::reverse(ellipse.begin(), ellipse.end());
+  std::vector<cv::Point2f> both;
+  const double inter = cv::intersectConvexConvex(hull, ellipse, both);
+  const double uni = cv::contourArea(hull) + cv::contourArea(ellipse) - inter;
+  return uni > 0.0 && inter / uni >= kEllipseIou;
+}
+
+std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& points, const std::vector<cv::Point2f>& hull,
+                                     const std::array<cv::Point2f, 4>& minimal, const cv::Size& frame) {
   if (hull.size() < 3) return minimal;
   const cv::Moments m = cv::moments(hull);
   if (m.m00 <= 0.0) return minimal;
@@ -141,7 +175,8 @@ std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& hull, const
   const std::array<cv::Point2f, 4> principal = box_along(hull, {std::cos(phi), std::sin(phi)}, principal_area);
   const double side_a = cv::norm(minimal[1] - minimal[0]), side_b = cv::norm(minimal[2] - minimal[1]);
   const double uncertainty_px2 = 1.0 * (side_a + side_b);
-  const std::array<cv::Point2f, 4>& chosen = principal_area - side_a * side_b <= uncertainty_px2 ? principal : minimal;
+  const bool principal_axis = elliptic_outline(points, hull) || principal_area - side_a * side_b <= uncertainty_px2;
+  const std::array<cv::Point2f, 4>& chosen = principal_axis ? principal : minimal;
   const double chosen_short = std::min(cv::norm(chosen[1] - chosen[0]), cv::norm(chosen[2] - chosen[1]));
   double least_width = 0.0;
   const std::array<cv::Point2f, 4> narrowest = least_width_box(hull, frame, least_width);
@@ -158,7 +193,7 @@ GraspPose grasp_from_points(const std::vector<cv::Point2f>& points, const GraspC
   std::vector<cv::Point2f> hull;
   cv::convexHull(points, hull);
   const std::array<cv::Point2f, 4> minimal = minimal_area_box(hull);
-  GraspPose pose = grasp_from_box(grasp_box(hull, minimal, frame), config);
+  GraspPose pose = grasp_from_box(grasp_box(points, hull, minimal, frame), config);
   const GraspPose checked = grasp_from_box(minimal, config);  // the cross-check is of the minimal box
   if (checked.valid && !checked.ambiguous) {
     const double long_axis = mod180(checked.angle_deg + 90.0);
