@@ -175,7 +175,8 @@ std::array<cv::Point2f, 4> grasp_box(const std::vector<cv::Point2f>& points, con
   const std::array<cv::Point2f, 4> principal = box_along(hull, {std::cos(phi), std::sin(phi)}, principal_area);
   const double side_a = cv::norm(minimal[1] - minimal[0]), side_b = cv::norm(minimal[2] - minimal[1]);
   const double uncertainty_px2 = 1.0 * (side_a + side_b);
-  const bool principal_axis = elliptic_outline(points, hull) || principal_area - side_a * side_b <= uncertainty_px2;
+  // The cheap area test first: the ellipse fit runs per object per frame.
+  const bool principal_axis = principal_area - side_a * side_b <= uncertainty_px2 || elliptic_outline(points, hull);
   const std::array<cv::Point2f, 4>& chosen = principal_axis ? principal : minimal;
   const double chosen_short = std::min(cv::norm(chosen[1] - chosen[0]), cv::norm(chosen[2] - chosen[1]));
   double least_width = 0.0;
