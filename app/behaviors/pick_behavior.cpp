@@ -159,6 +159,7 @@ void PickBehaviorConfig::validate() const {
   require(stall_s > 0.0, "stall_s", "must be positive");
   require(association_gate_px > 0.0, "association_gate_px", "must be positive");
   require(reacquire_gate_px >= association_gate_px, "reacquire_gate_px", "must be >= association_gate_px");
+  require(association_area_ratio > 1.0, "association_area_ratio", "must be > 1");
   require(min_height_samples >= 1, "min_height_samples", "must be >= 1");
   require(depth_window_px >= 0, "depth_window_px", "must be >= 0");
   require(depth_min_m >= 0.0 && depth_max_m > depth_min_m, "depth_min_m", "need 0 <= depth_min_m < depth_max_m");
@@ -199,6 +200,7 @@ void PickBehavior::clear_target() {
   height_samples_ = 0;
   bottom_sum_ = 0.0;
   bottom_samples_ = 0;
+  target_area_m2_.reset();
   estimate_ = {};
   have_xy_estimate_ = false;
   ez_estimate_.reset();
@@ -403,25 +405,49 @@ std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, 
   return "";
 }
 
-PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& vision, const cv::Mat& depth) {
+cv::Point2d PickBehavior::expected_centroid_px(bool stepping) const {
+  if (!stepping || !have_xy_estimate_) return last_centroid_px_;
+  const vision::CameraIntrinsics& k = config_.intrinsics;
+  return {k.cx + estimate_.ex * k.fx / sight_range_m_, k.cy + estimate_.ey * k.fy / sight_range_m_};
+}
+
+std::optional<double> PickBehavior::top_area_m2(const vision::DetectedObject& o, std::optional<double> top_m) const {
+  if (!top_m) return std::nullopt;
+  return o.area_px * *top_m * *top_m / (config_.intrinsics.fx * config_.intrinsics.fy);
+}
+
+bool PickBehavior::target_sized(const vision::DetectedObject& o, std::optional<double> top_m) const {
+  const std::optional<double> area = top_area_m2(o, top_m);
+  if (!area || !target_area_m2_) return true;  // nothing to compare
+  const double ratio = *area / *target_area_m2_;
+  return ratio <= config_.association_area_ratio && ratio * config_.association_area_ratio >= 1.0;
+}
+
+PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& vision, const cv::Mat& depth,
+                                                bool stepping) {
   Measurement m;
   if (!have_target_) return m;
+  const cv::Point2d expected = expected_centroid_px(stepping);
   double best = reacquiring_ ? config_.reacquire_gate_px : config_.association_gate_px;
+  const vision::DetectedObject* match = nullptr;
   for (std::size_t i = 0; i < vision.objects.size(); ++i) {
     const vision::DetectedObject& o = vision.objects[i];
-    const double d = cv::norm(o.centroid_px - last_centroid_px_);
-    if (d <= best) {
-      best = d;
-      m.found = true;
-      m.label = static_cast<int>(i) + 1;
-      m.centroid_px = o.centroid_px;
-      m.grasp_angle_deg = o.grasp_angle_deg;
-    }
+    const double d = cv::norm(o.centroid_px - expected);
+    if (d > best) continue;
+    const std::optional<double> top = depth_at(depth, o.centroid_px);
+    if (stepping && !target_sized(o, top)) continue;  // the target merged with neighbours, or a piece of it
+    best = d;
+    match = &o;
+    m.found = true;
+    m.label = static_cast<int>(i) + 1;
+    m.centroid_px = o.centroid_px;
+    m.grasp_angle_deg = o.grasp_angle_deg;
+    m.top_m = top;
   }
   if (m.found) {
     reacquiring_ = false;
     last_centroid_px_ = m.centroid_px;
-    m.top_m = depth_at(depth, m.centroid_px);
+    if (const std::optional<double> area = top_area_m2(*match, m.top_m); area && stepping) target_area_m2_ = area;
   }
   return m;
 }
@@ -476,7 +502,7 @@ void PickBehavior::fix_object_height() {
 
 void PickBehavior::observe(const vision::VisionResult& vision, const cv::Mat& depth) {
   last_objects_ = vision.objects;
-  measure(vision, depth);  // follows the target (keeps the last centroid when unseen)
+  measure(vision, depth, false);  // follows the target (keeps the last centroid when unseen)
 }
 
 teleop::Twist PickBehavior::displacement(const teleop::Twist& sent, const std::optional<ArmPoseSample>& pose) {
@@ -519,6 +545,7 @@ void PickBehavior::sight(const Measurement& m, double range_m) {
   estimate_.ex = (m.centroid_px.x - centre.x) * range_m / config_.intrinsics.fx;
   estimate_.ey = (m.centroid_px.y - centre.y) * range_m / config_.intrinsics.fy;
   estimate_.eroll = roll_error_rad(m.grasp_angle_deg);
+  sight_range_m_ = range_m;
   have_xy_estimate_ = true;
 }
 
@@ -583,6 +610,7 @@ PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vi
   const vision::DetectedObject* chosen = choose(vision, depth);
   if (chosen == nullptr) return p;
   new_target(chosen->centroid_px);
+  target_area_m2_ = top_area_m2(*chosen, depth_at(depth, chosen->centroid_px));
   excluded_px_.reset();
   Measurement m;
   m.centroid_px = chosen->centroid_px;
@@ -602,7 +630,7 @@ PickBehavior::PhaseStep PickBehavior::step_centre_align(const vision::VisionResu
                                                         double now_s) {
   PhaseStep p;
   const std::optional<double> plane = vision.distances.plane_m;
-  const Measurement m = measure(vision, depth);
+  const Measurement m = measure(vision, depth, true);
   if (m.found) {
     lost_frames_ = 0;
     if (plane) collect_height(m, vision, depth, *plane);
@@ -653,7 +681,7 @@ bool PickBehavior::centre_align_progress(const teleop::ArmError& error, double n
 PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& vision, const cv::Mat& depth,
                                                    double now_s, AutonomousStep& out) {
   PhaseStep p;
-  const Measurement m = measure(vision, depth);
+  const Measurement m = measure(vision, depth, true);
   p.failure = recheck_clearance(m, depth, vision.distances.plane_m, now_s);
   if (!p.failure.empty() || phase_ != PickPhase::kDescend) {
     p.still = true;

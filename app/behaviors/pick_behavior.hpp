@@ -99,7 +99,9 @@
 // one and has none selects it itself, as the thesis's autonomous selector
 // (nearest the image centre; the step says so in AutonomousStep::note). As a
 // manual module in between may move the arm, the target is re-associated by
-// centroid (nearest within association_gate_px of its last centroid): feed the
+// centroid (nearest within association_gate_px of its last centroid; while a
+// goal moves the arm, of where the dead-reckoned errors put it, among the
+// detections of its size: association_area_ratio): feed the
 // frames between goals to observe(), which follows it frame to frame without
 // commanding anything; a goal's first frame also searches a wider gate
 // (reacquire_gate_px) in case frames were missed. The dead-reckoned errors are
@@ -210,6 +212,12 @@ struct PickBehaviorConfig {
   double stall_s = 1.0;
   double association_gate_px = 80.0;  // the target is the object nearest its last centroid within this
   double reacquire_gate_px = 160.0;   // the same on a goal's first frames, until it is found (>= the gate)
+  // A detection whose area on its top (pixels at its depth, m²) is more than
+  // this factor larger or smaller than the target's last is not the target:
+  // in a pile the segmentation merges it with its neighbours on some frames
+  // (one blob, its centroid elsewhere) and splits it on others, and following
+  // that blob hands the target to whichever object is nearest it next frame.
+  double association_area_ratio = 1.6;
   int min_height_samples = 3;         // depth samples of the target's height before a descent
   int depth_window_px = 5;            // half-side of the depth window at the centroid
   double depth_min_m = 0.11;          // depth samples outside [min, max] are unusable
@@ -319,7 +327,15 @@ class PickBehavior {
   // holes, hidden) is not held against it.
   std::string clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
                                 double thickness_m, double far_m, double margin_m) const;
-  Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth);
+  // The target in this frame: the detection nearest where it is expected,
+  // within association_gate_px. stepping: a goal moves the arm, so it is
+  // expected where the dead-reckoned errors put it, and only a detection of
+  // its size counts (association_area_ratio); else (observe()) the nearest to
+  // where it was last seen, as the HUD has always followed it.
+  Measurement measure(const vision::VisionResult& vision, const cv::Mat& depth, bool stepping);
+  cv::Point2d expected_centroid_px(bool stepping) const;
+  std::optional<double> top_area_m2(const vision::DetectedObject& o, std::optional<double> top_m) const;
+  bool target_sized(const vision::DetectedObject& o, std::optional<double> top_m) const;  // see association_area_ratio
   // The selector (see the file comment), or nullptr. Skips the object at
   // excluded_px_ (a rejected candidate).
   const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
@@ -379,6 +395,8 @@ class PickBehavior {
   // ey, eroll from the last sighting; ez from the last good depth sample).
   teleop::ArmError estimate_;
   bool have_xy_estimate_ = false;
+  double sight_range_m_ = 0.4;  // the range of the last sighting (scales estimate_ back to pixels)
+  std::optional<double> target_area_m2_;  // the target's area on its top when last seen
   std::optional<double> ez_estimate_;
   double lift_remaining_m_ = 0.0;
   double stall_ref_m_ = 0.0;  // kDescend: ez at stall_ref_s_

@@ -5,39 +5,29 @@
 // s23's fourth trials, s23's second, and validation scene j = 9. Each runs in
 // the lockstep rig as vap-study runs it, with a shorter trial limit.
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "behaviors/pick_behavior.hpp"
-#include "operator/population.hpp"
 #include "planner/task.hpp"
 #include "sim/sim_world.hpp"
 #include "study/protocol.hpp"
 #include "study/study.hpp"
+#include "scene_replay.hpp"
 #include "study/trial_rig.hpp"
 
 namespace vap::study {
 namespace {
 
-namespace fs = std::filesystem;
-
-const std::string kResources = VAP_RESOURCES_DIR;
-
 // The uncluttered study's protocol, whose scenes these are.
-const Protocol& uncluttered() {
-  static const Protocol protocol = load_protocol(kResources + "/studies/bin-picking-uncluttered.yaml");
-  return protocol;
-}
+const Protocol& uncluttered() { return bundled_protocol("bin-picking-uncluttered.yaml"); }
 
 // The scene's premise (what made every attempt collide before the clearance
 // check allowed for the camera mount's tolerance): the object nearest the
@@ -59,61 +49,11 @@ TEST(PickSceneRegression, TheSceneLeavesLessRoomThanTheMountToleranceForItsNeare
   EXPECT_GT(std::abs(world.camera_mount_error().dx_m), 0.9 * room_m);
 }
 
-// The notes and the result of one recorded trial.
-struct SceneRun {
-  TrialResult result;
-  std::vector<nlohmann::json> events;  // the session's events, in order
-  std::vector<std::string> notes;      // the text of its note events
-};
-
-// One trial of the uncluttered study (seed 1) as vap-study runs it: on
-// subject s's rig of `phase` (study.cpp: rig seed derive_seed(seed, phase, s);
-// 1 calibration, 2 validation), stopped after a simulated minute; printed.
-SceneRun study_trial(const Protocol& protocol, int phase, int s, const TrialSpec& spec) {
-  const fs::path dir = fs::temp_directory_path() / ("vap-pick-scene-regression-" + std::to_string(phase) + "-" +
-                                                    std::to_string(spec.scene_seed) + "-" + std::to_string(::getpid()));
-  fs::remove_all(dir);
-  RigConfig config;
-  config.task = protocol.task;
-  config.task_path = protocol.task_path;
-  config.profile = protocol.profile;
-  config.session_dir = dir.string();
-  config.condition = phase == 1 ? "calibration" : "validation";
-  config.max_trial_s = 60.0;
-  const auto subject = static_cast<std::uint64_t>(s);
-  SceneRun run;
-  {
-    TrialRig rig(config, simop::draw_population(protocol.population_seed, protocol.subjects).at(subject),
-                 derive_seed(protocol.seed, static_cast<std::uint64_t>(phase), subject));
-    run.result = rig.run_trial(spec);
-  }
-  std::ifstream events(dir / "events.jsonl");
-  for (std::string line; std::getline(events, line);) {
-    run.events.push_back(nlohmann::json::parse(line));
-    if (run.events.back().value("event", "") == "note") run.notes.push_back(run.events.back().value("text", ""));
-  }
-  const TrialResult& r = run.result;
-  std::printf("[pick scene regression] s%02d phase %d: %s after %.1f s, %d modules, %d hard faults%s%s\n", s + 1, phase,
-              planner::to_string(r.outcome), r.duration_s, r.modules, r.hard_faults, r.reason.empty() ? "" : ": ",
-              r.reason.c_str());
-  for (const std::string& n : run.notes) std::printf("[pick scene regression]   %s\n", n.c_str());
-  fs::remove_all(dir);
-  return run;
-}
-
 // Subject `s`'s fourth calibration trial, all-autonomous (study.cpp
 // calibration_work: scene derive_seed(seed, 1, s, 3), branch rotation
 // 3 s + 1, practice 2).
 TrialResult fourth_calibration_trial(int s) {
-  const Protocol& protocol = uncluttered();
-  const auto subject = static_cast<std::uint64_t>(s);
-  TrialSpec spec;
-  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
-  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
-  spec.scene_seed = derive_seed(protocol.seed, 1, subject, 3);
-  spec.branch_rotation = 3 * s + 1;
-  spec.practice = 2;
-  return study_trial(protocol, 1, s, spec).result;
+  return study_trial(uncluttered(), 1, s, autonomous_calibration_spec(uncluttered(), s, 1)).result;
 }
 
 // The trial itself: the selector now ranks object 3 as having no room for
@@ -180,20 +120,6 @@ TEST(PickSceneRegression, UnclutteredValidationScene9AllAutonomousIsNotRefusedCl
   for (const std::string& n : run.notes) EXPECT_EQ(n.find("descent would collide"), std::string::npos) << n;
 }
 
-// Subject s's (k+1)-th all-manual calibration trial (study.cpp
-// calibration_work: scene derive_seed(seed, 1, s, 2k), branch rotation
-// s * trials_per_mode + k, practice k + 1).
-TrialSpec manual_calibration_spec(const Protocol& protocol, int s, int k) {
-  TrialSpec spec;
-  spec.plan = planner::all_manual_plan(protocol.task);
-  spec.info = {0, "fixed"};
-  spec.scene_seed =
-      derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(2 * k));
-  spec.branch_rotation = s * protocol.calibration.trials_per_mode + k;
-  spec.practice = k + 1;
-  return spec;
-}
-
 // Calibration subject s01's fifth trial of the --quick study (all manual:
 // scene derive_seed(1, 1, 0, 4), branch rotation 2 = s * 3 + k, practice 3):
 // the operator's yaw twist stops a finger against object 1's side (a hard
@@ -224,23 +150,11 @@ TEST(PickSceneRegression, AFaultDuringTheResetMoveIsNotChargedToTheNextModule) {
 // never converged; the operator gave up after give_up_s (29.3 s) and pressed
 // E, and every retry did the same until the 240 s limit (seven soft errors in
 // a row). A retry is now a fresh attempt and the steering converges.
-// The longest run of yaw soft errors one after the other in a trial.
-int most_yaw_soft_errors_in_a_row(const SceneRun& run) {
-  int in_a_row = 0, most = 0;
-  for (const nlohmann::json& e : run.events) {
-    if (e.value("event", "") != "module_end") continue;
-    const bool yaw_soft_error = e.value("subtask", "") == "yaw" && e.value("outcome", "") == "soft_error";
-    in_a_row = yaw_soft_error ? in_a_row + 1 : 0;
-    most = std::max(most, in_a_row);
-  }
-  return most;
-}
-
 TEST(PickSceneRegression, UnclutteredStudySubject15Trial1ManualYawConverges) {
   const Protocol& protocol = uncluttered();
   const SceneRun run = study_trial(protocol, 1, 14, manual_calibration_spec(protocol, 14, 0));
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
-  EXPECT_LE(most_yaw_soft_errors_in_a_row(run), 2);
+  EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2);
 }
 
 // Calibration subjects s08's second and s17's third all-manual trials
@@ -253,7 +167,7 @@ TEST(PickSceneRegression, UnclutteredStudyManualYawAfterARestartDoesNotLoop) {
   const Protocol& protocol = uncluttered();
   for (const auto& [s, k] : {std::pair{7, 1}, std::pair{16, 2}}) {
     const SceneRun run = study_trial(protocol, 1, s, manual_calibration_spec(protocol, s, k));
-    EXPECT_LE(most_yaw_soft_errors_in_a_row(run), 2) << "s" << s + 1;
+    EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2) << "s" << s + 1;
   }
 }
 
@@ -266,13 +180,7 @@ TEST(PickSceneRegression, UnclutteredStudyManualYawAfterARestartDoesNotLoop) {
 // times. The grasp line is now across the least width.
 TEST(PickSceneRegression, UnclutteredStudySubject23Trial2GraspsTheIrregularObjectAligned) {
   const Protocol& protocol = uncluttered();
-  TrialSpec spec;
-  spec.plan = planner::plan_with_autonomous(protocol.task, protocol.task.switchable());
-  spec.info = {static_cast<int>(protocol.task.switchable().size()), "fixed"};
-  spec.scene_seed = derive_seed(protocol.seed, 1, 22, 1);
-  spec.branch_rotation = 22 * protocol.calibration.trials_per_mode;
-  spec.practice = 1;
-  const SceneRun run = study_trial(protocol, 1, 22, spec);
+  const SceneRun run = study_trial(protocol, 1, 22, autonomous_calibration_spec(protocol, 22, 0));
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
   for (const std::string& n : run.notes) EXPECT_EQ(n.find("not aligned"), std::string::npos) << n;
 }
