@@ -20,7 +20,10 @@ constexpr double kEffectiveWidthSd = 4.133;
 // A second look that disagrees with the first by more than this many
 // tolerances is a mistake the operator may notice (docs/simulated-operator.md).
 constexpr double kNoticeTolerances = 3.0;
-constexpr double kFollowGatePx = 100.0;      // the object it follows moved at most this far between looks
+// The object it follows moves a few pixels between looks; a box farther than
+// this from where it saw it last is another object (in clutter a neighbour
+// is about an object's size, 40-70 px, away at the imaging pose).
+constexpr double kFollowGatePx = 40.0;
 constexpr double kClearanceCapPx = 60.0;     // farther neighbours do not make an object more attractive
 constexpr double kCentrePreference = 0.2;    // px of clearance worth one px nearer the centre
 constexpr double kTypicalThicknessM = 0.03;  // guessed before the read-outs tell the object's height
@@ -29,6 +32,12 @@ constexpr double kMaxThicknessM = 0.25;
 constexpr double kTableClearanceThickness = 4.0;  // the fingertips stay 1/4 of the object's side above the table
 constexpr double kLiftTolerances = 3.0;  // the lift is judged more loosely than the height
 constexpr int kMaxClicks = 3;
+// Taken off the score of an object where a pick failed in this trial: more
+// than any difference of room and centring (px), so it is chosen only alone.
+constexpr double kFailedPickPenalty = 1000.0;
+// Where a pick failed is remembered to about half an object (in clutter the
+// boxes' centroids shift by some pixels from frame to frame).
+constexpr double kFailedGatePx = 20.0;
 // Each look adds a jitter of this fraction of the judgement's spread to the
 // attempt's systematic misjudgement; the operator aims no finer than twice
 // that jitter (it cannot see finer).
@@ -76,6 +85,11 @@ void SimOperator::begin_trial(int practice) {
   key_free_s_ = 0.0;
   moving_ = false;
   chosen_px_.reset();
+  choice_px_.reset();
+  failed_px_.clear();  // a new scene
+  stale_target_ = false;
+  last_behavior_.clear();
+  run_behaviors_.clear();
   line_memory_.reset();
   // The internal model of the modes' rates is kept: it is part of practice.
 }
@@ -97,6 +111,7 @@ SimOperator::Judgement SimOperator::judge() {
 }
 
 void SimOperator::start_attempt(const OperatorView& view) {
+  notice_restart(view.manual_behavior);
   behavior_ = view.manual_behavior;
   attempt_ = view.module_attempt;
   stage_ = Stage::kReact;
@@ -116,6 +131,30 @@ void SimOperator::start_attempt(const OperatorView& view) {
   if (behavior_ == "object_selection") line_memory_.reset();  // a new object, a new line
 }
 
+// Every run of the task does each module once; a soft error repeats the
+// module in place. So a module of this run asked again, after another one,
+// means the task was restarted (a hard fault or a failed module, thesis
+// §6.2.1; the arm is back at the imaging pose). When the restart came while
+// it lowered the fingers beside the object (the height) or as they closed on
+// it, before the lift (the grasp), the object is hemmed in or not to be
+// taken, and a person does not choose it again while another is there; a
+// bump of its own twist or a slip in the lift is retried on the same object
+// (docs/simulated-operator.md, "Remembering a failed pick").
+void SimOperator::notice_restart(const std::string& behavior) {
+  if (behavior == last_behavior_) return;
+  const bool object_failed = last_behavior_ == "height" || (last_behavior_ == "grasp_lift" && step_ < 3);
+  last_behavior_ = behavior;
+  if (std::find(run_behaviors_.begin(), run_behaviors_.end(), behavior) != run_behaviors_.end()) {
+    if (choice_px_ && object_failed) failed_px_.push_back(*choice_px_);
+    choice_px_.reset();
+    chosen_px_.reset();
+    stale_target_ = false;  // judged again at its first look
+    line_memory_.reset();
+    run_behaviors_.clear();
+  }
+  run_behaviors_.push_back(behavior);
+}
+
 OperatorAction SimOperator::act(const OperatorView& view) {
   OperatorAction out;
   if (view.manual_behavior.empty()) {
@@ -130,7 +169,7 @@ OperatorAction SimOperator::act(const OperatorView& view) {
   // grasp line stays in mind when the yaw's close-up view then loses it (the
   // study's s08 trial 3: a yaw after the height saw no box from its first
   // tick, gave up and retried the same empty view until the trial's limit).
-  if (behavior_ != "object_selection" && view.target_grasp_deg) {
+  if (behavior_ != "object_selection" && view.target_grasp_deg && trusts_hud_target(view)) {
     line_memory_ = LineMemory{*view.target_grasp_deg, view.roll_rad};
   }
   if (!view.estop) advance(view, out);
@@ -224,28 +263,64 @@ void SimOperator::work(const OperatorView& view, OperatorAction& out) {
 // ------------------------------------------------------------ object selection
 
 // The operator picks the object with the most room around it (the fingers
-// need it, thesis §6.1 cluttered picking), nearer the centre on a tie, then
-// points the mouse from the image centre to it: Fitts's law over the distance
-// with the object's smaller side as the target width.
+// need it, thesis §6.1 cluttered picking), nearer the centre on a tie; one
+// where a pick failed in this trial only when no other is there.
+const vision::DetectedObject* SimOperator::choose_object(const OperatorView& view) {
+  const OperatorParams& p = subject_.params;
+  const cv::Point2d centre = image_centre(view);
+  const vision::DetectedObject* best = nullptr;
+  double best_score = -std::numeric_limits<double>::infinity();
+  for (const vision::DetectedObject& o : view.objects) {
+    double clearance = kClearanceCapPx;
+    for (const vision::DetectedObject& other : view.objects) {
+      if (&other != &o) clearance = std::min(clearance, box_gap_px(o.bbox, other.bbox));
+    }
+    const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
+    double score = clearance - kCentrePreference * cv::norm(seen - centre) + gauss(p.position_noise_px);
+    if (failed_here(o)) score -= kFailedPickPenalty;
+    if (score > best_score) {
+      best_score = score;
+      best = &o;
+    }
+  }
+  if (best != nullptr && !choice_px_) choice_px_ = best->centroid_px;
+  return best;
+}
+
+// A place where a pick failed: the restart brings the camera back to the
+// same imaging pose, so the object is where it was seen then.
+bool SimOperator::failed_near(cv::Point2d px, double gate_px) const {
+  gate_px = std::max(gate_px, kFailedGatePx);
+  return std::any_of(failed_px_.begin(), failed_px_.end(),
+                     [&](const cv::Point2d& f) { return cv::norm(px - f) < gate_px; });
+}
+
+bool SimOperator::failed_here(const vision::DetectedObject& o) const {
+  return failed_near(o.centroid_px, std::min(o.bbox.width, o.bbox.height) / 2.0);
+}
+
+// The HUD's target box is the object it works on unless the box jumped away
+// from where it saw that object last (in clutter the tracker can flick to a
+// neighbour and back: a person keeps turning the object it watches), or,
+// before it chose an object in this run of the task, the box marks a place
+// where its pick failed (the tracker kept the last run's target).
+bool SimOperator::trusts_hud_target(const OperatorView& view) const {
+  if (!view.target_px || stale_target_) return false;
+  if (chosen_px_) return cv::norm(*view.target_px - *chosen_px_) < kFollowGatePx;
+  return !failed_near(*view.target_px, 0.0);
+}
+
+// It points the mouse from the image centre to the object it chose: Fitts's
+// law over the distance with the object's smaller side as the target width.
 void SimOperator::work_select(const OperatorView& view) {
   const double now = view.time_s;
   const OperatorParams& p = subject_.params;
   const cv::Point2d centre = image_centre(view);
   if (step_ == 0) {
-    const vision::DetectedObject* best = nullptr;
-    double best_score = -std::numeric_limits<double>::infinity();
-    for (const vision::DetectedObject& o : view.objects) {
-      double clearance = kClearanceCapPx;
-      for (const vision::DetectedObject& other : view.objects) {
-        if (&other != &o) clearance = std::min(clearance, box_gap_px(o.bbox, other.bbox));
-      }
-      const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
-      const double score = clearance - kCentrePreference * cv::norm(seen - centre) + gauss(p.position_noise_px);
-      if (score > best_score) {
-        best_score = score;
-        best = &o;
-      }
-    }
+    // After positioning the camera by hand (xy before the selection) it
+    // clicks the object it centred.
+    const vision::DetectedObject* best =
+        chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx) : choose_object(view);
     if (best == nullptr) return;  // nothing on screen yet: keeps looking
     aim_px_ = best->centroid_px + judgement_.xy_px;
     aim_width_px_ = std::max(2.0, static_cast<double>(std::min(best->bbox.width, best->bbox.height)));
@@ -279,7 +354,9 @@ void SimOperator::verify_select(const OperatorView& view) {
   const bool wrong = off > aim_width_px_ / 2.0 + 2.0 * p.position_noise_px;
   std::bernoulli_distribution notice(p.notice_probability);
   stage_ = wrong && notice(rng_) ? Stage::kSoftError : Stage::kConfirm;
-  chosen_px_ = *view.target_px;
+  stale_target_ = false;  // the box is on what it clicked
+  // Noticed: the retry aims at the object it meant again.
+  chosen_px_ = stage_ == Stage::kConfirm ? *view.target_px : aim_px_ - judgement_.xy_px;
 }
 
 // ------------------------------------------------------------------ grasp
@@ -337,13 +414,17 @@ const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& vi
   return nearest;
 }
 
-// The HUD's target when it shows one, else the object it chose (or, with
-// none chosen, the one nearest the centre) followed from look to look.
+// The HUD's target when it shows one, else the object it chose followed from
+// look to look; with none chosen yet (xy before the selection) it first
+// decides which object it will pick, as it would for the selection.
+// Until it clicks a new target, a box left on a failed pick stays that
+// object's: it is neither followed nor stepped onto from its own object.
 std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) {
-  if (view.target_px) return chosen_px_ = *view.target_px;
-  const vision::DetectedObject* o =
-      chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx)
-                 : nearest_object(view, image_centre(view), std::numeric_limits<double>::infinity());
+  if (!chosen_px_ && view.target_px && failed_near(*view.target_px, 0.0)) stale_target_ = true;
+  if (trusts_hud_target(view)) return chosen_px_ = *view.target_px;
+  const vision::DetectedObject* o = chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx) : choose_object(view);
+  if (o != nullptr && stale_target_ && view.target_px && cv::norm(o->centroid_px - *view.target_px) < kFailedGatePx)
+    o = nullptr;
   if (o == nullptr) return std::nullopt;
   return chosen_px_ = o->centroid_px;
 }
@@ -352,10 +433,10 @@ std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) 
 // turning view can lose it), the line last seen turned back by how far the
 // roll dial has turned since (the line turns against the roll).
 std::optional<double> SimOperator::target_angle_deg(const OperatorView& view) {
-  std::optional<double> seen = view.target_grasp_deg;
-  if (!seen) {
-    const std::optional<cv::Point2d> t = follow_target(view);
-    const vision::DetectedObject* o = t ? nearest_object(view, *t, kFollowGatePx) : nullptr;
+  const std::optional<cv::Point2d> t = follow_target(view);
+  std::optional<double> seen = trusts_hud_target(view) ? view.target_grasp_deg : std::nullopt;
+  if (!seen && t) {
+    const vision::DetectedObject* o = nearest_object(view, *t, kFollowGatePx);
     if (o != nullptr) seen = o->grasp_angle_deg;
   }
   if (seen) {

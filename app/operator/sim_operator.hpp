@@ -6,14 +6,18 @@
 // practice. docs/simulated-operator.md gives the model and its sources.
 //
 // No ground truth: everything it knows of the world comes from OperatorView,
-// which holds only what the station's screen shows.
+// which holds only what the station's screen shows. It follows the object it
+// works on by its own eyes (the HUD's target box only while the box stays on
+// it) and remembers, within a trial, where its picks failed.
 //
 // Per manual module (OperatorView::manual_behavior, thesis §6.1 P_1..P_5):
 //  - object_selection: looks for an object (the most isolated one, nearest
-//    the centre), points at it (Fitts's law), clicks, checks the HUD's target
-//    box, then pulls the trigger (or presses E when it sees it took the wrong
-//    object);
-//  - xy_positioning: mode button to ARM XY, steers the target to the image
+//    the centre, not one whose pick failed in this trial while another is
+//    there; after xy by hand the one it centred), points at it (Fitts's
+//    law), clicks, checks the HUD's target box, then pulls the trigger (or
+//    presses E when it sees it took the wrong object);
+//  - xy_positioning: mode button to ARM XY, steers the target (before any
+//    selection: the object it chooses as for the selection) to the image
 //    centre (the reticle: the gripper is under it), trigger;
 //  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level
 //    (while the view has lost the object: the line last seen, in this module
@@ -176,6 +180,15 @@ class SimOperator {
   std::optional<Percept> perceive_lift(const OperatorView& view);
   std::optional<cv::Point2d> follow_target(const OperatorView& view);
   const vision::DetectedObject* nearest_object(const OperatorView& view, cv::Point2d px, double gate_px) const;
+  // The object it decides to pick (work_select's judgement), not one where a
+  // pick already failed in this trial while another is there.
+  const vision::DetectedObject* choose_object(const OperatorView& view);
+  bool failed_near(cv::Point2d px, double gate_px) const;
+  bool failed_here(const vision::DetectedObject& o) const;
+  bool trusts_hud_target(const OperatorView& view) const;
+  // A module it did in this run of the task is asked again: the task was
+  // restarted after a failure (thesis §6.2.1: a hard fault restarts the process).
+  void notice_restart(const std::string& behavior);
   std::optional<double> target_angle_deg(const OperatorView& view);
   std::optional<Percept> perceive_height(const OperatorView& view, const Judgement& j);
   double gauss(double sd);
@@ -214,6 +227,15 @@ class SimOperator {
   double rate_xy_px_s_ = 130.0, rate_z_m_s_ = 0.05, rate_roll_deg_s_ = 34.0, rate_yaw_deg_s_ = 86.0;
   // Memory of the scene.
   std::optional<cv::Point2d> chosen_px_;  // the object it chose, followed frame to frame
+  // Where it chose the object of this run of the task (the imaging pose, to
+  // which every restart returns), and where it chose the objects of the
+  // trial's earlier runs that failed in the height or as the fingers closed:
+  // it does not choose them again while another is there.
+  std::optional<cv::Point2d> choice_px_;
+  std::vector<cv::Point2d> failed_px_;
+  bool stale_target_ = false;  // the HUD's target box is still on a failed pick (not clicked since)
+  std::string last_behavior_;               // the last manual module it was asked (kept while none is)
+  std::vector<std::string> run_behaviors_;  // the manual modules of this run of the task
   // The chosen object's grasp line when last seen, and the roll dial then.
   struct LineMemory {
     double angle_deg = 0.0;

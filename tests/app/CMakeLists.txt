@@ -95,7 +95,8 @@ gtest_discover_tests(operator_tests DISCOVERY_TIMEOUT 60)
 # Studies in lockstep: the rig, protocols, the study runner and its report,
 # and vap-study itself.
 add_executable(study_tests trial_rig_test.cpp protocol_test.cpp study_test.cpp report_test.cpp
-                           pick_scene_regression_test.cpp scene_replay.cpp clutter_autonomous_test.cpp)
+                           pick_scene_regression_test.cpp scene_replay.cpp clutter_autonomous_test.cpp
+                           clutter_operator_test.cpp)
 target_link_libraries(study_tests PRIVATE vap_study vap_study_report nlohmann_json::nlohmann_json GTest::gtest_main
                                   vap::warnings)
 target_compile_definitions(study_tests PRIVATE

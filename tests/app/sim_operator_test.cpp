@@ -445,6 +445,44 @@ TEST(SimOperator, TurnsByTheLineSeenDuringTheHeightWhenTheYawViewShowsNoObject) 
   }
 }
 
+// In clutter the HUD's target box can flick between the object and a
+// neighbour from frame to frame (the cluttered study's s01, trial 1: the box
+// jumped 77 px to a neighbour whose line was at 38 deg while the object's
+// was at 163 deg, and the operator, steering by whichever the box showed,
+// turned back and forth until it gave up, six times in a row). A person
+// keeps turning the object it watched in the module before.
+TEST(SimOperator, KeepsTurningItsObjectWhenTheTargetBoxFlicksToANeighbour) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SimOperator op({"t", OperatorParams{}}, seed);
+    SyntheticStation s("xy_positioning", {ControlMode::kArmXY});  // it has seen its object centred
+    s.modes.cycle();
+    s.angle_deg = 50.0;
+    ASSERT_TRUE(s.run(op)) << seed;
+    s.behavior = "yaw_rotation";
+    s.modes.set_allowed({ControlMode::kArmRoll});
+    s.confirmed = false;
+    ++s.attempt;
+    int tick = 0;
+    for (const double end = s.time_s + 30.0; !s.confirmed && s.time_s < end;) {
+      OperatorView v = s.view();
+      vision::DetectedObject neighbour = v.objects[0];
+      neighbour.id = 2;
+      neighbour.centroid_px += cv::Point2d(77.0, -10.0);
+      neighbour.bbox += cv::Point(77, -10);
+      neighbour.grasp_angle_deg = std::fmod(*v.target_grasp_deg + 55.0, 180.0);
+      v.objects.push_back(neighbour);
+      if ((++tick / 10) % 2 == 1) {  // every third of a second the box is on the neighbour
+        v.target_px = neighbour.centroid_px;
+        v.target_grasp_deg = neighbour.grasp_angle_deg;
+      }
+      s.step(op.act(v));
+    }
+    ASSERT_TRUE(s.confirmed) << seed;
+    EXPECT_LE(s.soft_errors, 1) << seed;
+    EXPECT_LT(std::abs(wrap_half_turn_deg(s.angle_deg)), 10.0) << seed;
+  }
+}
+
 TEST(SimOperator, LowersToHalfTheObjectsHeight) {
   int near = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
@@ -511,6 +549,63 @@ TEST(SimOperator, ClicksTheObjectAndConfirmsOnceTheTargetBoxShows) {
   ASSERT_TRUE(click);
   EXPECT_TRUE(v.objects[0].bbox.contains(cv::Point(static_cast<int>(click->x), static_cast<int>(click->y))));
   EXPECT_TRUE(confirmed);
+}
+
+// Two objects on screen; the operator picks the one with more room (A, on
+// the left, alone) over B (right, next to a third box).
+OperatorView two_choices_view() {
+  OperatorView v = module_view("object_selection", ControlMode::kHold, {250, 240});
+  v.target_px.reset();
+  v.target_grasp_deg.reset();
+  for (const cv::Point2d c : {cv::Point2d(420, 240), cv::Point2d(462, 240)}) {
+    vision::DetectedObject o = v.objects[0];
+    o.id = static_cast<int>(v.objects.size()) + 1;
+    o.centroid_px = c;
+    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
+    v.objects.push_back(o);
+  }
+  return v;
+}
+
+// The selection module of `v` (attempt `attempt`) up to its click; the HUD's
+// box then shows on the clicked object and the operator confirms.
+cv::Point2d click_in(SimOperator& op, OperatorView v, int attempt, double& t) {
+  v.module_attempt = attempt;
+  for (const double end = t + 10.0; t < end; t += kTickS) {
+    v.time_s = t;
+    const OperatorAction a = op.act(v);
+    if (a.click_px) return *a.click_px;
+  }
+  ADD_FAILURE() << "no click";
+  return {};
+}
+
+// A person whose pick of an object failed while it lowered the fingers
+// beside it (the task restarted after the height: the cluttered study's s01,
+// trial 1, came down on a neighbour) does not choose that object again in
+// the trial while another is there; in a new trial (a new scene) it judges
+// afresh.
+TEST(SimOperator, DoesNotChooseAgainAnObjectWhosePickFailedInTheTrial) {
+  SimOperator op({"t", OperatorParams{}}, 3);
+  const OperatorView v = two_choices_view();
+  const auto on = [&](cv::Point2d click, std::size_t object) {  // the clicked object: the nearest one
+    for (const vision::DetectedObject& o : v.objects)
+      if (cv::norm(o.centroid_px - click) < cv::norm(v.objects[object].centroid_px - click)) return false;
+    return true;
+  };
+  double t = 0.0;
+  ASSERT_TRUE(on(click_in(op, v, 1, t), 0));
+  OperatorView height = module_view("height", ControlMode::kArmZ, {320, 240});
+  height.module_attempt = 2;
+  for (const double end = t + 1.0; t < end; t += kTickS) {
+    height.time_s = t;
+    op.act(height);
+  }
+  // The task restarted: the selection is asked again, the arm back at the imaging pose.
+  EXPECT_FALSE(on(click_in(op, v, 3, t), 0));
+  op.begin_trial(2);
+  t = 0.0;
+  EXPECT_TRUE(on(click_in(op, v, 1, t), 0));
 }
 
 // A bad depth judgement is noticed at the second look (E) only as often as

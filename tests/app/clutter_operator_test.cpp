@@ -1,0 +1,52 @@
+// Scenes of the cluttered bin-picking study (resources/studies/
+// bin-picking-cluttered.yaml, seed 1), replayed in the lockstep rig: the
+// simulated operator's manual trials that failed the same way at every
+// restart until the 240 s limit.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "scene_replay.hpp"
+
+namespace vap::study {
+namespace {
+
+const Protocol& cluttered() { return bundled_protocol("bin-picking-cluttered.yaml"); }
+
+int notes_with(const SceneRun& run, const std::string& text) {
+  int n = 0;
+  for (const std::string& note : run.notes) n += note.find(text) != std::string::npos ? 1 : 0;
+  return n;
+}
+
+// Calibration subject s01's first all-manual trial (scene derive_seed(1, 1,
+// 0, 0), xy by hand before the selection): the height collided with object
+// 7, a neighbour of the object chosen (top at 1.66 cm); after the restart the
+// yaw's target box flicked between the object (grasp line at 163 deg) and a
+// neighbour 77 px away (at 38 deg), the operator steered by whichever it
+// showed, turned back and forth, gave up after 33 s and pressed E, six times
+// in a row until the limit. It now follows its own object, and after the
+// collision it picks another one.
+TEST(ClutterOperator, CalibrationS01Trial1YawAfterTheCollisionDoesNotLoop) {
+  const SceneRun run = study_trial(cluttered(), 1, 0, manual_calibration_spec(cluttered(), 0, 0), 240.0);
+  EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2);
+  EXPECT_LE(notes_with(run, "collision with object 7 "), 1);  // the same approach is not repeated
+}
+
+// Calibration subject s01's second and third all-manual trials (scenes
+// derive_seed(1, 1, 0, 2) and (1, 1, 0, 4), xy by hand before the selection
+// in both): in the xy module the operator centred object 2, a sheet of paper
+// (flat clutter; it took the object nearest the centre, not the one it would
+// select), selected it, and the grasp failed on it at every restart ("is
+// flat clutter, not graspable": 4 times in the study's trial 2, 13 times in
+// trial 3, until the 240 s limit; one every 20 s or so). After a failed pick
+// it chooses another object. Ninety simulated seconds of each show it.
+TEST(ClutterOperator, CalibrationS01Trials2And3DoNotGraspTheFlatSheetAgain) {
+  for (const int k : {1, 2}) {
+    const SceneRun run = study_trial(cluttered(), 1, 0, manual_calibration_spec(cluttered(), 0, k), 90.0);
+    EXPECT_LE(notes_with(run, "is flat clutter"), 1) << "trial " << k + 1;
+  }
+}
+
+}  // namespace
+}  // namespace vap::study
