@@ -412,7 +412,7 @@ cv::Point2d PickBehavior::expected_centroid_px(bool stepping) const {
 }
 
 std::optional<double> PickBehavior::top_area_m2(const vision::DetectedObject& o, std::optional<double> top_m) const {
-  if (!top_m) return std::nullopt;
+  if (!top_m || o.area_px <= 0) return std::nullopt;  // no area to compare (a detection without a mask)
   return o.area_px * *top_m * *top_m / (config_.intrinsics.fx * config_.intrinsics.fy);
 }
 
