@@ -229,8 +229,10 @@ TEST(StationExe, SigtermAndSigintMidMotionLeaveZeroAsTheLastCommand) {
                   log);
     ASSERT_TRUE(vap::test_support::wait_for(
         [&] {
+          // Both recorders must be connected before the signal: under load
+          // rostopic's subscriber to the base can connect seconds after the arm's.
           const std::vector<Twist> twists = twists_in(arm_log);
-          return !twists.empty() && !is_zero(twists.back());
+          return !twists.empty() && !is_zero(twists.back()) && !twists_in(base_log).empty();
         },
         std::chrono::seconds(90)))
         << read_text(log);
