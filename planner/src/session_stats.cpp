@@ -422,8 +422,8 @@ class EventsReader {
     } else if (name == "module_end") {
       f.number("t");
       const int trial = f.integer("trial", 1);
-      f.string("node");
       ModuleRun run;
+      run.node = f.string("node");
       run.subtask = f.id("subtask");
       run.mode = f.mode("mode");
       run.outcome = f.module_outcome("outcome");

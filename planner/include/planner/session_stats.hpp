@@ -101,6 +101,7 @@ struct SessionWarning {
 
 // One module execution (a module_end event).
 struct ModuleRun {
+  std::string node;  // the task graph node it ran at
   std::string subtask;
   Mode mode = Mode::Manual;
   ModuleOutcome outcome = ModuleOutcome::Success;
