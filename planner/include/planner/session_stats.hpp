@@ -101,11 +101,11 @@ struct SessionWarning {
 
 // One module execution (a module_end event).
 struct ModuleRun {
-  std::string node;  // the task graph node it ran at
   std::string subtask;
   Mode mode = Mode::Manual;
   ModuleOutcome outcome = ModuleOutcome::Success;
   double duration = 0.0;
+  std::string node;  // the task graph node it ran at
 };
 
 // A trial's module runs with each soft error folded into the retry of the
