@@ -117,6 +117,65 @@ std::vector<RetryTest> retry_tests(const Task& task, const std::vector<const Tri
   return out;
 }
 
+// The nodes of the task that run subtask `s`, in task order.
+std::vector<NodeCount> nodes_of(const Task& task, int s) {
+  std::vector<NodeCount> out;
+  for (const Node& n : task.nodes) {
+    if (n.subtask == s) out.push_back({n.id, 0, 0});
+  }
+  return out;
+}
+
+// Fisher's test of each node against the others pooled; with two nodes the
+// one 2x2 table. Nodes without runs take no part.
+double node_p_value(const std::vector<NodeCount>& nodes) {
+  std::vector<const NodeCount*> seen;
+  int success = 0, failure = 0;
+  for (const NodeCount& n : nodes) {
+    if (n.success + n.failure == 0) continue;
+    seen.push_back(&n);
+    success += n.success;
+    failure += n.failure;
+  }
+  double smallest = 1.0;
+  for (const NodeCount* n : seen) {
+    smallest = std::min(smallest, fisher_exact_two_sided(n->success, n->failure, success - n->success,
+                                                         failure - n->failure));
+  }
+  // Two nodes give the same table twice: no correction.
+  const double tests = seen.size() == 2 ? 1.0 : static_cast<double>(seen.size());
+  return std::min(1.0, smallest * tests);
+}
+
+std::vector<NodeTest> node_tests(const Task& task, const std::vector<const TrialRecord*>& trials, double alpha) {
+  std::vector<NodeTest> out;
+  for (const auto& [s, mode] : task_modules(task)) {
+    NodeTest t;
+    t.subtask = task.subtasks[s].id;
+    t.mode = mode;
+    t.nodes = nodes_of(task, s);
+    if (t.nodes.size() < 2) continue;
+    for (const TrialRecord* trial : trials) {
+      if (trial->outcome == TrialOutcome::Aborted) continue;
+      for (const ModuleRun& run : trial->runs) {
+        if (run.subtask != t.subtask || run.mode != mode) continue;
+        const auto it = std::find_if(t.nodes.begin(), t.nodes.end(),
+                                     [&](const NodeCount& n) { return n.node == run.node; });
+        if (it == t.nodes.end()) continue;  // recorded without a node of this task
+        ++(run.outcome == ModuleOutcome::Success ? it->success : it->failure);
+      }
+    }
+    t.testable = std::count_if(t.nodes.begin(), t.nodes.end(),
+                               [](const NodeCount& n) { return n.success + n.failure > 0; }) >= 2;
+    if (t.testable) {
+      t.p_value = node_p_value(t.nodes);
+      t.violated = t.p_value < alpha;
+    }
+    out.push_back(t);
+  }
+  return out;
+}
+
 // How the task models a module's failures: does some group retry it in place
 // (the soft-error model), and does some group send it elsewhere or end the
 // trial (the hard-fault model)?
@@ -214,6 +273,18 @@ std::vector<std::string> AssumptionReport::violations() const {
                   std::to_string(t.first_success) + "/" + std::to_string(first) + ", retries " +
                   std::to_string(t.retry_success) + "/" + std::to_string(retry) + " succeeded)");
   }
+  for (const NodeTest& t : nodes) {
+    if (!t.violated) continue;
+    char p[32];
+    std::snprintf(p, sizeof p, "%.3g", t.p_value);
+    std::string counts;
+    for (const NodeCount& n : t.nodes) {
+      counts += (counts.empty() ? "" : ", ") + n.node + " " + std::to_string(n.success) + "/" +
+                std::to_string(n.success + n.failure);
+    }
+    out.push_back(t.subtask + " (" + to_string(t.mode) + "): success depends on the node it runs at (Fisher's exact p = " +
+                  p + "; " + counts + " succeeded)");
+  }
   for (const FailureModelCheck& c : failure_model) {
     if (c.violated) out.push_back(c.subtask + " (" + to_string(c.mode) + "): " + c.message);
   }
@@ -236,6 +307,7 @@ AssumptionReport check_assumptions(const Task& task, const std::vector<const Tri
   AssumptionReport r;
   r.mode_context = mode_context_tests(task, folded, alpha);
   r.retries = retry_tests(task, folded, alpha);
+  r.nodes = node_tests(task, folded, alpha);
   r.failure_model = failure_model_checks(task, trials, folded);
   return r;
 }

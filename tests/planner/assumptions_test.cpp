@@ -233,5 +233,102 @@ TEST(CheckAssumptions, UnderFoldRetriedSoftErrorsAreNoViolation) {
   EXPECT_TRUE(fold.violations().empty());
 }
 
+// a and b in either order (two model-II groups at S), and a third branch
+// that runs a alone: a runs at three nodes, b at two.
+Task branching_task() {
+  return parse(R"(format: vap-task/1
+subtasks:
+  - id: a
+    autonomous: {p: 0.9, cost: 1}
+    manual: {p: 0.8, cost: 2}
+  - id: b
+    manual: {p: 0.8, cost: 2}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - id: S
+      next: [{to: a_first}, {to: b_first}, {to: a_alone}]
+    - {id: a_first, subtask: a, next: [{to: b_second}], on_failure: {goto: S}}
+    - {id: b_second, subtask: b, next: [{to: G}], on_failure: {goto: S}}
+    - {id: b_first, subtask: b, next: [{to: a_second}], on_failure: {goto: S}}
+    - {id: a_second, subtask: a, next: [{to: G}], on_failure: {goto: S}}
+    - {id: a_alone, subtask: a, next: [{to: G}], on_failure: {goto: S}}
+    - id: G
+)");
+}
+
+ModuleRun run_at(const std::string& node, const std::string& subtask, Mode mode,
+                 ModuleOutcome outcome = ModuleOutcome::Success) {
+  ModuleRun r = run(subtask, mode, outcome);
+  r.node = node;
+  return r;
+}
+
+const NodeTest& node_test_of(const AssumptionReport& r, const std::string& subtask, Mode mode) {
+  for (const NodeTest& t : r.nodes) {
+    if (t.subtask == subtask && t.mode == mode) return t;
+  }
+  throw std::runtime_error("no node test for " + subtask);
+}
+
+TEST(CheckAssumptions, NodeTestComparesTheNodesWhereASubtaskRuns) {
+  constexpr Mode M = Mode::Manual;
+  std::vector<TrialRecord> trials;
+  // Manual a fails 6 times in 10 before b and never after it.
+  for (int i = 0; i < 10; ++i) {
+    const ModuleOutcome first = i < 6 ? ModuleOutcome::HardFault : ModuleOutcome::Success;
+    trials.push_back(trial({run_at("a_first", "a", M, first), run_at("b_first", "b", M), run_at("a_second", "a", M)}));
+  }
+  // Not counted: an aborted trial, and a run recorded without a node of the task.
+  trials.push_back(trial({run_at("a_first", "a", M, ModuleOutcome::HardFault)}, TrialOutcome::Aborted));
+  trials.push_back(trial({run_at("", "a", M, ModuleOutcome::HardFault)}));
+  const AssumptionReport r = check_assumptions(branching_task(), pointers(trials));
+  ASSERT_EQ(r.nodes.size(), 3u);  // a autonomous, a manual, b manual: subtasks at two or more nodes
+  const NodeTest& a = node_test_of(r, "a", M);
+  ASSERT_EQ(a.nodes.size(), 3u);
+  EXPECT_EQ(a.nodes[0].node, "a_first");
+  EXPECT_EQ(a.nodes[0].success, 4);
+  EXPECT_EQ(a.nodes[0].failure, 6);
+  EXPECT_EQ(a.nodes[1].node, "a_second");
+  EXPECT_EQ(a.nodes[1].success, 10);
+  EXPECT_EQ(a.nodes[2].success + a.nodes[2].failure, 0);
+  EXPECT_TRUE(a.testable);
+  // Two nodes with runs: the table [[4, 6], [10, 0]], rows 10 and 10, 14 successes:
+  // P(x) = C(10,x) C(10,14-x) / C(20,14); x = 4 and x = 10 are the two tables of 210 / 38760.
+  EXPECT_NEAR(a.p_value, 420.0 / 38760.0, 1e-12);
+  EXPECT_TRUE(a.violated);
+  EXPECT_FALSE(node_test_of(r, "a", Mode::Autonomous).testable);
+  const NodeTest& b = node_test_of(r, "b", M);
+  EXPECT_FALSE(b.testable);  // b ran only at b_first
+  EXPECT_DOUBLE_EQ(b.p_value, 1.0);
+  const std::vector<std::string> v = r.violations();
+  ASSERT_EQ(v.size(), 1u);
+  EXPECT_NE(v[0].find("a (manual): success depends on the node it runs at"), std::string::npos) << v[0];
+  EXPECT_NE(v[0].find("a_first 4/10, a_second 10/10, a_alone 0/0"), std::string::npos) << v[0];
+}
+
+TEST(CheckAssumptions, NodeTestWithThreeNodesCorrectsForItsThreeTables) {
+  constexpr Mode M = Mode::Manual;
+  std::vector<TrialRecord> trials;
+  for (int i = 0; i < 10; ++i) {
+    const ModuleOutcome first = i < 6 ? ModuleOutcome::HardFault : ModuleOutcome::Success;
+    trials.push_back(trial({run_at("a_first", "a", M, first), run_at("b_first", "b", M), run_at("a_second", "a", M)}));
+    trials.push_back(trial({run_at("a_alone", "a", M)}));
+  }
+  const NodeTest& a = node_test_of(check_assumptions(branching_task(), pointers(trials)), "a", M);
+  // a_first against the rest: [[4, 6], [20, 0]], rows 10 and 20, 24 successes:
+  // P(x) = C(10,x) C(20,24-x) / C(30,24) = C(10,x) C(20,24-x) / 593775; x = 4 alone is
+  // no more likely than 210 / 593775. The other two tables are far weaker (44010 / 593775),
+  // so p = 3 x 210 / 593775.
+  EXPECT_NEAR(a.p_value, 3.0 * 210.0 / 593775.0, 1e-12);
+  EXPECT_TRUE(a.violated);
+}
+
+TEST(CheckAssumptions, ASubtaskAtOneNodeHasNoNodeTest) {
+  const std::vector<TrialRecord> trials{trial({run("a", Mode::Manual), run("b", Mode::Manual)})};
+  EXPECT_TRUE(check_assumptions(two_step_task(), pointers(trials)).nodes.empty());
+}
+
 }  // namespace
 }  // namespace vap::planner

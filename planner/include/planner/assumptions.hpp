@@ -2,7 +2,8 @@
 // (docs/uncertainty.md): a module's success should not depend on the mode of
 // the module that ran before it (Fisher's exact test per module), a retry
 // after a hard fault should succeed as often as a first try (the expected
-// cost treats every attempt as a fresh draw), and its failures should be of
+// cost treats every attempt as a fresh draw), it should succeed as often at
+// every node of the graph where its subtask runs, and its failures should be of
 // the kind the task file models (soft errors retried in place, hard faults
 // through the failure transition).
 #pragma once
@@ -47,6 +48,26 @@ struct RetryTest {
   bool violated = false;  // testable and p_value < alpha
 };
 
+// Node independence: a subtask that runs at several nodes of the task graph
+// (before or after another subtask, on different branches) has one p per
+// module in the model. Its runs at each node, split into success and failure.
+struct NodeCount {
+  std::string node;
+  int success = 0, failure = 0;
+};
+
+struct NodeTest {
+  std::string subtask;
+  Mode mode = Mode::Manual;
+  std::vector<NodeCount> nodes;  // the subtask's nodes, task order (only subtasks at two or more nodes)
+  bool testable = false;         // two or more nodes have runs
+  // Two nodes: Fisher's exact, two-sided. More: each node against the others
+  // pooled, the smallest p-value times the number of nodes with runs
+  // (Bonferroni), at most 1. 1 when not testable.
+  double p_value = 1.0;
+  bool violated = false;  // testable and p_value < alpha
+};
+
 struct FailureModelCheck {
   std::string subtask;
   Mode mode = Mode::Manual;
@@ -60,6 +81,7 @@ struct FailureModelCheck {
 struct AssumptionReport {
   std::vector<ModeContextTest> mode_context;  // task order, autonomous before manual
   std::vector<RetryTest> retries;             // the same order
+  std::vector<NodeTest> nodes;                // the same order, subtasks at two or more nodes only
   std::vector<FailureModelCheck> failure_model;
   // Modules that break an assumption, as "subtask (mode): why".
   std::vector<std::string> violations() const;
