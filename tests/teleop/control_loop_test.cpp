@@ -109,11 +109,14 @@ TEST_F(LoopFixture, GripperToggleTriggerConfirmAndEstop) {
 TEST_F(LoopFixture, YawSelectionTurnsWithTheTwistAndTheTriggerConfirmsIt) {
   loop.set_allowed_modes({ControlMode::kYawSelect});
   joystick.press(Button::kModeCycle);
-  tick();
+  // Every step at a time of the test's own: ten intervals of exactly 20 ms
+  // (a tick at Clock::now() and a second clock reading after it differ by
+  // milliseconds on a loaded machine).
+  Clock::time_point t = Clock::now();
+  loop.step(t);
   ASSERT_EQ(loop.status().mode, ControlMode::kYawSelect);
   loop.begin_yaw_selection(1.0);
   joystick.set(0.0, 0.0, 1.0);
-  Clock::time_point t = Clock::now();
   for (int i = 0; i < 10; ++i) {
     t += 20ms;
     loop.step(t);
@@ -121,9 +124,9 @@ TEST_F(LoopFixture, YawSelectionTurnsWithTheTwistAndTheTriggerConfirmsIt) {
   }
   const double rate = ManualSpeeds{}.yaw_select_radps;
   ASSERT_TRUE(loop.status().yaw_proposal_rad.has_value());
-  // Ten 20 ms intervals (the first one from the mode-cycle tick, a few µs off).
+  // Ten 20 ms intervals, the first one from the mode-cycle step.
   const double expected = 1.0 - 10 * 0.020 * rate;
-  EXPECT_NEAR(*loop.status().yaw_proposal_rad, expected, 1e-3);
+  EXPECT_NEAR(*loop.status().yaw_proposal_rad, expected, 1e-9);
   const double expected_confirmed = *loop.status().yaw_proposal_rad;
   loop.take_events();
   joystick.press(Button::kTrigger);
