@@ -87,6 +87,9 @@ class Reader {
   bool boolean(const YAML::Node& map, const std::string& parent, const std::string& name, bool fallback) const {
     const YAML::Node n = child(map, parent, name, false);
     if (!n) return fallback;
+    if (!n.IsScalar()) {
+      fail(n, join(parent, name), std::string("expected true or false, got a ") + (n.IsSequence() ? "list" : "map"));
+    }
     try {
       return n.as<bool>();
     } catch (const YAML::Exception&) {
@@ -118,12 +121,13 @@ void read_subjects(const Reader& r, const YAML::Node& root, Protocol& out) {
 
 void read_calibration(const Reader& r, const YAML::Node& root, Protocol& out) {
   const YAML::Node c = r.child(root, "", "calibration", true);
-  r.mapping(c, "calibration", {"trials_per_mode", "estimate_from_trial", "rotate_branches"});
+  r.mapping(c, "calibration", {"trials_per_mode", "estimate_from_trial", "rotate_branches", "per_node"});
   CalibrationSpec& spec = out.calibration;
   spec.trials_per_mode = r.number<int>(c, "calibration", "trials_per_mode", spec.trials_per_mode, 1, 100);
   spec.estimate_from_trial =
       r.number<int>(c, "calibration", "estimate_from_trial", spec.estimate_from_trial, 1, spec.trials_per_mode);
   spec.rotate_branches = r.boolean(c, "calibration", "rotate_branches", spec.rotate_branches);
+  spec.per_node = r.boolean(c, "calibration", "per_node", spec.per_node);
 }
 
 std::vector<int> read_levels(const Reader& r, const YAML::Node& v, int max_level) {

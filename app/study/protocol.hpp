@@ -39,6 +39,13 @@ struct CalibrationSpec {
   // Rotate the branch choices trial by trial so that every transition of the
   // task graph is sampled (thesis §5.2); false: the executive's policy.
   bool rotate_branches = true;
+  // Estimate each module's success per task graph node where its subtask
+  // runs at several, and write those into the estimated task as explicit
+  // edge p (planner::estimate_nodes, write_estimates_into). false: the
+  // thesis's one p per module, pooled over the nodes. Where the order of two
+  // subtasks changes how well they go (§6.2.1: lowering before rotating
+  // worked better for users), the pooled p predicts neither order.
+  bool per_node = false;
 };
 
 struct ValidationSpec {

@@ -146,14 +146,22 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
   // Soft errors: kSoftErrors.
   const planner::Estimates estimates = planner::estimate(used, planner::Blame::Last, &protocol.task, kSoftErrors);
   out.evidence = estimates.modules;
+  // The same trials and rules per node: each node estimate rests on fewer
+  // runs than its module's, so its interval is wider.
+  if (protocol.calibration.per_node) {
+    out.node_evidence = planner::estimate_nodes(used, planner::Blame::Last, protocol.task, kSoftErrors);
+  }
 
   std::ostringstream header;
   header << "vap-study: p and cost estimated from " << out.trials_used << " of " << out.trials
          << " calibration trials (blame last, soft errors folded into their retries, all-manual trials from each "
             "subject's trial "
-         << protocol.calibration.estimate_from_trial << " on); task file " << protocol.task_path;
+         << protocol.calibration.estimate_from_trial << " on"
+         << (protocol.calibration.per_node ? "; edge p per node where a subtask runs at several nodes" : "")
+         << "); task file " << protocol.task_path;
   const std::string text = planner::read_task_text(protocol.task_path);
-  const planner::IntoResult into = planner::write_estimates_into(text, protocol.task, out.evidence, header.str());
+  const planner::IntoResult into =
+      planner::write_estimates_into(text, protocol.task, out.evidence, header.str(), out.node_evidence);
   const std::string why = planner::write_file_atomic(out_path, into.text);
   if (!why.empty()) throw std::runtime_error("cannot write " + why);
   out.task = planner::parse_task(into.text, out_path);
@@ -181,7 +189,8 @@ std::vector<LevelResult> predict_levels(const Protocol& protocol, const Estimate
     planner::UncertaintyOptions u;
     u.samples = samples;
     u.seed = derive_seed(seed, 0x1e7e1, static_cast<std::uint64_t>(level));
-    const planner::CostInterval ci = planner::predicted_cost_interval(task, plan, estimated.evidence, u);
+    const planner::CostInterval ci =
+        planner::predicted_cost_interval(task, plan, estimated.evidence, u, estimated.node_evidence);
     r.predicted_ci = {ci.low, ci.high};
     levels.push_back(std::move(r));
   }
@@ -452,7 +461,7 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
        << m.after_autonomous_success << " ok / " << m.after_autonomous_failure << " failed"
        << (m.testable ? "" : " (not testable: one context only)");
     out.push_back({m.subtask + " (" + mode_name(m.mode) + ")", "mode-context (Fisher)", m.p_value, m.violated,
-                   os.str()});
+                   os.str(), m.testable});
   }
   for (const planner::RetryTest& t : report.retries) {
     std::ostringstream os;
@@ -460,7 +469,17 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
        << t.retry_success << " ok / " << t.retry_failure << " failed"
        << (t.testable ? "" : " (not testable: no retry or no first try)");
     out.push_back({t.subtask + " (" + mode_name(t.mode) + ")", "retry independence (Fisher)", t.p_value, t.violated,
-                   os.str()});
+                   os.str(), t.testable});
+  }
+  for (const planner::NodeTest& t : report.nodes) {
+    std::ostringstream os;
+    for (const planner::NodeCount& n : t.nodes) {
+      os << (&n == &t.nodes.front() ? "" : ", ") << "at " << n.node << " " << n.success << " ok / " << n.failure
+         << " failed";
+    }
+    if (!t.testable) os << " (not testable: runs at one node only)";
+    out.push_back(
+        {t.subtask + " (" + mode_name(t.mode) + ")", "node (Fisher)", t.p_value, t.violated, os.str(), t.testable});
   }
   for (const planner::FailureModelCheck& f : report.failure_model) {
     std::ostringstream os;

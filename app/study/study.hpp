@@ -88,10 +88,13 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b =
 // protocol's choice of practice trials): reads the sessions, keeps each
 // subject's all-manual trials from the calibration's estimate_from_trial on
 // (all of its all-autonomous trials), estimates under the thesis's blame
-// rule and writes the task file with the estimates to `out_path`.
+// rule and writes the task file with the estimates to `out_path`. With
+// calibration.per_node, also each module's success at every node of a
+// subtask that runs at several, written as the edges' explicit p.
 struct EstimatedTask {
   planner::Task task;                                // parsed back from out_path
   std::vector<planner::ModuleEstimate> evidence;     // the estimates written
+  std::vector<planner::NodeEstimate> node_evidence;  // the node estimates written (per_node only)
   int trials = 0;                                    // calibration trials recorded (finished, not aborted)
   int trials_used = 0;                               // of them, the ones estimated from
 };
@@ -102,7 +105,8 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
 
 // The predicted cost of each validated level on the estimated task: the
 // planner's level plans (VAP+ or VAP), evaluate_plan's expected cost and the
-// Monte Carlo interval (planner::predicted_cost_interval).
+// Monte Carlo interval (planner::predicted_cost_interval, with the node
+// evidence when there is some).
 std::vector<LevelResult> predict_levels(const Protocol& protocol, const EstimatedTask& estimated, int samples,
                                         std::uint64_t seed);
 

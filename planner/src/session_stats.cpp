@@ -1,6 +1,8 @@
 #include "planner/session_stats.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -740,6 +742,43 @@ std::vector<ModuleRun> fold_soft_errors(const std::vector<ModuleRun>& runs) {
   return out;
 }
 
+namespace {
+
+// One execution of a module as the estimates count it.
+struct Execution {
+  ModuleRun run;
+  bool failed = false;
+};
+
+// The executions of a counted trial: its runs (with SoftErrors::Fold, each
+// soft error folded into the retry after it), each failed when it did not
+// succeed or, under Blame::All, when a hard fault came later in the trial.
+// estimate and estimate_nodes both count through it, so that a module's
+// estimate and its node estimates agree.
+std::vector<Execution> executions(const TrialRecord& t, Blame blame, SoftErrors soft_errors) {
+  const std::vector<ModuleRun> runs = soft_errors == SoftErrors::Fold ? fold_soft_errors(t.runs) : t.runs;
+  std::size_t last_fault = 0;  // 1 + index of the last hard fault; 0 without one
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (runs[i].outcome == ModuleOutcome::HardFault) last_fault = i + 1;
+  }
+  std::vector<Execution> out;
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    const bool failed = runs[i].outcome != ModuleOutcome::Success || (blame == Blame::All && i + 1 < last_fault);
+    out.push_back({runs[i], failed});
+  }
+  return out;
+}
+
+// p = 1 - failures / n with its 95% Wilson interval.
+void set_proportion(int n, int failures, double& p, double& low, double& high) {
+  p = 1.0 - static_cast<double>(failures) / n;
+  const Interval ci = wilson_interval(n - failures, n);
+  low = ci.low;
+  high = ci.high;
+}
+
+}  // namespace
+
 Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task,
                    SoftErrors soft_errors) {
   struct ModuleAcc {
@@ -759,16 +798,10 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
       continue;
     }
     ++e.trials;
-    const std::vector<ModuleRun> runs = soft_errors == SoftErrors::Fold ? fold_soft_errors(t->runs) : t->runs;
-    std::size_t last_fault = 0;  // 1 + index of the last hard fault; 0 without one
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      if (runs[i].outcome == ModuleOutcome::HardFault) last_fault = i + 1;
-    }
-    for (std::size_t i = 0; i < runs.size(); ++i) {
-      const ModuleRun& r = runs[i];
-      ModuleAcc& m = modules[{r.subtask, index_of(r.mode)}];
-      m.durations.add(r.duration);
-      if (r.outcome != ModuleOutcome::Success || (blame == Blame::All && i + 1 < last_fault)) ++m.failures;
+    for (const Execution& x : executions(*t, blame, soft_errors)) {
+      ModuleAcc& m = modules[{x.run.subtask, index_of(x.run.mode)}];
+      m.durations.add(x.run.duration);
+      if (x.failed) ++m.failures;
     }
     LevelAcc& l = levels[t->level];
     l.durations.add(t->duration);
@@ -780,10 +813,7 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
     out.mode = static_cast<Mode>(key.second);
     out.n = m.durations.n;
     out.failures = m.failures;
-    out.p = 1.0 - static_cast<double>(out.failures) / out.n;
-    const Interval ci = wilson_interval(out.n - out.failures, out.n);
-    out.p_low = ci.low;
-    out.p_high = ci.high;
+    set_proportion(out.n, out.failures, out.p, out.p_low, out.p_high);
     out.cost = m.durations.mean;
     out.cost_sd = std::sqrt(m.durations.variance());
     e.modules.push_back(std::move(out));
@@ -802,6 +832,41 @@ Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, c
   }
   e.favoured_level = favoured_level(e.levels);
   return e;
+}
+
+std::vector<NodeEstimate> estimate_nodes(const std::vector<const TrialRecord*>& trials, Blame blame, const Task& task,
+                                         SoftErrors soft_errors) {
+  std::vector<int> nodes_of(task.subtasks.size(), 0);  // nodes that run each subtask
+  for (const Node& n : task.nodes) {
+    if (n.subtask >= 0) ++nodes_of[static_cast<std::size_t>(n.subtask)];
+  }
+  std::map<std::pair<int, int>, std::pair<int, int>> counts;  // (node, mode) -> (n, failures)
+  for (const TrialRecord* t : trials) {
+    if (t->outcome == TrialOutcome::Aborted) continue;
+    for (const Execution& x : executions(*t, blame, soft_errors)) {
+      const int node = task.node_index(x.run.node);
+      const int s = node < 0 ? -1 : task.nodes[static_cast<std::size_t>(node)].subtask;
+      if (s < 0 || nodes_of[static_cast<std::size_t>(s)] < 2) continue;
+      const Subtask& subtask = task.subtasks[static_cast<std::size_t>(s)];
+      if (subtask.id != x.run.subtask || !subtask.module(x.run.mode)) continue;
+      std::pair<int, int>& c = counts[{node, index_of(x.run.mode)}];
+      ++c.first;
+      c.second += x.failed ? 1 : 0;
+    }
+  }
+  std::vector<NodeEstimate> out;
+  for (const auto& [key, c] : counts) {
+    const Node& node = task.nodes[static_cast<std::size_t>(key.first)];
+    NodeEstimate e;
+    e.node = node.id;
+    e.subtask = task.subtasks[static_cast<std::size_t>(node.subtask)].id;
+    e.mode = static_cast<Mode>(key.second);
+    e.n = c.first;
+    e.failures = c.second;
+    set_proportion(e.n, e.failures, e.p, e.p_low, e.p_high);
+    out.push_back(std::move(e));
+  }
+  return out;
 }
 
 StatsReport compute_stats(const SessionData& data, const StatsOptions& options, const Task* task) {
@@ -964,6 +1029,20 @@ void estimates_text(std::ostream& out, const Estimates& e, const std::string& un
 
 }  // namespace
 
+void write_node_estimates_text(std::ostream& out, const std::vector<NodeEstimate>& nodes) {
+  out << "Modules per node (subtasks run at several nodes): p = 1 - failures/n with its 95% Wilson interval\n";
+  if (nodes.empty()) {
+    out << "  (no module executions at such nodes)\n";
+    return;
+  }
+  std::vector<std::vector<std::string>> rows{{"node", "subtask", "mode", "n", "failures", "p", "95% interval"}};
+  for (const NodeEstimate& e : nodes) {
+    rows.push_back({e.node, e.subtask, to_string(e.mode), std::to_string(e.n), std::to_string(e.failures),
+                    fixed(e.p, 3), "[" + fixed(e.p_low, 3) + ", " + fixed(e.p_high, 3) + "]"});
+  }
+  table(out, rows, 3, "  ");
+}
+
 void write_stats_text(std::ostream& out, const StatsReport& report, const SessionData& data,
                       const std::string& cost_unit) {
   out << report.all.trials << " trials counted (" << report.all.aborted << " aborted and " << data.unfinished_trials
@@ -981,33 +1060,39 @@ void write_stats_text(std::ostream& out, const StatsReport& report, const Sessio
   }
 }
 
-IntoResult write_estimates_into(const std::string& task_text, const Task& task,
-                                const std::vector<ModuleEstimate>& modules, const std::string& header_comment) {
-  // Byte offset of each line start; columns count bytes, and the byte order
-  // mark takes no column (as in task_loader.cpp).
-  std::vector<std::size_t> line_starts{0};
-  for (std::size_t i = 0; i < task_text.size(); ++i) {
-    if (task_text[i] == '\n') line_starts.push_back(i + 1);
-  }
-  const bool bom = task_text.compare(0, 3, "\xEF\xBB\xBF") == 0;
-  auto offset_of = [&](SourceLocation at) -> std::size_t {
-    if (at.line < 1 || at.column < 1 || static_cast<std::size_t>(at.line) > line_starts.size()) {
-      return std::string::npos;
+namespace {
+
+// The task file's text with the positions the loader recorded: columns count
+// bytes, and the byte order mark takes no column (as in task_loader.cpp).
+class TaskText {
+ public:
+  explicit TaskText(const std::string& text) : text_(text), bom_(text.compare(0, 3, "\xEF\xBB\xBF") == 0) {
+    starts_.push_back(0);
+    for (std::size_t i = 0; i < text.size(); ++i) {
+      if (text[i] == '\n') starts_.push_back(i + 1);
     }
-    const std::size_t o = line_starts[at.line - 1] + (at.column - 1) + (at.line == 1 && bom ? 3 : 0);
-    return o < task_text.size() ? o : std::string::npos;
-  };
-  // The scalar at `offset`: its length in the text and its value.
-  auto scalar_at = [&](std::size_t o, std::size_t& length) -> std::string {
-    const char q = task_text[o];
-    std::size_t i = o + 1;
-    std::string value;
+  }
+  const std::string& text() const { return text_; }
+  bool bom() const { return bom_; }
+
+  // The byte offset of `at`; npos outside the text.
+  std::size_t offset_of(SourceLocation at) const {
+    if (at.line < 1 || at.column < 1 || static_cast<std::size_t>(at.line) > starts_.size()) return std::string::npos;
+    const std::size_t o = starts_[at.line - 1] + (at.column - 1) + (at.line == 1 && bom_ ? 3 : 0);
+    return o < text_.size() ? o : std::string::npos;
+  }
+
+  // The scalar at offset `o`: its value, and in `length` its length in the
+  // text. "" for a quoted scalar with escapes (not a number to rewrite).
+  std::string scalar_at(std::size_t o, std::size_t& length) const {
+    const char q = text_[o];
     if (q == '"' || q == '\'') {
-      for (; i < task_text.size(); ++i) {
-        const char c = task_text[i];
-        if (q == '"' && c == '\\') return "";  // escapes in a number: not ours to rewrite
+      std::string value;
+      for (std::size_t i = o + 1; i < text_.size(); ++i) {
+        const char c = text_[i];
+        if (q == '"' && c == '\\') return "";
         if (c == q) {
-          if (q == '\'' && i + 1 < task_text.size() && task_text[i + 1] == '\'') return "";
+          if (q == '\'' && i + 1 < text_.size() && text_[i + 1] == '\'') return "";
           length = i + 1 - o;
           return value;
         }
@@ -1015,57 +1100,92 @@ IntoResult write_estimates_into(const std::string& task_text, const Task& task,
       }
       return "";
     }
-    i = o;
-    while (i < task_text.size() && !std::strchr(" \t\r\n,]}#", task_text[i])) ++i;
+    std::size_t i = o;
+    while (i < text_.size() && !std::strchr(" \t\r\n,]}#", text_[i])) ++i;
     length = i - o;
-    return task_text.substr(o, length);
-  };
+    return text_.substr(o, length);
+  }
 
-  struct Replacement {
-    std::size_t offset, length;
-    std::string text;
-  };
-  std::vector<Replacement> edits;
-  std::map<std::size_t, std::string> owners;  // offset -> which value, over all modules
-  IntoResult result;
+  std::size_t line_start(std::size_t o) const {
+    const std::size_t newline = o == 0 ? std::string::npos : text_.rfind('\n', o - 1);
+    return newline == std::string::npos ? 0 : newline + 1;
+  }
+  // The end of the content of the line holding `o`: its "\r\n" or "\n", or the end of the text.
+  std::size_t content_end(std::size_t o) const {
+    std::size_t end = text_.find('\n', o);
+    if (end == std::string::npos) return text_.size();
+    if (end > o && text_[end - 1] == '\r') --end;
+    return end;
+  }
+  // The line ending of the file at a content end: "\r\n" there, else "\n".
+  std::string line_ending(std::size_t content_end) const {
+    return text_.compare(content_end, 2, "\r\n") == 0 ? "\r\n" : "\n";
+  }
+
+ private:
+  const std::string& text_;
+  bool bom_;
+  std::vector<std::size_t> starts_;  // byte offset of each line start
+};
+
+struct Replacement {
+  std::size_t offset, length;
+  std::string text;
+};
+
+// Which modules each module value's offset belongs to: more than one when a
+// YAML alias shares the values.
+std::map<std::size_t, std::string> value_owners(const TaskText& t, const Task& task) {
+  std::map<std::size_t, std::string> owners;
   for (const Subtask& s : task.subtasks) {
     for (Mode mode : {Mode::Autonomous, Mode::Manual}) {
       if (!s.module(mode)) continue;
       const std::string who = "'" + s.id + "' " + to_string(mode);
-      for (int k = 0; k < 2; ++k) {
-        const std::size_t o =
-            offset_of(k ? s.module_locations[index_of(mode)].cost : s.module_locations[index_of(mode)].p);
+      for (const SourceLocation at : {s.module_locations[index_of(mode)].p, s.module_locations[index_of(mode)].cost}) {
+        const std::size_t o = t.offset_of(at);
         if (o == std::string::npos) continue;
         if (!owners.emplace(o, who).second) owners[o] += " and " + who;
       }
     }
   }
+  return owners;
+}
+
+const ModuleEstimate* estimate_of(const std::vector<ModuleEstimate>& modules, const std::string& subtask, Mode mode) {
+  auto it = std::find_if(modules.begin(), modules.end(),
+                         [&](const ModuleEstimate& m) { return m.subtask == subtask && m.mode == mode; });
+  return it == modules.end() ? nullptr : &*it;
+}
+
+// The edits that replace the p and cost of every module with an estimate.
+std::vector<Replacement> module_edits(const TaskText& t, const Task& task, const std::vector<ModuleEstimate>& modules,
+                                      IntoResult& result) {
+  std::map<std::size_t, std::string> owners = value_owners(t, task);
+  std::vector<Replacement> edits;
   for (const Subtask& s : task.subtasks) {
     for (Mode mode : {Mode::Autonomous, Mode::Manual}) {
       if (!s.module(mode)) continue;
-      auto est = std::find_if(modules.begin(), modules.end(),
-                              [&](const ModuleEstimate& m) { return m.subtask == s.id && m.mode == mode; });
-      if (est == modules.end() || est->n < 1) {
+      const ModuleEstimate* est = estimate_of(modules, s.id, mode);
+      if (!est || est->n < 1) {
         result.kept.emplace_back(s.id, mode);
         continue;
       }
       const ModuleLocation& where = s.module_locations[index_of(mode)];
-      const Module& module = *s.module(mode);
-      const std::pair<SourceLocation, double> values[2] = {{where.p, module.p}, {where.cost, module.cost}};
+      const std::pair<SourceLocation, double> values[2] = {{where.p, s.module(mode)->p},
+                                                           {where.cost, s.module(mode)->cost}};
       const double estimates[2] = {est->p, est->cost};
       for (int k = 0; k < 2; ++k) {
-        const char* key = k ? "cost" : "p";
-        const std::string what = std::string("the ") + key + " of subtask '" + s.id + "' " + to_string(mode) +
-                                 " module (line " + std::to_string(values[k].first.line) + ", column " +
-                                 std::to_string(values[k].first.column) + ")";
-        const std::size_t o = offset_of(values[k].first);
+        const std::string what = std::string("the ") + (k ? "cost" : "p") + " of subtask '" + s.id + "' " +
+                                 to_string(mode) + " module (line " + std::to_string(values[k].first.line) +
+                                 ", column " + std::to_string(values[k].first.column) + ")";
+        const std::size_t o = t.offset_of(values[k].first);
         if (o == std::string::npos) throw std::runtime_error("cannot locate " + what + " in the task text");
         if (owners[o].find(" and ") != std::string::npos) {
           throw std::runtime_error(what + " is shared by the modules " + owners[o] +
                                    " (a YAML alias): give each module its own values to use --into");
         }
         std::size_t length = 0;
-        const std::string token = scalar_at(o, length);
+        const std::string token = t.scalar_at(o, length);
         char* end = nullptr;
         const double parsed = token.empty() ? std::nan("") : std::strtod(token.c_str(), &end);
         if (token.empty() || end != token.c_str() + token.size() ||
@@ -1081,11 +1201,241 @@ IntoResult write_estimates_into(const std::string& task_text, const Task& task,
     const int s = task.subtask_index(m.subtask);
     if (s < 0 || !task.subtasks[s].module(m.mode)) result.unknown.emplace_back(m.subtask, m.mode);
   }
+  return edits;
+}
+
+// ---- Per-node edge probabilities
+
+// The offset of the quote that closes the quoted scalar opening at `open`; npos if none.
+std::size_t quoted_end(const std::string& text, std::size_t open) {
+  const char q = text[open];
+  for (std::size_t i = open + 1; i < text.size(); ++i) {
+    if (q == '"' && text[i] == '\\') {
+      ++i;
+    } else if (text[i] == q) {
+      if (q == '\'' && i + 1 < text.size() && text[i + 1] == '\'') {
+        ++i;
+      } else {
+        return i;
+      }
+    }
+  }
+  return std::string::npos;
+}
+
+// A flow mapping, found by a scanner that skips nested flow collections,
+// quoted scalars and comments (a '#' after white space).
+struct FlowMap {
+  std::size_t last = 0;          // just after its last significant character before the closing brace
+  bool trailing_comma = false;   // that character is a ',' (`{to: X,}`)
+  std::vector<std::pair<std::size_t, std::size_t>> entries;  // [begin, end) of each top-level entry
+};
+
+// The flow mapping whose '{' is at `open`; nullopt when it does not close.
+std::optional<FlowMap> scan_flow_map(const std::string& text, std::size_t open) {
+  FlowMap map;
+  int depth = 0;
+  std::size_t begin = std::string::npos, last = open + 1;
+  auto close_entry = [&] {
+    if (begin != std::string::npos) map.entries.emplace_back(begin, last);
+    begin = std::string::npos;
+  };
+  for (std::size_t i = open + 1; i < text.size(); ++i) {
+    const char c = text[i], before = text[i - 1];
+    if (std::strchr(" \t\r\n", c)) continue;
+    if (c == '#' && std::strchr(" \t\r\n", before)) {
+      i = text.find('\n', i);
+      if (i == std::string::npos) return std::nullopt;
+      continue;
+    }
+    if (depth == 0 && (c == '}' || c == ',')) {
+      close_entry();
+      if (c == '}') {
+        map.last = last;
+        return map;
+      }
+      map.trailing_comma = true;
+      last = i + 1;
+      continue;
+    }
+    if (depth == 0 && begin == std::string::npos) begin = i;
+    map.trailing_comma = false;
+    // A quote inside a plain scalar (`it's`) does not open a quoted one.
+    if ((c == '"' || c == '\'') && std::strchr(" \t\r\n{[,:", before)) {
+      i = quoted_end(text, i);
+      if (i == std::string::npos) return std::nullopt;
+    } else if (c == '{' || c == '[') {
+      ++depth;
+    } else if (c == '}' || c == ']') {
+      --depth;
+    }
+    last = i + 1;
+  }
+  return std::nullopt;
+}
+
+// Whether the plain key `key` followed by ':' starts at `o`; then `value` is
+// the offset of its value on that line.
+bool key_at(const std::string& text, std::size_t o, const std::string& key, std::size_t& value) {
+  if (text.compare(o, key.size(), key) != 0) return false;
+  std::size_t i = o + key.size();
+  while (i < text.size() && (text[i] == ' ' || text[i] == '\t')) ++i;
+  if (i >= text.size() || text[i] != ':') return false;
+  for (++i; i < text.size() && (text[i] == ' ' || text[i] == '\t');) ++i;
+  value = i;
+  return true;
+}
+
+// The edit that writes `p_text` into the flow-map edge whose '{' is at `o`:
+// in place of its `share` entry, else before its closing brace.
+Replacement flow_edge_edit(const TaskText& t, std::size_t o, const std::string& p_text, const std::string& what) {
+  const std::optional<FlowMap> map = scan_flow_map(t.text(), o);
+  if (!map) throw std::runtime_error("cannot find the closing brace of " + what + " in the task text");
+  for (const auto& [begin, end] : map->entries) {
+    std::size_t value = 0;
+    if (key_at(t.text(), begin, "share", value)) return {begin, end - begin, p_text};
+  }
+  return {map->last, 0, (map->trailing_comma ? " " : ", ") + p_text};
+}
+
+// The edit that writes `p_text` into the block-map edge whose first key is at
+// `o`: in place of its `share:` entry, else as a line of its own after the
+// edge's last line, at the edge's indentation.
+Replacement block_edge_edit(const TaskText& t, std::size_t o, const std::string& p_text, const std::string& what) {
+  const std::string& text = t.text();
+  const std::size_t indent = o - t.line_start(o);
+  std::size_t end = t.content_end(o), share = std::string::npos, value = 0;
+  if (key_at(text, o, "share", value)) share = o;
+  for (std::size_t line = end; (line = text.find('\n', line)) != std::string::npos;) {
+    ++line;
+    std::size_t first = line;
+    while (first < text.size() && text[first] == ' ') ++first;
+    if (first >= text.size() || std::strchr("\r\n#", text[first])) continue;  // a blank or comment line
+    if (first - line < indent) break;
+    if (first - line == indent && key_at(text, first, "share", value)) share = first;
+    end = t.content_end(first);
+    line = end;
+  }
+  if (share == std::string::npos) return {end, 0, t.line_ending(end) + std::string(indent, ' ') + p_text};
+  key_at(text, share, "share", value);
+  std::size_t length = 0;
+  if (value >= text.size() || t.scalar_at(value, length).empty()) {
+    throw std::runtime_error("cannot locate the share of " + what + " in the task text");
+  }
+  return {share, value + length - share, p_text};
+}
+
+// The per-mode success probability of `node`'s subtask at that node: its
+// node estimate, else its module's estimate, else the file's p (nullopt for a
+// mode the subtask lacks).
+std::array<std::optional<double>, 2> success_at(const Task& task, const Node& node,
+                                                const std::vector<ModuleEstimate>& modules,
+                                                const std::vector<NodeEstimate>& nodes) {
+  const Subtask& s = task.subtasks[static_cast<std::size_t>(node.subtask)];
+  std::array<std::optional<double>, 2> p;
+  for (Mode mode : {Mode::Autonomous, Mode::Manual}) {
+    if (!s.module(mode)) continue;
+    auto at = std::find_if(nodes.begin(), nodes.end(), [&](const NodeEstimate& e) {
+      return e.node == node.id && e.subtask == s.id && e.mode == mode && e.n >= 1;
+    });
+    const ModuleEstimate* pooled = estimate_of(modules, s.id, mode);
+    p[index_of(mode)] = at != nodes.end() ? at->p : pooled && pooled->n >= 1 ? pooled->p : s.module(mode)->p;
+  }
+  return p;
+}
+
+// One edge given per-mode p, for the check of the written text.
+struct PlannedEdge {
+  std::size_t node = 0, group = 0, edge = 0;
+  std::array<std::optional<double>, 2> p;
+};
+
+// `p: {autonomous: a, manual: m}` (only the modes given).
+std::string edge_p_text(const std::array<std::optional<double>, 2>& p) {
+  std::string text;
+  for (Mode mode : {Mode::Autonomous, Mode::Manual}) {
+    if (!p[index_of(mode)]) continue;
+    text += (text.empty() ? "" : ", ") + std::string(to_string(mode)) + ": " + json_number(*p[index_of(mode)]);
+  }
+  return "p: {" + text + "}";
+}
+
+// The edit of one edge (flow or block map); `seen` holds the edges already
+// edited, so that an edge shared through a YAML alias is refused.
+Replacement edge_edit(const TaskText& t, const Edge& edge, const std::string& what, const std::string& p_text,
+                      std::set<std::size_t>& seen) {
+  const std::size_t o = t.offset_of(edge.location);
+  const std::string where = what + " (line " + std::to_string(edge.location.line) + ", column " +
+                            std::to_string(edge.location.column) + ")";
+  const char c = o == std::string::npos ? '\0' : t.text()[o];
+  if (!(c == '{' || c == '_' || c == '"' || c == '\'' || std::isalpha(static_cast<unsigned char>(c)))) {
+    throw std::runtime_error("cannot locate " + where + " in the task text (a YAML anchor, alias or tag?)");
+  }
+  if (!seen.insert(o).second) {
+    throw std::runtime_error(where + " is shared with another edge (a YAML alias): give each edge its own text");
+  }
+  return c == '{' ? flow_edge_edit(t, o, p_text, where) : block_edge_edit(t, o, p_text, where);
+}
+
+bool has_node_estimate(const Task& task, const Node& node, const std::vector<NodeEstimate>& nodes) {
+  return node.subtask >= 0 && std::any_of(nodes.begin(), nodes.end(), [&](const NodeEstimate& e) {
+           return e.node == node.id && e.subtask == task.subtasks[static_cast<std::size_t>(node.subtask)].id;
+         });
+}
+
+// The edits that give every group of a node with node estimates its per-mode
+// edge p; groups with their own explicit p are left alone and warned about.
+std::vector<Replacement> node_edge_edits(const TaskText& t, const Task& task,
+                                         const std::vector<ModuleEstimate>& modules,
+                                         const std::vector<NodeEstimate>& nodes, IntoResult& result,
+                                         std::vector<PlannedEdge>& planned) {
+  for (const NodeEstimate& e : nodes) {
+    const int k = task.node_index(e.node);
+    if (k < 0 || !has_node_estimate(task, task.nodes[static_cast<std::size_t>(k)], {e})) {
+      result.warnings.push_back("the task has no node '" + e.node + "' running subtask '" + e.subtask +
+                                "': its node estimate is not written");
+    }
+  }
+  std::vector<Replacement> edits;
+  std::set<std::size_t> seen;
+  for (std::size_t k = 0; k < task.nodes.size(); ++k) {
+    const Node& node = task.nodes[k];
+    if (!has_node_estimate(task, node, nodes)) continue;
+    const std::array<std::optional<double>, 2> p = success_at(task, node, modules, nodes);
+    bool wrote = false;
+    for (std::size_t g = 0; g < node.groups.size(); ++g) {
+      const Group& group = node.groups[g];
+      if (group.explicit_p) {
+        result.warnings.push_back("group " + std::to_string(g + 1) + " of node '" + node.id + "' (line " +
+                                  std::to_string(group.location.line) +
+                                  ") gives its own edge p, the author's transition model: left as it is");
+        continue;
+      }
+      for (std::size_t i = 0; i < group.edges.size(); ++i) {
+        PlannedEdge plan{k, g, i, {}};
+        for (int m = 0; m < 2; ++m) {
+          if (p[m]) plan.p[m] = group.edges[i].share * *p[m];
+        }
+        const std::string what = "edge " + std::to_string(i + 1) + " of group " + std::to_string(g + 1) +
+                                 " of node '" + node.id + "'";
+        edits.push_back(edge_edit(t, group.edges[i], what, edge_p_text(plan.p), seen));
+        planned.push_back(plan);
+      }
+      wrote = true;
+    }
+    if (wrote) result.nodes.push_back(node.id);
+  }
+  return edits;
+}
+
+// The text with the edits made (in offset order) and the header comment on top.
+std::string apply_edits(const TaskText& t, std::vector<Replacement> edits, const std::string& header_comment) {
   std::sort(edits.begin(), edits.end(), [](const Replacement& a, const Replacement& b) { return a.offset < b.offset; });
+  const std::string& task_text = t.text();
   std::string text;
   std::size_t at = 0;
   if (!header_comment.empty()) {
-    if (bom) {
+    if (t.bom()) {
       text += "\xEF\xBB\xBF";
       at = 3;
     }
@@ -1098,18 +1448,43 @@ IntoResult write_estimates_into(const std::string& task_text, const Task& task,
     at = r.offset + r.length;
   }
   text.append(task_text, at, std::string::npos);
+  return text;
+}
 
-  // The new file must load and hold exactly the estimates.
+// The new file must load and hold exactly the estimates.
+void check_written(const std::string& text, const IntoResult& result, const std::vector<ModuleEstimate>& modules,
+                   const std::vector<PlannedEdge>& planned) {
   const Task check = parse_task(text, "the --into output");
   for (const auto& [id, mode] : result.replaced) {
     const Module& m = *check.subtasks[check.subtask_index(id)].module(mode);
-    auto est = std::find_if(modules.begin(), modules.end(), [&, &i = id, md = mode](const ModuleEstimate& e) {
-      return e.subtask == i && e.mode == md;
-    });
+    const ModuleEstimate* est = estimate_of(modules, id, mode);
     if (m.p != est->p || m.cost != est->cost) {
       throw std::runtime_error("internal error: the rewritten task does not hold the estimates of '" + id + "'");
     }
   }
+  for (const PlannedEdge& e : planned) {
+    const Node& node = check.nodes.at(e.node);
+    const Group& group = node.groups.at(e.group);
+    const Edge& edge = group.edges.at(e.edge);
+    for (int m = 0; m < 2; ++m) {
+      if (group.explicit_p && (!e.p[m] || edge.p[m] == *e.p[m])) continue;
+      throw std::runtime_error("internal error: the rewritten task does not hold the edge p of node '" + node.id + "'");
+    }
+  }
+}
+
+}  // namespace
+
+IntoResult write_estimates_into(const std::string& task_text, const Task& task,
+                                const std::vector<ModuleEstimate>& modules, const std::string& header_comment,
+                                const std::vector<NodeEstimate>& nodes) {
+  const TaskText t(task_text);
+  IntoResult result;
+  std::vector<Replacement> edits = module_edits(t, task, modules, result);
+  std::vector<PlannedEdge> planned;
+  for (Replacement& r : node_edge_edits(t, task, modules, nodes, result, planned)) edits.push_back(std::move(r));
+  std::string text = apply_edits(t, std::move(edits), header_comment);
+  check_written(text, result, modules, planned);
   result.text = std::move(text);
   return result;
 }

@@ -21,7 +21,24 @@ struct Uncertain {
   double cost_se = 0.0;            // standard error of the mean cost; 0: held fixed
 };
 
+// A node estimate whose p is drawn: each explicit group of the node as the
+// fractions of the point p its edges take for the mode, so that a draw gives
+// edge p = fraction x drawn p.
+struct UncertainNode {
+  int node = -1;
+  Mode mode = Mode::Manual;
+  double alpha = 1.0, beta = 1.0;  // of the Beta posterior of p
+  std::vector<std::pair<std::size_t, std::vector<double>>> groups;  // group index, fraction per edge
+};
+
 std::string module_label(const ModuleEstimate& e) { return "'" + e.subtask + "' " + to_string(e.mode); }
+
+void check_counts(const std::string& label, int n, int failures) {
+  if (n < 1 || failures < 0 || failures > n) {
+    throw std::invalid_argument("uncertainty: " + label + " has " + std::to_string(failures) + " failures in " +
+                                std::to_string(n) + " runs");
+  }
+}
 
 void check_options(const UncertaintyOptions& options) {
   if (options.samples < 100) {
@@ -57,10 +74,7 @@ std::vector<Uncertain> resolve(const Task& task, const std::vector<ModuleEstimat
     for (const Uncertain& u : out) {
       if (u.subtask == s && u.mode == e.mode) throw std::invalid_argument("uncertainty: " + module_label(e) + " twice");
     }
-    if (e.n < 1 || e.failures < 0 || e.failures > e.n) {
-      throw std::invalid_argument("uncertainty: " + module_label(e) + " has " + std::to_string(e.failures) +
-                                  " failures in " + std::to_string(e.n) + " runs");
-    }
+    check_counts(module_label(e), e.n, e.failures);
     if (!std::isfinite(e.cost) || e.cost < 0.0 || e.cost_sd < 0.0 || std::isinf(e.cost_sd)) {
       throw std::invalid_argument("uncertainty: " + module_label(e) + " has an invalid cost or cost SD");
     }
@@ -74,6 +88,46 @@ std::vector<Uncertain> resolve(const Task& task, const std::vector<ModuleEstimat
     u.cost_se = e.n >= 2 && std::isfinite(e.cost_sd) ? e.cost_sd / std::sqrt(static_cast<double>(e.n)) : 0.0;
     out.push_back(u);
     point.subtasks[s].modules[index_of(e.mode)] = Module{1.0 - static_cast<double>(e.failures) / e.n, e.cost};
+  }
+  return out;
+}
+
+// The node evidence as draws over the task's nodes.
+std::vector<UncertainNode> resolve_nodes(const Task& task, const std::vector<NodeEstimate>& node_evidence) {
+  std::vector<UncertainNode> out;
+  for (const NodeEstimate& e : node_evidence) {
+    const std::string label = "node '" + e.node + "' " + to_string(e.mode);
+    const int k = task.node_index(e.node);
+    if (k < 0) throw std::invalid_argument("uncertainty: the task has no node '" + e.node + "'");
+    const Node& node = task.nodes[static_cast<std::size_t>(k)];
+    if (node.subtask < 0 || task.subtasks[static_cast<std::size_t>(node.subtask)].id != e.subtask) {
+      throw std::invalid_argument("uncertainty: node '" + e.node + "' does not run subtask '" + e.subtask + "'");
+    }
+    if (!task.subtasks[static_cast<std::size_t>(node.subtask)].module(e.mode)) {
+      throw std::invalid_argument("uncertainty: the task has no '" + e.subtask + "' " + to_string(e.mode) + " module");
+    }
+    for (const UncertainNode& u : out) {
+      if (u.node == k && u.mode == e.mode) throw std::invalid_argument("uncertainty: " + label + " twice");
+    }
+    check_counts(label, e.n, e.failures);
+    UncertainNode u;
+    u.node = k;
+    u.mode = e.mode;
+    u.alpha = e.n - e.failures + 1.0;  // the uniform prior Beta(1, 1)
+    u.beta = e.failures + 1.0;
+    const double point = 1.0 - static_cast<double>(e.failures) / e.n;
+    for (std::size_t g = 0; g < node.groups.size(); ++g) {
+      const Group& group = node.groups[g];
+      if (!group.explicit_p) continue;  // it follows the module's p, drawn with the module evidence
+      std::vector<double> fractions;
+      for (const Edge& edge : group.edges) {
+        // At a point of 0 every edge holds 0 and the split is unknown: equal shares.
+        const double equal = 1.0 / static_cast<double>(group.edges.size());
+        fractions.push_back(point > 0.0 ? edge.p[index_of(e.mode)] / point : equal);
+      }
+      u.groups.emplace_back(g, std::move(fractions));
+    }
+    out.push_back(std::move(u));
   }
   return out;
 }
@@ -113,15 +167,28 @@ double quantile(const std::vector<double>& sorted, double q) {
   return sorted[i] + (h - static_cast<double>(i)) * (sorted[j] - sorted[i]);
 }
 
+// Sets the explicit edge p of a node estimate's groups from its drawn p.
+void draw_node(const UncertainNode& u, double p, Task& drawn) {
+  for (const auto& [g, fractions] : u.groups) {
+    Group& group = drawn.nodes[static_cast<std::size_t>(u.node)].groups[g];
+    double sum = 0.0;
+    for (const double f : fractions) sum += f * p;
+    const double scale = sum > 1.0 ? 1.0 / sum : 1.0;  // a group's edges cannot succeed more than always
+    for (std::size_t i = 0; i < fractions.size(); ++i) group.edges[i].p[index_of(u.mode)] = fractions[i] * p * scale;
+  }
+}
+
 }  // namespace
 
 std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::vector<Plan>& plans,
                                                    const std::vector<ModuleEstimate>& evidence,
-                                                   const UncertaintyOptions& options) {
+                                                   const UncertaintyOptions& options,
+                                                   const std::vector<NodeEstimate>& node_evidence) {
   check_options(options);
   for (const Plan& plan : plans) check_plan(task, plan);
   Task drawn = task;
   const std::vector<Uncertain> uncertain = resolve(task, evidence, drawn);
+  const std::vector<UncertainNode> nodes = resolve_nodes(task, node_evidence);
 
   std::vector<CostInterval> out(plans.size());
   std::vector<std::vector<double>> costs(plans.size());
@@ -137,6 +204,8 @@ std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::
       m.p = sampler.beta(u.alpha, u.beta);
       m.cost = sampler.nonnegative_normal(u.cost, u.cost_se);
     }
+    // After the modules, so that empty node evidence leaves the draws as they were.
+    for (const UncertainNode& u : nodes) draw_node(u, sampler.beta(u.alpha, u.beta), drawn);
     // The evaluator compiles module values at construction, so each draw
     // needs its own; it is shared by all plans of the draw.
     Evaluator evaluator(drawn);
@@ -166,8 +235,9 @@ std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::
 }
 
 CostInterval predicted_cost_interval(const Task& task, const Plan& plan, const std::vector<ModuleEstimate>& evidence,
-                                     const UncertaintyOptions& options) {
-  return predicted_cost_intervals(task, {plan}, evidence, options).front();
+                                     const UncertaintyOptions& options,
+                                     const std::vector<NodeEstimate>& node_evidence) {
+  return predicted_cost_intervals(task, {plan}, evidence, options, node_evidence).front();
 }
 
 }  // namespace vap::planner

@@ -17,7 +17,7 @@ namespace {
 constexpr const char* kUsage =
     R"(Usage: vap-stats FILES... [--by subject|trial|condition] [--blame all|last]
                  [--soft-errors fail|fold] [--json] [--strict] [--task TASK.yaml]
-                 [--into OUT.yaml | --in-place]
+                 [--into OUT.yaml | --in-place] [--per-node]
 
 Estimates module success probabilities and costs from recorded sessions
 (docs/sessions.md). Each of FILES is a session folder (its events.jsonl and
@@ -72,6 +72,15 @@ Options:
                      existing OUT.yaml is replaced
   --in-place         replace the --task file itself with that copy (needs
                      --task; not with --into)
+  --per-node         with --into or --in-place: also estimate every module
+                     per task graph node, for subtasks that run at two or
+                     more nodes (same blame and soft-error rules), print that
+                     table, and give every group of such a node explicit
+                     per-mode edge p in the copy: {autonomous: a, manual: m},
+                     times the edge's share in a group of several edges (a
+                     group that already gives its own p is left as it is, with
+                     a warning). Each node estimate rests on fewer runs than
+                     its module's: its interval is wider
   -h, --help         show this help
 
 OUT.yaml (or the task file, with --in-place) is replaced atomically: the
@@ -92,6 +101,7 @@ struct Options {
   std::optional<std::string> task;
   std::optional<std::string> into;
   bool in_place = false;
+  bool per_node = false;
 };
 
 struct UsageError {
@@ -167,6 +177,9 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     } else if (a == "--in-place") {
       flag("--in-place");
       o.in_place = true;
+    } else if (a == "--per-node") {
+      flag("--per-node");
+      o.per_node = true;
     } else if (!a.empty() && a[0] == '-' && a != "-") {
       throw UsageError{"unknown option '" + args[i] + "'"};
     } else {
@@ -178,6 +191,10 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   if (o.in_place && o.into)
     throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
   if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
+  if (o.per_node && !o.into && !o.in_place) {
+    throw UsageError{"--per-node needs --into OUT.yaml (or --in-place): the node estimates are written on the edges "
+                     "of the task file"};
+  }
   return o;
 }
 
@@ -197,6 +214,43 @@ std::string output_path(const Options& o, const std::string& task_path) {
                      " itself: give another output file, or --in-place to replace the task file"};
   }
   return *o.into;
+}
+
+// The task file --into or --in-place copies, as read.
+struct TaskSource {
+  const std::string& text;
+  const Task& task;
+  const std::string& path;
+};
+
+// Writes the copy of the task with the estimates (and, with --per-node, the
+// node estimates as edge p) to `written`, atomically; says on `err` what it
+// kept and left alone.
+IntoResult write_task_copy(const Options& o, const TaskSource& source, std::size_t sessions, const StatsReport& report,
+                           const std::vector<NodeEstimate>& nodes, const std::string& written, std::ostream& err) {
+  std::ostringstream header;
+  header << "vap-stats " << (o.in_place ? "--in-place" : "--into") << ": p and cost estimated from "
+         << report.all.trials << " trials (blame " << to_string(o.stats.blame) << ") of " << sessions
+         << (sessions == 1 ? " session" : " sessions") << (o.per_node ? "; edge p per node (--per-node)" : "")
+         << "; task file " << source.path;
+  std::string comment = header.str();
+  for (char& c : comment) {
+    if (c == '\n' || c == '\r') c = ' ';
+  }
+  IntoResult into = write_estimates_into(source.text, source.task, report.all.modules, comment, nodes);
+  const std::string why = write_file_atomic(written, into.text);
+  if (!why.empty()) throw std::runtime_error("cannot write " + why);
+  for (const auto& m : into.kept) {
+    const Module& module = *source.task.subtasks[source.task.subtask_index(m.first)].module(m.second);
+    err << "vap-stats: no data for " << module_name(m) << ": " << written << " keeps p " << module.p << ", cost "
+        << module.cost << "\n";
+  }
+  for (const auto& m : into.unknown) {
+    err << "vap-stats: warning: " << source.path << " has no " << module_name(m) << " module: its estimate is not"
+        << " written\n";
+  }
+  for (const std::string& w : into.warnings) err << "vap-stats: warning: " << w << "\n";
+  return into;
 }
 
 }  // namespace
@@ -261,37 +315,30 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
 
     std::optional<IntoResult> into;
     std::string written;
+    std::vector<NodeEstimate> nodes;
     if (write_task) {
       written = output_path(o, task_path);
-      std::ostringstream header;
-      header << "vap-stats " << (o.in_place ? "--in-place" : "--into") << ": p and cost estimated from "
-             << report.all.trials << " trials (blame " << to_string(o.stats.blame) << ") of " << data.files.size()
-             << (data.files.size() == 1 ? " session" : " sessions") << "; task file " << task_path;
-      std::string comment = header.str();
-      for (char& c : comment) {
-        if (c == '\n' || c == '\r') c = ' ';
+      if (o.per_node) {
+        std::vector<const TrialRecord*> trials;
+        for (const TrialRecord& t : data.trials) trials.push_back(&t);
+        nodes = estimate_nodes(trials, o.stats.blame, *task, o.stats.soft_errors);
       }
-      into = write_estimates_into(task_text, *task, report.all.modules, comment);
-      const std::string why = write_file_atomic(written, into->text);
-      if (!why.empty()) throw std::runtime_error("cannot write " + why);
-      for (const auto& m : into->kept) {
-        const Module& module = *task->subtasks[task->subtask_index(m.first)].module(m.second);
-        err << "vap-stats: no data for " << module_name(m) << ": " << written << " keeps p " << module.p << ", cost "
-            << module.cost << "\n";
-      }
-      for (const auto& m : into->unknown) {
-        err << "vap-stats: warning: " << task_path << " has no " << module_name(m) << " module: its estimate is not"
-            << " written\n";
-      }
+      into = write_task_copy(o, {task_text, *task, task_path}, data.files.size(), report, nodes, written, err);
     }
 
     if (o.json) {
       write_stats_json(out, report);
     } else {
       write_stats_text(out, report, data, task ? task->cost_unit : "");
+      if (o.per_node) {
+        out << "\n";
+        write_node_estimates_text(out, nodes);
+      }
       if (into) {
         out << "\nWrote " << written << ": " << into->replaced.size() << " modules estimated, " << into->kept.size()
-            << " kept\n";
+            << " kept";
+        if (o.per_node) out << ", edge p per node at " << into->nodes.size() << " nodes";
+        out << "\n";
       }
     }
     return kExitOk;

@@ -17,6 +17,15 @@ calibration:
   trials_per_mode: 3        # all-manual and all-autonomous, alternating
   estimate_from_trial: 3    # the practised third trial, as table 6.2
   rotate_branches: true     # every transition of the task graph is sampled (§5.2)
+  # One p per module and node, not the thesis's one p per module: the graph
+  # lowers then rotates or rotates then lowers, and the order can change how
+  # often the lowering and the rotation succeed (the thesis's users did better
+  # lowering first, §6.2.1; in the simulator a rotation next to a tall object
+  # can hit it). A plan always takes one branch, where a p pooled over both
+  # describes neither. Whether the effect is there is tested by the report's
+  # assumption table (its `node (Fisher)` rows). Each node's p rests on fewer
+  # runs than the pooled one, so it is less certain (wider intervals).
+  per_node: true
 validation:
   planner: vap+
   trials_per_level: 10

@@ -4,6 +4,7 @@
 #include "study/protocol.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -43,7 +44,8 @@ struct ProtocolFile : ::testing::Test {
   fs::path dir;
   void SetUp() override {
     dir = fs::temp_directory_path() /
-          ("vap-protocol-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+          ("vap-protocol-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "-" +
+           std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }
@@ -84,6 +86,7 @@ TEST_F(ProtocolFile, BundledProtocolsLoadAsWritten) {
     EXPECT_EQ(p.calibration.trials_per_mode, 3);
     EXPECT_EQ(p.calibration.estimate_from_trial, 3);
     EXPECT_TRUE(p.calibration.rotate_branches);
+    EXPECT_TRUE(p.calibration.per_node);  // the order of lowering and rotating matters (the protocol says why)
     EXPECT_EQ(p.validation.planner, StudyPlanner::VapPlus);
     EXPECT_EQ(p.validation.trials_per_level, 10);
     EXPECT_EQ(p.validation.levels, (std::vector<int>{0, 1, 2, 3, 4, 5}));  // `all`: the task has 5 switchable
@@ -177,4 +180,18 @@ TEST_F(ProtocolFile, UnknownProfileFailsAtItsLine) {
   const std::string file = (dir / "protocol.yaml").string();
   EXPECT_EQ(message.rfind(file + ":3: profile:", 0), 0u) << message;
   EXPECT_NE(message.find("foggy-swamp"), std::string::npos) << message;
+}
+
+TEST_F(ProtocolFile, PerNodeIsABooleanDefaultingToFalse) {
+  EXPECT_FALSE(load_protocol(write(base_lines())).calibration.per_node);  // the thesis's one p per module
+  std::vector<std::string> lines = base_lines();
+  lines.insert(lines.begin() + 8, "  per_node: true");  // line 9, in calibration
+  EXPECT_TRUE(load_protocol(write(lines)).calibration.per_node);
+  const std::string file = (dir / "protocol.yaml").string();
+  for (const std::string bad :
+       {"  per_node: sometimes", "  per_node: 1.5", "  per_node: [true]", "  per_node: {a: 1}"}) {
+    lines[8] = bad;
+    const std::string message = error_of(lines);
+    EXPECT_EQ(message.rfind(file + ":9: calibration.per_node: expected true or false, got ", 0), 0u) << message;
+  }
 }

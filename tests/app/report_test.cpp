@@ -3,6 +3,7 @@
 #include "study/report.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <QApplication>
 #include <QColor>
@@ -65,7 +66,7 @@ struct ReportTest : ::testing::Test {
 
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir = fs::temp_directory_path() / ("vap-report-test-" + std::string(info->name()));
+    dir = fs::temp_directory_path() / ("vap-report-test-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }

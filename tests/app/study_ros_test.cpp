@@ -6,6 +6,7 @@
 // and every recorded trial's scene is the seed the study asked for (the
 // simulator's reset reply, noted in the trial).
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdint>
 #include <filesystem>
@@ -51,7 +52,8 @@ std::vector<std::uint64_t> trial_scene_seeds(const fs::path& session) {
 struct StudyDir {
   fs::path path =
       fs::temp_directory_path() /
-      ("vap-study-ros-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+      ("vap-study-ros-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "-" +
+       std::to_string(::getpid()));
   fs::path out = path / "study";
   StudyDir() {
     fs::remove_all(path);

@@ -5,8 +5,10 @@
 #include "study/study.hpp"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <sys/wait.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -43,7 +45,8 @@ struct TempDir {
   fs::path path;
   TempDir() {
     path = fs::temp_directory_path() /
-           ("vap-study-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+           ("vap-study-test-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()) + "-" +
+            std::to_string(::getpid()));
     fs::remove_all(path);
     fs::create_directories(path);
   }
@@ -71,7 +74,8 @@ graph:
     - id: G
 )";
 
-std::string trial(int n, int level, const std::vector<std::pair<std::string, double>>& runs) {
+std::string trial(int n, int level, const std::vector<std::pair<std::string, double>>& runs,
+                  const std::string& node = "n_pick") {
   const char* mode = level == 0 ? "manual" : "autonomous";
   std::ostringstream os;
   double t = 10.0 * n, total = 0.0;
@@ -80,8 +84,9 @@ std::string trial(int n, int level, const std::vector<std::pair<std::string, dou
   for (const auto& [outcome, duration] : runs) {
     t += duration;
     total += duration;
-    os << R"({"event":"module_end","t":)" << t << R"(,"trial":)" << n << R"(,"node":"n_pick","subtask":"pick","mode":")"
-       << mode << R"(","outcome":")" << outcome << R"(","duration":)" << duration << "}\n";
+    os << R"({"event":"module_end","t":)" << t << R"(,"trial":)" << n << R"(,"node":")" << node
+       << R"(","subtask":"pick","mode":")" << mode << R"(","outcome":")" << outcome << R"(","duration":)" << duration
+       << "}\n";
   }
   os << R"({"event":"trial_end","t":)" << t << R"(,"trial":)" << n << R"(,"outcome":"success","duration":)" << total
      << "}\n";
@@ -160,6 +165,98 @@ TEST(StudySteps, PredictionsAreTheEstimatedTasksExpectedCosts) {
     EXPECT_GE(l.predicted_ci.high, l.predicted) << l.level;
   }
   EXPECT_LT(levels[0].predicted_ci.low, levels[0].predicted_ci.high);  // two manual executions leave it uncertain
+}
+
+// The pick from the left or from the right: one subtask at two nodes, a
+// failure pays 1 and restarts.
+const char* const kTwoWayTask = R"(format: vap-task/1
+name: two-way
+subtasks:
+  - id: pick
+    autonomous: {p: 0.9, cost: 1}
+    manual: {p: 0.9, cost: 1}
+graph:
+  start: S
+  goal: G
+  nodes:
+    - id: S
+      next:
+        - {to: n_left}
+        - {to: n_right}
+    - id: n_left
+      subtask: pick
+      next: [{to: G}]      # from the left
+      on_failure: {cost: 1, goto: S}
+    - id: n_right
+      subtask: pick
+      next:
+        - to: G            # from the right
+      on_failure: {cost: 1, goto: S}
+    - id: G
+)";
+
+// Manual: at n_left a hard fault (3 s) then a success (5 s); at n_right two
+// successes (4 s, 6 s). Autonomous: at n_left a success (2 s); at n_right a
+// hard fault (1 s) then a success (2 s).
+study::Protocol two_way_protocol(const fs::path& dir, bool per_node) {
+  write_file(dir / "two-way.yaml", kTwoWayTask);
+  write_file(dir / "calibration" / "s01" / "events.jsonl",
+             trial(1, 0, {{"hard_fault", 3}, {"success", 5}}, "n_left") + trial(2, 1, {{"success", 2}}, "n_left") +
+                 trial(3, 0, {{"success", 4}}, "n_right") +
+                 trial(4, 1, {{"hard_fault", 1}, {"success", 2}}, "n_right") +
+                 trial(5, 0, {{"success", 6}}, "n_right"));
+  study::Protocol p;
+  p.task_path = (dir / "two-way.yaml").string();
+  p.task = planner::load_task_file(p.task_path);
+  p.calibration.trials_per_mode = 3;
+  p.calibration.per_node = per_node;
+  p.validation.levels = {0, 1};
+  return p;
+}
+
+TEST(StudySteps, PerNodeWritesEachNodesSuccessOnItsEdges) {
+  TempDir tmp;
+  const std::string out = (tmp.path / "estimated-task.yaml").string();
+  const study::EstimatedTask e =
+      study::estimate_task(two_way_protocol(tmp.path, true), {(tmp.path / "calibration" / "s01").string()}, out);
+  ASSERT_EQ(e.node_evidence.size(), 4u);
+  EXPECT_EQ(e.node_evidence[0].node, "n_left");
+  EXPECT_EQ(e.node_evidence[1].mode, planner::Mode::Manual);
+  EXPECT_EQ(e.node_evidence[1].n, 2);
+  EXPECT_EQ(e.node_evidence[1].failures, 1);
+  // The modules keep the pooled estimates; the edges carry each node's.
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 0.75);
+  const std::string text = read_file(out);
+  EXPECT_NE(text.find("edge p per node where a subtask runs at several nodes"), std::string::npos) << text;
+  EXPECT_NE(text.find("next: [{to: G, p: {autonomous: 1.0, manual: 0.5}}]      # from the left"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("        - to: G            # from the right\n          p: {autonomous: 0.5, manual: 1.0}\n"),
+            std::string::npos)
+      << text;
+  const planner::Task reread = planner::load_task_file(out);
+  EXPECT_EQ(reread.nodes[2].groups[0].edges[0].p, (std::array<double, 2>{0.5, 1.0}));
+
+  // Each level's plan takes the better node: manual from the right (p 1,
+  // 4.5 s), autonomous from the left (p 1, 5/3 s).
+  study::Protocol p = two_way_protocol(tmp.path, true);
+  const std::vector<study::LevelResult> levels = study::predict_levels(p, e, 500, 3);
+  ASSERT_EQ(levels.size(), 2u);
+  EXPECT_NEAR(levels[0].predicted, 4.5, 1e-9);
+  EXPECT_NEAR(levels[1].predicted, 5.0 / 3.0, 1e-9);
+  // Never seen failing at its node, each plan's p is drawn below 1: the interval lies above the point.
+  for (const study::LevelResult& l : levels) EXPECT_GT(l.predicted_ci.high, l.predicted) << l.level;
+}
+
+TEST(StudySteps, WithoutPerNodeTheModulesPooledPStands) {
+  TempDir tmp;
+  const std::string out = (tmp.path / "estimated-task.yaml").string();
+  const study::EstimatedTask e =
+      study::estimate_task(two_way_protocol(tmp.path, false), {(tmp.path / "calibration" / "s01").string()}, out);
+  EXPECT_TRUE(e.node_evidence.empty());
+  EXPECT_EQ(read_file(out).find("p: {"), std::string::npos);
+  // Manual: E = c / p + R (1 - p) / p with the pooled p = 0.75 and c = 4.5 s.
+  const std::vector<study::LevelResult> levels = study::predict_levels(two_way_protocol(tmp.path, false), e, 500, 3);
+  EXPECT_NEAR(levels[0].predicted, 4.5 / 0.75 + 0.25 / 0.75, 1e-9);
 }
 
 TEST(StudySteps, TIntervalUsesStudentsQuantile) {

@@ -97,6 +97,25 @@ inline void expect_predictions_match_vap_plan(const json& s, const fs::path& out
 }
 
 // The output of a tiny study of `subjects` subjects on the bundled protocol
+// The assumption table: an entry is testable exactly when its detail does not
+// say otherwise, and the four subtasks the bin-picking graph runs at two nodes
+// (xy, yaw, select, height) each have a node test per mode. The autonomous
+// selector only ever runs at n_select (autonomous xy needs the selection
+// first), so its node test cannot be made.
+inline void expect_assumption_entries(const json& s) {
+  int node_tests = 0;
+  for (const json& a : s.at("assumptions")) {
+    const std::string detail = a.at("detail");
+    EXPECT_EQ(a.at("testable").get<bool>(), detail.find("not testable") == std::string::npos) << a.dump();
+    if (a.at("test") != "node (Fisher)") continue;
+    ++node_tests;
+    if (a.at("module") != "select (autonomous)") continue;
+    EXPECT_FALSE(a.at("testable").get<bool>());
+    EXPECT_NE(detail.find("at n_select_after_xy 0 ok / 0 failed"), std::string::npos) << detail;
+  }
+  EXPECT_EQ(node_tests, 8);
+}
+
 // `profile` in `mode`: its schema, the predictions, and sessions that
 // vap-stats reads without a bad line. `err` is vap-study's stderr.
 inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const std::string& profile,
@@ -122,6 +141,7 @@ inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const st
   EXPECT_GE(s.at("measured_optimum").get<int>(), 0);
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_TRUE(fs::exists(out / "cost-curves.png"));
+  expect_assumption_entries(s);
 
   const Outcome calib = run(std::string(VAP_STATS_EXE) + " --strict --json" + calibration, tmp);
   ASSERT_EQ(calib.code, 0) << calib.err;

@@ -14,6 +14,7 @@ add_executable(planner_tests
   evaluator_test.cpp
   executive_test.cpp
   session_stats_test.cpp
+  node_estimates_test.cpp
   property_test.cpp
   task_loader_test.cpp
   malformed_corpus_test.cpp

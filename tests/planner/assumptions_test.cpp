@@ -40,7 +40,7 @@ Task two_step_task() {
 }
 
 ModuleRun run(const std::string& subtask, Mode mode, ModuleOutcome outcome = ModuleOutcome::Success) {
-  return ModuleRun{subtask, mode, outcome, 1.0};
+  return ModuleRun{subtask, mode, outcome, 1.0, ""};
 }
 
 TrialRecord trial(std::vector<ModuleRun> runs, TrialOutcome outcome = TrialOutcome::Success) {

@@ -220,7 +220,7 @@ TEST_F(SessionFixture, BlameLastDropsTheSuccessesBeforeAFault) {
 TEST(SoftErrorRule, FoldJoinsASoftErrorWithItsRetry) {
   constexpr Mode M = Mode::Manual;
   auto run = [](const char* subtask, ModuleOutcome outcome, double duration) {
-    return ModuleRun{subtask, M, outcome, duration};
+    return ModuleRun{subtask, M, outcome, duration, ""};
   };
   constexpr ModuleOutcome S = ModuleOutcome::Success, E = ModuleOutcome::SoftError, H = ModuleOutcome::HardFault;
   std::vector<TrialRecord> trials(4);
@@ -757,7 +757,8 @@ TEST(VapStats, HelpMentionsEveryOption) {
     EXPECT_TRUE(r.err.empty());
     for (const char* option : {"--by", "subject", "trial", "condition", "--blame", "all", "last", "--soft-errors",
                                "fold", "--json", "--strict",
-                               "--task", "--into", "--in-place", "--help", "-h", "FILES", "Exit codes: 0"}) {
+                               "--task", "--into", "--in-place", "--per-node", "--help", "-h", "FILES",
+                               "Exit codes: 0"}) {
       EXPECT_NE(r.out.find(option), std::string::npos) << option;
     }
   }
@@ -781,6 +782,8 @@ TEST(VapStats, BadArgumentsExitWith2) {
   expect_error({(kSessions / "nope").string()}, "cannot open the file");
   expect_error({kBob, "--into", "/tmp/never-written.yaml"}, "--into needs a task file");
   expect_error({kAlice, "--in-place"}, "--in-place needs --task TASK.yaml");
+  expect_error({kAlice, "--task", kTaskFile, "--per-node"}, "--per-node needs --into OUT.yaml (or --in-place)");
+  expect_error({kAlice, "--per-node=yes", "--into", "/tmp/never-written.yaml"}, "--per-node takes no value");
   expect_error({kAlice, "--in-place", "--task", kTaskFile, "--into", "/tmp/never-written.yaml"},
                "give --into or --in-place, not both");
   expect_error({kAlice, "--task", (kSessions / "nope.yaml").string()}, "nope.yaml:1:1: error: cannot open the file");

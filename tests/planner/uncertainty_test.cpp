@@ -215,5 +215,113 @@ TEST(PredictedCostInterval, BadInputIsRefused) {
   EXPECT_NE(refused({good}, {}, Plan{Mode::Autonomous}).find("runs 'a' autonomous"), std::string::npos);
 }
 
+// ---- Node evidence (estimate_nodes, written as explicit edge p)
+
+NodeEstimate node_evidence(const std::string& node, const std::string& subtask, Mode mode, int n, int failures) {
+  NodeEstimate e;
+  e.node = node;
+  e.subtask = subtask;
+  e.mode = mode;
+  e.n = n;
+  e.failures = failures;
+  e.p = 1.0 - static_cast<double>(failures) / n;
+  return e;
+}
+
+// Subtask a at A1 and then at A2, each retried in place, with explicit edge
+// p: E = 1 / p1 + 1 / p2 with the cost of 1 s held fixed.
+Task two_node_task() {
+  return parse(testing::task_yaml("  - id: a\n    manual: {p: 0.5, cost: 1}\n",
+                                  "    - {id: S, next: [{to: A1}]}\n"
+                                  "    - {id: A1, subtask: a, next: [{to: A2, p: {manual: 0.75}}], "
+                                  "on_failure: {cost: 0, goto: A1}}\n"
+                                  "    - {id: A2, subtask: a, next: [{to: G, p: 0.5}], "
+                                  "on_failure: {cost: 0, goto: A2}}\n"
+                                  "    - {id: G}\n"));
+}
+
+TEST(PredictedCostInterval, NodeEvidenceDrawsTheNodesEdgesFromTheirPosterior) {
+  const Task task = two_node_task();
+  const Plan plan = all_manual_plan(task);
+  // 15 successes, 5 failures at A1: p1 ~ Beta(16, 6); A2 has no node evidence and keeps 0.5.
+  const CostInterval c = predicted_cost_interval(task, plan, {evidence("a", Mode::Manual, 40, 10, 1.0, 0.0)},
+                                                 draws(20000), {node_evidence("A1", "a", Mode::Manual, 20, 5)});
+  EXPECT_DOUBLE_EQ(c.point, 1.0 / 0.75 + 2.0);
+  auto cdf = [](double x) { return beta_cdf(x, 16, 6); };
+  EXPECT_NEAR(c.low, 1.0 / invert(cdf, 0.975, 0.0, 1.0) + 2.0, 0.005);
+  EXPECT_NEAR(c.high, 1.0 / invert(cdf, 0.025, 0.0, 1.0) + 2.0, 0.015);
+  // Without node evidence the explicit edges do not vary, and the cost is fixed.
+  const CostInterval pooled =
+      predicted_cost_interval(task, plan, {evidence("a", Mode::Manual, 40, 10, 1.0, 0.0)}, draws(20000));
+  EXPECT_DOUBLE_EQ(pooled.low, c.point);
+  EXPECT_DOUBLE_EQ(pooled.high, c.point);
+}
+
+TEST(PredictedCostInterval, NodeEvidenceWidensTheIntervalWhereNodesDiffer) {
+  // a runs at A1 or A2, a failure restarts; estimated 0.6 at A1, 0.9 at A2
+  // (written as the edges' p), pooled 0.75.
+  const Task task = parse(testing::task_yaml(
+      "  - id: a\n    manual: {p: 0.75, cost: 4}\n",
+      "    - {id: S, next: [{to: A1}, {to: A2}]}\n"
+      "    - {id: A1, subtask: a, next: [{to: G, p: 0.6}], on_failure: {cost: 3, goto: S}}\n"
+      "    - {id: A2, subtask: a, next: [{to: G, p: 0.9}], on_failure: {cost: 3, goto: S}}\n    - {id: G}\n"));
+  const Plan plan = all_manual_plan(task);
+  const std::vector<ModuleEstimate> pooled{evidence("a", Mode::Manual, 20, 5, 4.0, 1.0)};
+  const std::vector<NodeEstimate> nodes{node_evidence("A1", "a", Mode::Manual, 10, 4),
+                                        node_evidence("A2", "a", Mode::Manual, 10, 1)};
+  const CostInterval without = predicted_cost_interval(task, plan, pooled, draws(4000));
+  const CostInterval with = predicted_cost_interval(task, plan, pooled, draws(4000), nodes);
+  EXPECT_DOUBLE_EQ(with.point, without.point);
+  EXPECT_GT(with.high - with.low, 2.0 * (without.high - without.low));
+  // Empty node evidence: exactly the interval without the argument.
+  const CostInterval empty = predicted_cost_interval(task, plan, pooled, draws(4000), {});
+  EXPECT_EQ(empty.low, without.low);
+  EXPECT_EQ(empty.high, without.high);
+  EXPECT_EQ(empty.point, without.point);
+  EXPECT_EQ(empty.p_best, without.p_best);
+}
+
+TEST(PredictedCostInterval, NodeEvidenceAtZeroSplitsEquallyAndNeverSumsAboveOne) {
+  // A2's group of two edges was written at p = 0 (both edges 0); A1's author
+  // group sums to 0.9 at a point of 0.5, so a drawn p above 0.55 is capped.
+  const Task task = parse(testing::task_yaml(
+      "  - id: a\n    manual: {p: 0.5, cost: 1}\n",
+      "    - {id: S, next: [{to: A1}]}\n"
+      "    - {id: A1, subtask: a, next: [{edges: [{to: A2, p: 0.45}, {to: G, p: 0.45}]}], "
+      "on_failure: {cost: 0, goto: A1}}\n"
+      "    - {id: A2, subtask: a, next: [{edges: [{to: G, p: 0}, {to: G, p: 0}]}], on_failure: {cost: 0, goto: A2}}\n"
+      "    - {id: G}\n"));
+  const CostInterval c = predicted_cost_interval(task, all_manual_plan(task), {}, draws(2000),
+                                                 {node_evidence("A1", "a", Mode::Manual, 2, 1),
+                                                  node_evidence("A2", "a", Mode::Manual, 3, 3)});
+  EXPECT_EQ(c.infeasible, 0);  // A2's edges take the drawn p, not 0
+  EXPECT_TRUE(std::isfinite(c.high));
+  EXPECT_GE(c.low, 1.0);
+}
+
+TEST(PredictedCostInterval, BadNodeEvidenceIsRefused) {
+  const Task task = two_node_task();
+  const Plan plan = all_manual_plan(task);
+  auto refused = [&](const std::vector<NodeEstimate>& nodes) {
+    try {
+      predicted_cost_interval(task, plan, {}, {}, nodes);
+    } catch (const std::invalid_argument& error) {
+      return std::string(error.what());
+    }
+    return std::string("accepted");
+  };
+  const NodeEstimate good = node_evidence("A1", "a", Mode::Manual, 10, 2);
+  EXPECT_EQ(refused({good}), "accepted");
+  EXPECT_NE(refused({node_evidence("Q", "a", Mode::Manual, 10, 2)}).find("no node 'Q'"), std::string::npos);
+  EXPECT_NE(refused({node_evidence("S", "a", Mode::Manual, 10, 2)}).find("node 'S' does not run subtask 'a'"),
+            std::string::npos);
+  EXPECT_NE(refused({node_evidence("A1", "a", Mode::Autonomous, 10, 2)}).find("no 'a' autonomous module"),
+            std::string::npos);
+  EXPECT_NE(refused({good, good}).find("node 'A1' manual twice"), std::string::npos);
+  NodeEstimate bad = good;
+  bad.failures = 11;
+  EXPECT_NE(refused({bad}).find("11 failures in 10 runs"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace vap::planner

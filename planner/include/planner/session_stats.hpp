@@ -233,6 +233,33 @@ void order_modules(std::vector<ModuleEstimate>& modules, const Task* task);
 Estimates estimate(const std::vector<const TrialRecord*>& trials, Blame blame, const Task* task = nullptr,
                    SoftErrors soft_errors = SoftErrors::Fail);
 
+// The success of one module at one task graph node: the estimates of
+// `estimate`, split by the node each execution ran at. The thesis's model has
+// one p per module, yet where a subtask can run at several nodes its success
+// may depend on where it runs (§6.2.1: users did better lowering before
+// rotating than after), and then the pooled p predicts neither order.
+struct NodeEstimate {
+  std::string node;
+  std::string subtask;
+  Mode mode = Mode::Manual;
+  int n = 0;                         // executions at this node (>= 1)
+  int failures = 0;                  // under the blame rule, as `estimate` counts them
+  double p = 0.0;                    // 1 - failures / n
+  double p_low = 0.0, p_high = 0.0;  // 95% Wilson interval
+};
+
+// The node estimates of the modules of every subtask that runs at two or more
+// nodes of `task` (for a subtask at one node the node estimate is the module
+// estimate, so there is none), counted exactly as `estimate` counts (blame
+// rule, soft-error rule, aborted trials ignored). Executions recorded at a
+// node the task lacks, or at a node that runs another subtask, are not
+// counted. Task node order, autonomous before manual.
+std::vector<NodeEstimate> estimate_nodes(const std::vector<const TrialRecord*>& trials, Blame blame, const Task& task,
+                                         SoftErrors soft_errors = SoftErrors::Fail);
+
+// The node estimates as a table (vap-stats --per-node).
+void write_node_estimates_text(std::ostream& out, const std::vector<NodeEstimate>& nodes);
+
 struct StatsOptions {
   Blame blame = Blame::All;
   GroupBy by = GroupBy::None;
@@ -268,6 +295,8 @@ struct IntoResult {
   std::vector<std::pair<std::string, Mode>> replaced;  // modules given estimates, task order
   std::vector<std::pair<std::string, Mode>> kept;      // task modules without data, task order
   std::vector<std::pair<std::string, Mode>> unknown;   // estimates the task has no module for
+  std::vector<std::string> nodes;     // nodes whose groups were given per-mode edge p, task order
+  std::vector<std::string> warnings;  // groups left as they were (their own explicit p), in words
 };
 
 // Replaces, in `task_text` (the text `task` was parsed from), the `p` and
@@ -278,7 +307,21 @@ struct IntoResult {
 // `header_comment` (one line, without '#') when not empty. Throws
 // std::runtime_error when a value cannot be located (e.g. it is shared
 // through a YAML alias, or the text does not match the task).
+//
+// With `nodes` (estimate_nodes), every group of a node that has a node
+// estimate gets explicit per-mode edge probabilities, so that the evaluator
+// uses the module's success at that node (docs/task-files.md §5: an edge's
+// explicit p replaces p x share). For each mode of the node's subtask the
+// value is the node estimate, else the module estimate, else the file's
+// module p; a single-edge group gets `p: {autonomous: a, manual: m}` on its
+// edge, a group of several edges share x p on each (its `share:` entries are
+// replaced). Flow-map edges get `, p: {...}` before their closing brace (or in
+// place of their `share` entry), block-map edges a `p:` line at the edge's
+// indentation (or in place of their `share:`). A group that already gives
+// explicit p is the author's transition model: it is left as it is and named
+// in `warnings`.
 IntoResult write_estimates_into(const std::string& task_text, const Task& task,
-                                const std::vector<ModuleEstimate>& modules, const std::string& header_comment = "");
+                                const std::vector<ModuleEstimate>& modules, const std::string& header_comment = "",
+                                const std::vector<NodeEstimate>& nodes = {});
 
 }  // namespace vap::planner

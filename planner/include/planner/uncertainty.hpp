@@ -15,6 +15,16 @@
 //   theorem. With n = 1 the SD is undefined and the cost is held at c (the
 //   interval then shows only the uncertainty of p; CostInterval::fixed_cost
 //   counts such modules).
+//
+// With node evidence (estimate_nodes: a module's success at one task graph
+// node, written into the task as explicit edge p by write_estimates_into),
+// each draw also takes each node estimate's p from its Beta(n - f + 1, f + 1)
+// posterior and scales that node's explicit edge probabilities for that mode
+// by drawn / point (point = 1 - f/n; a group whose scaled p would sum above 1
+// is scaled down to 1; at a point of 0 the drawn p is split equally over the
+// group's edges). The evaluator takes an explicit edge p instead of the
+// module's p (docs/task-files.md §5), so without node evidence such edges
+// would not vary at all.
 #pragma once
 
 #include <cstdint>
@@ -46,15 +56,19 @@ struct CostInterval {
 
 // Throws std::invalid_argument for bad options, a plan that does not fit the
 // task, or evidence that names a subtask or mode the task does not have (or a
-// module twice, or impossible counts).
+// module twice, or impossible counts); node evidence likewise, and when it
+// names a node the task lacks or one that runs another subtask. Empty node
+// evidence gives exactly the interval without it.
 CostInterval predicted_cost_interval(const Task& task, const Plan& plan, const std::vector<ModuleEstimate>& evidence,
-                                     const UncertaintyOptions& options = {});
+                                     const UncertaintyOptions& options = {},
+                                     const std::vector<NodeEstimate>& node_evidence = {});
 
 // The intervals of several plans from the same draws (common random numbers,
 // so their differences are not blurred by independent sampling noise), with
 // each plan's p_best. Element i belongs to plans[i].
 std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::vector<Plan>& plans,
                                                    const std::vector<ModuleEstimate>& evidence,
-                                                   const UncertaintyOptions& options = {});
+                                                   const UncertaintyOptions& options = {},
+                                                   const std::vector<NodeEstimate>& node_evidence = {});
 
 }  // namespace vap::planner
