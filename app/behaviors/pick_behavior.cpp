@@ -45,8 +45,40 @@ double sighting_range_m(std::optional<double> top_m, std::optional<double> plane
   return plane_m ? *plane_m : 0.4;
 }
 
+constexpr double kBinM = 0.005;  // heights within this are one flat surface
+
+// The highest 5 mm bin of `heights` that holds at least min_count of them and
+// lies above min_h (its middle); nullopt when none does. Reorders heights.
+std::optional<double> highest_plateau(std::vector<double>& heights, std::size_t min_count, double min_h) {
+  std::sort(heights.begin(), heights.end(), std::greater<>());
+  for (std::size_t i = 0; i < heights.size();) {
+    std::size_t j = i;
+    while (j < heights.size() && heights[i] - heights[j] < kBinM) ++j;
+    if (j - i >= min_count && heights[i] > min_h) return (heights[i] + heights[j - 1]) / 2.0;
+    i = j;
+  }
+  return std::nullopt;
+}
+
+// Per sector, the highest surface below the object's top (nullopt: none, or
+// the sector saw nothing); `seen` counts the sectors that saw anything.
+std::vector<std::optional<double>> sector_tops(std::vector<std::vector<double>>& sectors, double h_top, double min_h,
+                                               int& seen) {
+  std::vector<std::optional<double>> tops(sectors.size());
+  seen = 0;
+  for (std::size_t k = 0; k < sectors.size(); ++k) {
+    std::vector<double>& v = sectors[k];
+    if (v.empty()) continue;
+    ++seen;
+    v.erase(std::remove_if(v.begin(), v.end(), [&](double h) { return h >= h_top - min_h; }), v.end());
+    if (v.empty()) continue;  // only the object's own edge or something taller there
+    tops[k] = order_statistic(v, 0.8);
+  }
+  return tops;
+}
+
 // The support from the band right outside an object's mask, split into
-// directions around it (sectors: the band's heights in each). A surface the
+// directions around it (sector_top: sector_tops of the band). A surface the
 // object stands on shows in that band wherever the object sticks out over it,
 // however thin the visible sliver (a share of the ring's samples undercounts
 // it: seed 2's support held 1.7% of them), while a neighbour's top a few mm
@@ -55,28 +87,13 @@ double sighting_range_m(std::optional<double> top_m, std::optional<double> plane
 // noisy sample, and the nearest surface wins over what shows beyond it);
 // the support is the highest 5 mm bin holding min_share of the sectors that
 // saw anything, above min_h (else the table: nullopt).
-std::optional<double> boundary_support(std::vector<std::vector<double>>& sectors, double h_top, double min_h,
+std::optional<double> boundary_support(const std::vector<std::optional<double>>& sector_top, int seen, double min_h,
                                        double min_share) {
-  std::vector<double> tops;  // per sector that saw any surface
-  int seen = 0;
-  for (std::vector<double>& v : sectors) {
-    if (v.empty()) continue;
-    ++seen;
-    v.erase(std::remove_if(v.begin(), v.end(), [&](double h) { return h >= h_top - min_h; }), v.end());
-    if (v.empty()) continue;  // only the object's own edge or something taller there
-    tops.push_back(order_statistic(v, 0.8));
-  }
   if (seen == 0) return std::nullopt;
-  constexpr double kBinM = 0.005;
-  std::sort(tops.begin(), tops.end(), std::greater<>());
-  const auto needed = static_cast<std::size_t>(std::ceil(min_share * seen));
-  for (std::size_t i = 0; i < tops.size();) {
-    std::size_t j = i;
-    while (j < tops.size() && tops[i] - tops[j] < kBinM) ++j;
-    if (j - i >= needed && tops[i] > min_h) return (tops[i] + tops[j - 1]) / 2.0;
-    i = j;
-  }
-  return std::nullopt;
+  std::vector<double> tops;
+  for (const std::optional<double>& t : sector_top)
+    if (t) tops.push_back(*t);
+  return highest_plateau(tops, static_cast<std::size_t>(std::ceil(min_share * seen)), min_h);
 }
 
 }  // namespace
@@ -153,6 +170,7 @@ void PickBehaviorConfig::validate() const {
   require(support_ring_m > 0.0, "support_ring_m", "must be positive");
   require(support_band_m > 0.0, "support_band_m", "must be positive");
   require(support_min_share > 0.0 && support_min_share <= 1.0, "support_min_share", "must be in (0, 1]");
+  require(support_under_min_px >= 1, "support_under_min_px", "must be >= 1");
   require(recheck_range_m > 0.0, "recheck_range_m", "must be positive");
   require(max_candidate_retries >= 0, "max_candidate_retries", "must be >= 0");
   require(stall_m > 0.0, "stall_m", "must be positive");
@@ -160,6 +178,7 @@ void PickBehaviorConfig::validate() const {
   require(association_gate_px > 0.0, "association_gate_px", "must be positive");
   require(reacquire_gate_px >= association_gate_px, "reacquire_gate_px", "must be >= association_gate_px");
   require(association_area_ratio > 1.0, "association_area_ratio", "must be > 1");
+  require(association_height_m > 0.0, "association_height_m", "must be positive");
   require(min_height_samples >= 1, "min_height_samples", "must be >= 1");
   require(depth_window_px >= 0, "depth_window_px", "must be >= 0");
   require(depth_min_m >= 0.0 && depth_max_m > depth_min_m, "depth_min_m", "need 0 <= depth_min_m < depth_max_m");
@@ -198,9 +217,11 @@ void PickBehavior::clear_target() {
   height_m_.reset();
   height_sum_ = 0.0;
   height_samples_ = 0;
-  bottom_sum_ = 0.0;
-  bottom_samples_ = 0;
+  band_support_m_.clear();
+  refuted_m_.clear();
+  under_support_m_.reset();
   target_area_m2_.reset();
+  target_top_h_m_.reset();
   estimate_ = {};
   have_xy_estimate_ = false;
   ez_estimate_.reset();
@@ -321,7 +342,8 @@ std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const visio
   cv::Mat outside = vision.labels(roi) != label, dist;
   cv::distanceTransform(outside, dist, cv::DIST_L2, cv::DIST_MASK_5);
   const double h_top = plane_m - top_m;
-  Surroundings s{-std::numeric_limits<double>::infinity(), std::nullopt};
+  Surroundings s;
+  s.highest_m = -std::numeric_limits<double>::infinity();
   // The band right outside the mask, per direction from the centroid: where a
   // stacked object sticks out over its support, the support shows there.
   const double band_out = config_.support_gap_px + std::max(2.0, config_.support_band_m * px_per_m);
@@ -343,8 +365,87 @@ std::optional<PickBehavior::Surroundings> PickBehavior::surroundings(const visio
       sectors[static_cast<std::size_t>(k)].push_back(h);
     }
   if (usable == 0) return std::nullopt;
-  s.support_m = boundary_support(sectors, h_top, config_.min_object_height_m, config_.support_min_share);
+  int seen = 0;
+  const std::vector<std::optional<double>> band = sector_tops(sectors, h_top, config_.min_object_height_m, seen);
+  s.support_m = boundary_support(band, seen, config_.min_object_height_m, config_.support_min_share);
+  check_support_under(support_seen_under(vision.labels(roi), label, roi, c, depth, plane_m, top_m), band, s);
   return s;
+}
+
+// The band cannot tell a support from a touching neighbour lower than the
+// object's top (the file comment); the view under the object can, where it
+// looks past the same edge: a band surface higher than what is under the
+// object there is beside it, not under it. Elsewhere (the band's surface on
+// the far sides only) the band's reading stands, unverified.
+void PickBehavior::check_support_under(const UnderView& under, const std::vector<std::optional<double>>& band,
+                                       Surroundings& s) const {
+  if (!under.highest_m) return;
+  const double u = *under.highest_m, b = s.support_m.value_or(0.0);
+  const auto as_support = [&](double h) { return h >= config_.min_object_height_m ? std::optional(h) : std::nullopt; };
+  if (b <= u + kBinM) {  // the band's surface is the one under the object, or lower: the support is what is under it
+    s.seen_under = true;
+    s.support_m = as_support(std::max(u, b));
+    return;
+  }
+  int confirmed = 0, refuted = 0;
+  for (std::size_t k = 0; k < band.size(); ++k) {
+    if (!band[k] || std::abs(*band[k] - b) >= kBinM || !std::isfinite(under.sector_max_m[k])) continue;
+    if (under.sector_max_m[k] >= b - kBinM)
+      ++confirmed;  // the band's surface reaches under the object there
+    else
+      ++refuted;  // under the object's edge there is something lower: the band saw a neighbour
+  }
+  if (confirmed > refuted || refuted == 0) {
+    s.seen_under = confirmed > refuted;
+    if (!s.seen_under) s.unverified_under_m = u;  // the support may be this low
+    return;
+  }
+  s.seen_under = true;
+  s.refuted_m = b;
+  s.support_m = as_support(u);
+}
+
+// Going outward from the mask's edge on a side that faces the camera's axis,
+// a real camera sees the object's side wall down to where it stands (thesis
+// §6.1: the grasp height is the middle of that side); the simulator's
+// renderer draws no walls and shows there what is under the object's edge.
+// Either way a sample p (depth z) whose surface point lies under the top
+// footprint, i.e. whose point scaled to the top's depth, c + (p - c) z / top,
+// falls inside the mask, is a view under the object. Anything under it is at
+// most as high as its support, and where the support reaches the edge, it is
+// the support; a neighbour beside the object, however close, is outside the
+// footprint. On the far sides, and straight from above, nothing under the
+// object is in view: nullopt.
+PickBehavior::UnderView PickBehavior::support_seen_under(const cv::Mat& labels_roi, int label, cv::Rect roi,
+                                                        cv::Point2d centroid, const cv::Mat& depth, double plane_m,
+                                                        double top_m) const {
+  cv::Mat inside;  // distance of every mask pixel to its edge
+  cv::distanceTransform(labels_roi == label, inside, cv::DIST_L2, cv::DIST_MASK_5);
+  const cv::Point2d c(config_.intrinsics.cx - roi.x, config_.intrinsics.cy - roi.y);
+  const double h_top = plane_m - top_m;
+  UnderView view;
+  view.sector_max_m.assign(kSupportSectors, -std::numeric_limits<double>::infinity());
+  std::vector<double> under;
+  for (int y = 0; y < roi.height; ++y)
+    for (int x = 0; x < roi.width; ++x) {
+      if (inside.at<float>(y, x) > 0.f) continue;  // the object's own top
+      const std::uint16_t mm = depth.at<std::uint16_t>(roi.y + y, roi.x + x);
+      const double z = mm / 1000.0;
+      if (mm == 0 || z < config_.depth_min_m || plane_m - z >= h_top - config_.min_object_height_m) continue;
+      const double k = z / top_m;
+      const int qx = static_cast<int>(std::lround(c.x + (x - c.x) * k));
+      const int qy = static_cast<int>(std::lround(c.y + (y - c.y) * k));
+      if (qx < 0 || qy < 0 || qx >= roi.width || qy >= roi.height) continue;
+      if (inside.at<float>(qy, qx) <= static_cast<float>(config_.support_gap_px)) continue;
+      under.push_back(plane_m - z);
+      const double a = std::atan2(y - centroid.y, x - centroid.x);  // the band's sectors
+      const int s = std::clamp(static_cast<int>((a + kPi) / (2.0 * kPi) * kSupportSectors), 0, kSupportSectors - 1);
+      double& top = view.sector_max_m[static_cast<std::size_t>(s)];
+      top = std::max(top, plane_m - z);
+    }
+  view.highest_m = highest_plateau(under, static_cast<std::size_t>(config_.support_under_min_px),
+                                   -std::numeric_limits<double>::infinity());
+  return view;
 }
 
 std::optional<double> PickBehavior::column_top(const cv::Mat& depth, cv::Point2d centre_m, double radius_m,
@@ -416,6 +517,13 @@ std::optional<double> PickBehavior::top_area_m2(const vision::DetectedObject& o,
   return o.area_px * *top_m * *top_m / (config_.intrinsics.fx * config_.intrinsics.fy);
 }
 
+bool PickBehavior::target_high(std::optional<double> top_m, std::optional<double> plane_m) const {
+  // From the descent on, the camera is close over the target and the table
+  // may be out of view (the plane then is no height reference).
+  if (!top_m || !plane_m || !target_top_h_m_ || phase_ == PickPhase::kDescend) return true;
+  return std::abs(*plane_m - *top_m - *target_top_h_m_) <= config_.association_height_m;
+}
+
 bool PickBehavior::target_sized(const vision::DetectedObject& o, std::optional<double> top_m) const {
   const std::optional<double> area = top_area_m2(o, top_m);
   if (!area || !target_area_m2_) return true;  // nothing to compare
@@ -436,6 +544,7 @@ PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& visi
     if (d > best) continue;
     const std::optional<double> top = depth_at(depth, o.centroid_px);
     if (stepping && !target_sized(o, top)) continue;  // the target merged with neighbours, or a piece of it
+    if (stepping && !target_high(top, vision.distances.plane_m)) continue;  // another object's top
     best = d;
     match = &o;
     m.found = true;
@@ -448,6 +557,7 @@ PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& visi
     reacquiring_ = false;
     last_centroid_px_ = m.centroid_px;
     if (const std::optional<double> area = top_area_m2(*match, m.top_m); area && stepping) target_area_m2_ = area;
+    if (stepping && m.top_m && vision.distances.plane_m) target_top_h_m_ = *vision.distances.plane_m - *m.top_m;
   }
   return m;
 }
@@ -469,9 +579,15 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
       const std::optional<Surroundings> around = surroundings(vision, static_cast<int>(i) + 1, depth, *plane, *top);
       const double h = *plane - *top;
       const double support = around && around->support_m ? *around->support_m : 0.0;
-      if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - support, *plane, config_.far_margin_m)
-               .empty())
-        d += 2e6;
+      // With the band's reading unverified, the gripper needs room at the
+      // grasp height of either reading (the lower one seen under the object).
+      const double low = around && around->unverified_under_m ? *around->unverified_under_m : support;
+      for (const double b : {support, low})
+        if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - b, *plane, config_.far_margin_m)
+                 .empty()) {
+          d += 2e6;
+          break;
+        }
       if (around && around->highest_m > h + config_.pile_tolerance_m) d += 1e6;
     }
     if (d < best) {
@@ -488,15 +604,29 @@ void PickBehavior::collect_height(const Measurement& m, const vision::VisionResu
   height_sum_ += plane_m - *m.top_m;
   ++height_samples_;
   if (const std::optional<Surroundings> around = surroundings(vision, m.label, depth, plane_m, *m.top_m)) {
-    bottom_sum_ += around->support_m.value_or(0.0);
-    ++bottom_samples_;
+    const double support = around->support_m.value_or(0.0);
+    if (around->refuted_m) refuted_m_.push_back(*around->refuted_m);
+    if (around->seen_under)
+      under_support_m_ = std::max(under_support_m_.value_or(0.0), support);
+    else
+      band_support_m_.push_back(support);
   }
 }
 
 void PickBehavior::fix_object_height() {
   if (height_m_) return;
   const double h = height_sum_ / height_samples_;
-  const double b = bottom_samples_ > 0 ? bottom_sum_ / bottom_samples_ : 0.0;
+  // What was seen under the target (while the camera was off to its side)
+  // is at most as high as its support; the band's readings that no frame
+  // refuted count too (a sliver of the support that came into view later).
+  double band_sum = 0.0;
+  int band_n = 0;
+  for (const double r : band_support_m_) {
+    if (std::any_of(refuted_m_.begin(), refuted_m_.end(), [&](double f) { return std::abs(f - r) < kBinM; })) continue;
+    band_sum += r;
+    ++band_n;
+  }
+  const double b = std::max(under_support_m_.value_or(0.0), band_n > 0 ? band_sum / band_n : 0.0);
   height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
 }
 
@@ -610,7 +740,9 @@ PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vi
   const vision::DetectedObject* chosen = choose(vision, depth);
   if (chosen == nullptr) return p;
   new_target(chosen->centroid_px);
-  target_area_m2_ = top_area_m2(*chosen, depth_at(depth, chosen->centroid_px));
+  const std::optional<double> chosen_top = depth_at(depth, chosen->centroid_px);
+  target_area_m2_ = top_area_m2(*chosen, chosen_top);
+  if (chosen_top && vision.distances.plane_m) target_top_h_m_ = *vision.distances.plane_m - *chosen_top;
   excluded_px_.reset();
   Measurement m;
   m.centroid_px = chosen->centroid_px;

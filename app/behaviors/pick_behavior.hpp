@@ -19,14 +19,24 @@
 // The fingers close along image x, so an object is aligned when its on-screen
 // grasp angle a is 0 or 180°; a changes at da/dt = +wz, so eroll = -a wrapped
 // to (-90°, 90°]. The object's height is h = plane - Z (measured while high
-// above it and then kept). What it stands on, b (0: the table), is read from
-// the depth in a thin band just outside its mask (VisionResult::labels), per
-// direction around it: a stacked object's support shows there wherever the
-// object sticks out over it, even as a sliver, as the highest surface below
-// the object's top in enough directions (a neighbour's top a few mm away is
-// outside the band; the side walls seen in perspective are in the mask). Its
-// thickness is t = h - b, its grasp height b + t/2 (the middle of its side,
-// thesis §6.1), where the camera-to-top distance is camera_offset_m - t/2:
+// above it and then kept). What it stands on, b (0: the table), is first
+// looked for under the object: on the sides that face the camera's axis the
+// camera sees past the object's top edge, down its side wall to what the
+// object stands on, and a depth sample whose surface point lies under the
+// object's top footprint is such a view (whatever the camera sees under the
+// object is at most as high as its support, and where the support reaches
+// the edge, it is the support). b is also read in a thin band just outside
+// its mask (VisionResult::labels), per direction around it: a stacked
+// object's support shows there wherever the object sticks out over it, even
+// as a sliver, as the highest surface below the object's top in enough
+// directions; but so does a touching neighbour lower than its top. So the
+// band's surface counts where nothing is seen under the object (seen
+// straight from above), or where it is seen only on the far sides (then the
+// selector wants room at the lower grasp height too), but not where the view
+// under the object in the same directions shows something lower (it is a
+// neighbour; docs/simulator.md has the rules). Its thickness is
+// t = h - b, its grasp height b + t/2 (the middle of its side, thesis §6.1),
+// where the camera-to-top distance is camera_offset_m - t/2:
 // ez = Z - (offset - t/2).
 //
 // Clutter (thesis §6.2: collisions with non-target items are hard faults).
@@ -101,7 +111,8 @@
 // manual module in between may move the arm, the target is re-associated by
 // centroid (nearest within association_gate_px of its last centroid; while a
 // goal moves the arm, of where the dead-reckoned errors put it, among the
-// detections of its size: association_area_ratio): feed the
+// detections of its size and of its height above the table:
+// association_area_ratio, association_height_m): feed the
 // frames between goals to observe(), which follows it frame to frame without
 // commanding anything; a goal's first frame also searches a wider gate
 // (reacquire_gate_px) in case frames were missed. The dead-reckoned errors are
@@ -200,6 +211,12 @@ struct PickBehaviorConfig {
   double support_ring_m = 0.015;
   double support_min_share = 0.025;
   double support_band_m = 0.005;  // the support cue's band (sectors of it), beyond the gap
+  // The view under the object (see the file comment): a sample counts when
+  // its surface point lies under the object's top more than support_gap_px
+  // inside the mask's edge (a neighbour touching the object lies just outside
+  // it, and the mask's edge is ragged by a pixel or two); the support seen
+  // there is the highest 5 mm bin of at least support_under_min_px samples.
+  int support_under_min_px = 8;
   // The descent re-checks the clearance once the camera is this close to the
   // target's top (or at its start when already closer).
   double recheck_range_m = 0.30;
@@ -218,6 +235,13 @@ struct PickBehaviorConfig {
   // (one blob, its centroid elsewhere) and splits it on others, and following
   // that blob hands the target to whichever object is nearest it next frame.
   double association_area_ratio = 1.6;
+  // Nor, before the descent, is a detection whose top stands more than this
+  // higher or lower above the table than the target's when last seen: where
+  // the pile splits into pieces of the target's size, one 72 px away at the
+  // table's height took over the target while the arm centred over it, and the
+  // descent's close-up check then found the pile beside that piece in the
+  // fingers' way ("descent would collide", 86 mm over the grasp height).
+  double association_height_m = 0.02;
   int min_height_samples = 3;         // depth samples of the target's height before a descent
   int depth_window_px = 5;            // half-side of the depth window at the centroid
   double depth_min_m = 0.11;          // depth samples outside [min, max] are unusable
@@ -311,9 +335,29 @@ class PickBehavior {
   struct Surroundings {
     double highest_m = 0.0;           // within pile_ring_m
     std::optional<double> support_m;  // the flat surface it stands on; nullopt: the table
+    bool seen_under = false;          // support_m was seen under the object (else read in the band)
+    std::optional<double> refuted_m;  // the band's reading, refuted by the view under the object
+    // The band's reading stands unverified (seen only on the far sides), and
+    // this lower surface was seen under the object: the support may be as low.
+    std::optional<double> unverified_under_m;
+  };
+  struct UnderView {
+    std::optional<double> highest_m;   // the highest surface seen under the object (0: the table)
+    std::vector<double> sector_max_m;  // per band sector, the highest seen under it there (-inf: none)
   };
   std::optional<Surroundings> surroundings(const vision::VisionResult& vision, int label, const cv::Mat& depth,
                                            double plane_m, double top_m) const;
+  // What is seen under the object's top footprint in the region roi of the
+  // frame (see support_under_min_px), heights above the table, per sector
+  // around centroid (roi pixels) as the band's; highest_m nullopt when too
+  // few samples lie under it. The table counts (0).
+  UnderView support_seen_under(const cv::Mat& labels_roi, int label, cv::Rect roi, cv::Point2d centroid,
+                               const cv::Mat& depth, double plane_m, double top_m) const;
+  // Checks the band's reading s.support_m against the view under the object
+  // (sector by sector) and sets s.support_m, seen_under, refuted_m and
+  // unverified_under_m.
+  void check_support_under(const UnderView& under, const std::vector<std::optional<double>>& band,
+                           Surroundings& s) const;
   // The highest surface (a low quantile of the depth, metres from the camera)
   // in the vertical column over the disc of radius_m at centre_m (metres
   // across the camera's axis, camera frame), from the samples whose
@@ -336,6 +380,8 @@ class PickBehavior {
   cv::Point2d expected_centroid_px(bool stepping) const;
   std::optional<double> top_area_m2(const vision::DetectedObject& o, std::optional<double> top_m) const;
   bool target_sized(const vision::DetectedObject& o, std::optional<double> top_m) const;  // see association_area_ratio
+  // See association_height_m: true when either height is unknown, or from the descent on.
+  bool target_high(std::optional<double> top_m, std::optional<double> plane_m) const;
   // The selector (see the file comment), or nullptr. Skips the object at
   // excluded_px_ (a rejected candidate).
   const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
@@ -389,14 +435,18 @@ class PickBehavior {
   std::optional<double> height_m_;  // thickness (kept once measured high up)
   double height_sum_ = 0.0;         // of the top above the table
   int height_samples_ = 0;
-  double bottom_sum_ = 0.0;  // of the support height (around the mask; 0 = the table)
-  int bottom_samples_ = 0;
+  std::vector<double> band_support_m_;  // the support read in the band, per frame (0 = the table)
+  std::vector<double> refuted_m_;       // band readings the view under the target refuted
+  // The highest support seen under the target on any frame: whatever is under
+  // it is at most as high as its support, so the highest is the nearest to it.
+  std::optional<double> under_support_m_;
   // Last measured errors, dead reckoned with the travel sent since then (ex,
   // ey, eroll from the last sighting; ez from the last good depth sample).
   teleop::ArmError estimate_;
   bool have_xy_estimate_ = false;
   double sight_range_m_ = 0.4;  // the range of the last sighting (scales estimate_ back to pixels)
   std::optional<double> target_area_m2_;  // the target's area on its top when last seen
+  std::optional<double> target_top_h_m_;  // its top's height above the table when last seen
   std::optional<double> ez_estimate_;
   double lift_remaining_m_ = 0.0;
   double stall_ref_m_ = 0.0;  // kDescend: ez at stall_ref_s_

@@ -628,15 +628,29 @@ GraspResult SimWorld::set_gripper(bool close) {
   ++grasps_;
   const ArmPose w = arm_pose();
   const cv::Point2d tcp(w.x_m, w.y_m);
-  // Nearest pickable-looking object by centre distance.
-  int best = -1;
-  double best_d = 1e300;
+  // The fingers close on an object whose sides span their height: of those,
+  // the one whose centre is nearest; only when none does, the nearest of all
+  // (the checks below then say why the grasp fails). A centre distance alone
+  // judged a stacked target's grasp against the object it stands on, 1.4 cm
+  // away beneath it.
+  int best = -1, best_level = -1;
+  double best_d = 1e300, best_level_d = 1e300;
   for (std::size_t j = 0; j < scene_.objects.size(); ++j) {
     const double d = cv::norm(centroid(vision::object_outline_world(scene_.objects[j])) - tcp);
     if (d < best_d) {
       best_d = d;
       best = static_cast<int>(j) + 1;
     }
+    const bool level = w.z_m >= placed_[j].bottom_m - config_.height_tolerance_m &&
+                       w.z_m <= scene_.objects[j].height_m + config_.height_tolerance_m;
+    if (level && d < best_level_d) {
+      best_level_d = d;
+      best_level = static_cast<int>(j) + 1;
+    }
+  }
+  if (best_level > 0) {
+    best = best_level;
+    best_d = best_level_d;
   }
   r.object_id = best;
   auto fail = [&](const std::string& why) {

@@ -45,7 +45,8 @@
 //
 // Grasps. Closing the gripper grasps object k when all hold:
 //  - centred: the TCP is within centre_tolerance_m of the object's centre
-//    (xy; nearest pickable object);
+//    (xy; of the objects whose sides span the fingertips' height, within
+//    height_tolerance_m, the nearest; the nearest of all when none does);
 //  - aligned: the closing axis is across the object's short side within
 //    angle_tolerance_rad;
 //  - at height: the TCP (fingertips) is within height_tolerance_m of the

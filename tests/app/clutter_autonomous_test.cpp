@@ -5,6 +5,7 @@
 #include <string>
 
 #include "scene_replay.hpp"
+#include "sim/sim_world.hpp"
 
 namespace vap::study {
 namespace {
@@ -30,6 +31,41 @@ TEST(ClutterAutonomous, S01FirstAutonomousTrialFollowsItsTargetThroughThePile) {
     EXPECT_EQ(n.find("timeout in align"), std::string::npos) << n;
   }
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+}
+
+// Calibration subject s02's first all-autonomous trial (session trial 2:
+// scene derive_seed(1, 1, 1, 1)). The premise, from the simulated world:
+// object 8 (top 11.8 cm) stands on object 3 (top 6.5 cm) and touches object
+// 4, whose top (10.1 cm) is lower than its own; object 9 (8.5 cm) stands on
+// the table beside lower neighbours.
+TEST(ClutterAutonomous, S02ScenePutsLowerNeighboursBesideItsTallObjects) {
+  sim::SimWorld world(cluttered().profile.world);
+  world.reset(autonomous_calibration_spec(cluttered(), 1, 0).scene_seed);
+  const auto top = [&](int id) { return world.scene().objects.at(static_cast<std::size_t>(id - 1)).height_m; };
+  EXPECT_NEAR(world.object_bottom_m(8), top(3), 1e-9);
+  EXPECT_GT(top(4), world.object_bottom_m(8) + 0.02);
+  EXPECT_LT(top(4), top(8));
+  EXPECT_EQ(world.object_bottom_m(9), 0.0);
+}
+
+// The trial: in the band around object 8's mask, object 4's top looked like
+// its support (thickness 2.2 cm instead of 5.3 cm) and the grasp went 1.7 cm
+// too high on every attempt ("wrong height"), and the target, lost for two
+// frames while the arm centred, was taken over by a piece of the clutter at
+// the table's height, whose close-up check found the pile in the fingers'
+// way ("descent would collide", 86 mm). The support is now read under the
+// object where the camera sees past its edge (object 8's true grasp height
+// leaves a finger on object 4: it is not chosen), and the target is followed
+// only at its own height. The first attempt grasps, lifts and holds (the
+// world's own test of the grasp height) without a fault.
+TEST(ClutterAutonomous, S02FirstAutonomousTrialGraspsAtTheRightHeightFirstTime) {
+  const SceneRun run = study_trial(cluttered(), 1, 1, autonomous_calibration_spec(cluttered(), 1, 0));
+  for (const std::string& n : run.notes) {
+    EXPECT_EQ(n.find("wrong height"), std::string::npos) << n;
+    EXPECT_EQ(n.find("descent would collide"), std::string::npos) << n;
+  }
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_EQ(run.result.hard_faults, 0);
 }
 
 }  // namespace

@@ -125,21 +125,24 @@ class SimPick {
     ++k_;
   }
 
-  // The world object (1-based id) whose top centre projects nearest to image_px.
-  int object_at(cv::Point2d image_px) const {
+  // Where the centre of world object `id`'s top (1-based) is in the image now.
+  cv::Point2d project(int id) const {
     const vision::CameraPose cam = world_.camera_pose();
     const vision::CameraIntrinsics& in = renderer_.options().intrinsics;
+    const vision::TabletopObject& o = world_.scene().objects.at(static_cast<std::size_t>(id - 1));
+    const double dx = o.x_m - cam.x_m, dy = o.y_m - cam.y_m, z = cam.z_m - o.height_m;
+    const double xc = dx * std::cos(cam.roll_rad) + dy * std::sin(cam.roll_rad);
+    const double yc = dx * std::sin(cam.roll_rad) - dy * std::cos(cam.roll_rad);
+    return {in.cx + in.fx * xc / z, in.cy + in.fy * yc / z};
+  }
+  // The world object (1-based id) whose top centre projects nearest to image_px.
+  int object_at(cv::Point2d image_px) const {
     int best_id = -1;
     double best = std::numeric_limits<double>::infinity();
     const auto& objects = world_.scene().objects;
     for (std::size_t i = 0; i < objects.size(); ++i) {
-      const vision::TabletopObject& o = objects[i];
-      if (o.distractor) continue;
-      const double dx = o.x_m - cam.x_m, dy = o.y_m - cam.y_m, z = cam.z_m - o.height_m;
-      const double xc = dx * std::cos(cam.roll_rad) + dy * std::sin(cam.roll_rad);
-      const double yc = dx * std::sin(cam.roll_rad) - dy * std::cos(cam.roll_rad);
-      const cv::Point2d p(in.cx + in.fx * xc / z, in.cy + in.fy * yc / z);
-      const double d = cv::norm(p - image_px);
+      if (objects[i].distractor) continue;
+      const double d = cv::norm(project(static_cast<int>(i) + 1) - image_px);
       if (d < best) {
         best = d;
         best_id = static_cast<int>(i) + 1;
@@ -561,6 +564,33 @@ TEST(PickClosedLoop, ClutteredSeed2StackedTargetIsGraspedAtTheMiddleOfItsSide) {
   EXPECT_LT(std::abs(c.tcp_error_m), sim::SimConfig{}.height_tolerance_m);
 }
 
+// Cluttered seed 17: object 6 (7.2 cm thick) stands on object 3 (4.2 cm
+// high) and touches object 5, whose top (9.9 cm) is lower than its own
+// (11.4 cm). In the band around the mask the neighbour's top looked like the
+// support in 11 of 72 directions: the thickness was read as 1.5 cm and the
+// fingertips stopped 3.2 cm above the middle of its side (the selector now
+// prefers another object; here the operator selects this one). From the
+// imaging pose the camera sees past the object's edge that faces the
+// camera's axis to what is under it (object 3), where no neighbour can be:
+// the thickness must put the grasp height within the simulator's tolerance.
+TEST(PickClosedLoop, ClutteredSeed17ObjectBesideALowerNeighbourHasItsOwnThickness) {
+  const vision::TabletopRenderer renderer;
+  SimPick scene(17, true, renderer);
+  constexpr int kObject = 6;
+  const sim::SimWorld& w = scene.world();
+  const double top = w.scene().objects.at(kObject - 1).height_m, bottom = w.object_bottom_m(kObject);
+  ASSERT_GT(bottom, 0.02);                             // the premise: stacked,
+  ASSERT_LT(w.scene().objects.at(4).height_m, top);    // beside object 5, lower than its top
+  ASSERT_GT(w.scene().objects.at(4).height_m, bottom);  // and higher than its support
+  scene.look();
+  scene.pick().set_target(scene.project(kObject));
+  ASSERT_EQ(scene.target_object(), kObject);
+  scene.run_goal(PickGoal::kDescend);  // the thickness is fixed when the descent starts
+  ASSERT_TRUE(scene.pick().object_height_m());
+  EXPECT_LT(std::abs(*scene.pick().object_height_m() - (top - bottom)) / 2.0, sim::SimConfig{}.height_tolerance_m)
+      << "thickness " << *scene.pick().object_height_m() << " m, true " << top - bottom << " m";
+}
+
 // ---------------------------------------------------------------------------
 // Subtasks one at a time in closed loop.
 
@@ -790,6 +820,26 @@ TEST(PickSubtasks, CentreFailsOnTimeoutAndOnTargetLost) {
     EXPECT_EQ(s.phase, PickPhase::kFailed);
     EXPECT_EQ(s.failure, "no target: run object selection first (no object to select)");
   }
+}
+
+// While the arm centres, a detection of the target's size near where it is
+// expected but at another height above the table is another object (in a
+// pile, a piece of the table-level clutter 72 px from a tall target took it
+// over): the target counts as unseen, and is found again where it is.
+TEST(PickSubtasks, CentreDoesNotFollowADetectionAtAnotherHeight) {
+  behaviors::PickBehavior pick(unit_config());
+  pick.begin(PickGoal::kSelect);
+  const Synthetic target = frame({{{400, 240}}}, 0.5, 0.44);  // 6 cm tall
+  ASSERT_EQ(pick.step(target.vision, target.depth, 0.0, {}).phase, PickPhase::kDone);
+  pick.begin(PickGoal::kCentre);
+  ASSERT_EQ(pick.step(target.vision, target.depth, kDt, {}).phase, PickPhase::kCentre);
+  const Synthetic low = frame({{{440, 240}}}, 0.5, 0.497);  // 3 mm tall, 40 px away
+  pick.step(low.vision, low.depth, 2 * kDt, {});
+  ASSERT_TRUE(pick.target_px());
+  EXPECT_EQ(*pick.target_px(), cv::Point2d(400, 240));
+  const Synthetic again = frame({{{398, 240}}}, 0.5, 0.44);
+  EXPECT_EQ(pick.step(again.vision, again.depth, 3 * kDt, {}).phase, PickPhase::kCentre);
+  EXPECT_EQ(*pick.target_px(), cv::Point2d(398, 240));
 }
 
 TEST(PickSubtasks, AlignRotatesAndIsDoneWhenAligned) {

@@ -460,6 +460,32 @@ TEST(SimWorld, ClutteredScenesStackAndRefuseCoveredObjects) {
   GTEST_SKIP() << "no covered object centred in the first cluttered seeds";
 }
 
+// A 6 x 4 cm box (top 9 cm) on a 14 x 10 cm slab (4 cm), their centres
+// 1.6 cm apart: fingers at the box's grasp height 1.0 cm from its centre are
+// 0.6 cm from the slab's, yet close on the box, which is what is at their
+// height (the slab's top is 2.5 cm below them).
+TEST(SimWorld, TheFingersCloseOnTheObjectAtTheirHeightNotTheNearestCentreBeneath) {
+  vision::TabletopScene scene = one_box();
+  vision::TabletopObject& slab = scene.objects[0];
+  slab.length_m = 0.14;
+  slab.width_m = 0.10;
+  slab.height_m = 0.04;
+  vision::TabletopObject box;
+  box.length_m = 0.06;
+  box.width_m = 0.04;
+  box.x_m = 0.016;
+  box.height_m = 0.09;
+  scene.objects.push_back(box);
+  SimWorld w(quiet_config());
+  w.load_scene(scene);
+  ASSERT_DOUBLE_EQ(w.object_bottom_m(2), 0.04);  // stacked on the slab
+  ASSERT_NEAR(w.grasp_height_m(2), 0.065, 1e-12);
+  w.set_arm_pose({0.006, 0.0, 0.065, aligned_roll(box)});
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_EQ(r.object_id, 2);
+  EXPECT_TRUE(r.success) << r.reason;
+}
+
 TEST(SimWorld, ConfigValidationNamesTheKey) {
   SimConfig c;
   c.v_lim_mps = 0.0;
