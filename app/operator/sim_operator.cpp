@@ -89,7 +89,7 @@ void SimOperator::begin_trial(int practice) {
   failed_px_.clear();  // a new scene
   stale_target_ = false;
   last_behavior_.clear();
-  run_behaviors_.clear();
+  task_run_ = 1;
   line_memory_.reset();
   // The internal model of the modes' rates is kept: it is part of practice.
 }
@@ -111,7 +111,7 @@ SimOperator::Judgement SimOperator::judge() {
 }
 
 void SimOperator::start_attempt(const OperatorView& view) {
-  notice_restart(view.manual_behavior);
+  notice_restart(view);
   behavior_ = view.manual_behavior;
   attempt_ = view.module_attempt;
   stage_ = Stage::kReact;
@@ -131,28 +131,27 @@ void SimOperator::start_attempt(const OperatorView& view) {
   if (behavior_ == "object_selection") line_memory_.reset();  // a new object, a new line
 }
 
-// Every run of the task does each module once; a soft error repeats the
-// module in place. So a module of this run asked again, after another one,
-// means the task was restarted (a hard fault or a failed module, thesis
-// §6.2.1; the arm is back at the imaging pose). When the restart came while
-// it lowered the fingers beside the object (the height) or as they closed on
-// it, before the lift (the grasp), the object is hemmed in or not to be
-// taken, and a person does not choose it again while another is there; a
-// bump of its own twist or a slip in the lift is retried on the same object
-// (docs/simulated-operator.md, "Remembering a failed pick").
-void SimOperator::notice_restart(const std::string& behavior) {
-  if (behavior == last_behavior_) return;
-  const bool object_failed = last_behavior_ == "height" || (last_behavior_ == "grasp_lift" && step_ < 3);
-  last_behavior_ = behavior;
-  if (std::find(run_behaviors_.begin(), run_behaviors_.end(), behavior) != run_behaviors_.end()) {
+// A restart (a hard fault or a failed module, thesis §6.2.1; the arm is back
+// at the imaging pose) shows on the task strip. When it came while the
+// operator lowered the fingers beside the object (the height) or as they
+// closed on it, before the lift (the grasp), the object is hemmed in or not
+// to be taken, and a person does not choose it again while another is there;
+// a bump of its own twist or a slip in the lift is retried on the same object
+// (docs/simulated-operator.md, "Remembering a failed pick"). Either way it
+// chooses afresh: the object it followed was seen from where the arm was.
+// (Inferring the restart from a module asked again missed it when the plan
+// had one manual module: it kept following the centre of the old view.)
+void SimOperator::notice_restart(const OperatorView& view) {
+  if (view.task_run != task_run_) {
+    task_run_ = view.task_run;
+    const bool object_failed = last_behavior_ == "height" || (last_behavior_ == "grasp_lift" && step_ < 3);
     if (choice_px_ && object_failed) failed_px_.push_back(*choice_px_);
     choice_px_.reset();
     chosen_px_.reset();
     stale_target_ = false;  // judged again at its first look
     line_memory_.reset();
-    run_behaviors_.clear();
   }
-  run_behaviors_.push_back(behavior);
+  last_behavior_ = view.manual_behavior;
 }
 
 OperatorAction SimOperator::act(const OperatorView& view) {

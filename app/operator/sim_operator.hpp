@@ -111,6 +111,10 @@ struct OperatorView {
   // (its task-file behaviour, e.g. "height"); empty when none is asked.
   std::string manual_behavior;
   int module_attempt = 0;  // increments at every manual module start (retries too)
+  // The task strip's run of the task: 1 at the trial's start, +1 each time a
+  // hard fault restarts the task (thesis §6.2.1; the strip shows the failure
+  // and its chips start over, the arm goes back to the imaging pose).
+  int task_run = 1;
   // The camera frame's size (the reticle is at its centre); used when
   // `colour` is empty.
   cv::Size image_size{640, 480};
@@ -186,9 +190,9 @@ class SimOperator {
   bool failed_near(cv::Point2d px, double gate_px) const;
   bool failed_here(const vision::DetectedObject& o) const;
   bool trusts_hud_target(const OperatorView& view) const;
-  // A module it did in this run of the task is asked again: the task was
-  // restarted after a failure (thesis §6.2.1: a hard fault restarts the process).
-  void notice_restart(const std::string& behavior);
+  // The task strip shows a new run of the task: it was restarted after a
+  // failure (thesis §6.2.1: a hard fault restarts the process).
+  void notice_restart(const OperatorView& view);
   std::optional<double> target_angle_deg(const OperatorView& view);
   std::optional<Percept> perceive_height(const OperatorView& view, const Judgement& j);
   double gauss(double sd);
@@ -234,8 +238,8 @@ class SimOperator {
   std::optional<cv::Point2d> choice_px_;
   std::vector<cv::Point2d> failed_px_;
   bool stale_target_ = false;  // the HUD's target box is still on a failed pick (not clicked since)
-  std::string last_behavior_;               // the last manual module it was asked (kept while none is)
-  std::vector<std::string> run_behaviors_;  // the manual modules of this run of the task
+  std::string last_behavior_;  // the last manual module it was asked (kept while none is)
+  int task_run_ = 1;           // the task strip's run it last saw
   // The chosen object's grasp line when last seen, and the roll dial then.
   struct LineMemory {
     double angle_deg = 0.0;

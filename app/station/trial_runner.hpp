@@ -150,6 +150,11 @@ class TrialRunner {
   void abort_trial();
   void stop_trial(const std::string& reason);
   void choose_branch(int index);  // among view().branches
+  // The executive's chooser at pass-through nodes (planner::Executive::
+  // set_pass_through_chooser); a study's calibration rotates them.
+  void set_pass_through_chooser(planner::Executive::PassThroughChooser chooser) {
+    executive_.set_pass_through_chooser(std::move(chooser));
+  }
   void next_branch();
   // The operator's R: after a reset, resolve(kResume); after autonomy held
   // by a link loss, continues the module. False when nothing was resumed (the

@@ -73,7 +73,8 @@ void open_rig_session(session::Recorder& recorder, const RigConfig& config, cons
   }
 }
 
-simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt) {
+simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt,
+                                  int task_run) {
   simop::OperatorView v;
   v.time_s = screen.time_s;
   v.image_size = screen.image_size;
@@ -97,6 +98,7 @@ simop::OperatorView operator_view(const StationScreen& screen, const app::TrialR
     v.manual_behavior = runner.task().subtasks[static_cast<std::size_t>(s.subtask)].behavior;
   }
   v.module_attempt = module_attempt;
+  v.task_run = task_run;
   return v;
 }
 
@@ -110,10 +112,18 @@ void apply_clicks_and_keys(const simop::OperatorAction& a, app::TrialRunner& run
   soft_error_held = a.soft_error;
 }
 
+void BranchRotation::attach(app::TrialRunner& runner) {
+  runner.set_pass_through_chooser([this](const planner::Node&, const std::vector<int>& enabled) {
+    if (rotation_ < 0) return -1;
+    return static_cast<int>(static_cast<std::size_t>(rotation_ / 2 + crossings_++) % enabled.size());
+  });
+}
+
 void BranchRotation::begin(int rotation) {
   rotation_ = rotation;
   runs_seen_ = 0;
   choices_ = 0;
+  crossings_ = 0;
 }
 
 void BranchRotation::choose(app::TrialRunner& runner) {
@@ -132,6 +142,7 @@ RigRecording::RigRecording(session::Recorder& recorder, const app::TrialRunner& 
 void RigRecording::begin_trial() {
   reset_pending_ = false;
   failure_cost_paid_ = 0.0;
+  task_run_ = 1;
   ended_.reset();
 }
 
@@ -148,6 +159,7 @@ void RigRecording::record(const planner::ExecutiveEvent& event) {
     const double paid = runner_.executive().state().failure_cost;
     reset_move_(paid - failure_cost_paid_);
     failure_cost_paid_ = paid;
+    ++task_run_;
   }
   if (const auto* end = std::get_if<planner::ModuleEndEvent>(&event)) {
     reset_pending_ = end->outcome == planner::ModuleOutcome::HardFault;

@@ -52,8 +52,10 @@ struct StationScreen {
 // What the station's screen shows (StationController::update_hud and the
 // task strip): the frame with the object boxes, the target, the distance
 // read-outs, the roll dial, the yaw proposal, mode, gripper and e-stop, and
-// which manual module is asked for (module_attempt: manual starts so far).
-simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt);
+// which manual module is asked for (module_attempt: manual starts so far;
+// task_run: RigRecording::task_run()).
+simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt,
+                                  int task_run);
 
 // The operator's clicks and keys: a click through the HUD's selection path
 // (`select`: the pipeline's tracker, then the runner's target, as
@@ -64,9 +66,15 @@ void apply_clicks_and_keys(const simop::OperatorAction& action, app::TrialRunner
 
 // At a module node with several enabled groups the k-th choice of the trial
 // takes (rotation + k) % count (TrialSpec::branch_rotation), made as the
-// module starts; a negative rotation leaves the choice to the plan.
+// module starts; at a pass-through node (the bin-picking start: select first,
+// or xy first when xy is manual) the j-th crossing takes
+// (rotation / 2 + j) % count, so that over four consecutive rotations a
+// two-way start meets both choices of the two-way branch after it (with the
+// same digit they would always pair up alike, and one transition would never
+// be sampled). A negative rotation leaves every choice to the plan.
 class BranchRotation {
  public:
+  void attach(app::TrialRunner& runner);  // once: installs the pass-through chooser
   void begin(int rotation);
   void choose(app::TrialRunner& runner);
 
@@ -74,6 +82,7 @@ class BranchRotation {
   int rotation_ = -1;
   int runs_seen_ = 0;  // executive module runs whose branch choice was made
   int choices_ = 0;
+  int crossings_ = 0;  // pass-through choices made this trial
 };
 
 // The rig is the runner's recording (a TrialRecording like the station's
@@ -100,6 +109,8 @@ class RigRecording : public app::TrialRecording {
   void note_reset_fault(const std::string& fault) { recorder_.note("during the reset move: " + fault); }
 
   int manual_starts() const { return manual_starts_; }
+  // 1, +1 at every restart after a hard fault (what the task strip shows).
+  int task_run() const { return task_run_; }
   double trial_elapsed_s() const { return now_s_() - trial_start_s_; }
   // The ended trial's result (wall and CPU time from the given starts).
   TrialResult result(std::chrono::steady_clock::time_point wall_start, double cpu_start) const;
@@ -112,6 +123,7 @@ class RigRecording : public app::TrialRecording {
   bool reset_pending_ = false;  // a hard fault's module_end was recorded
   double failure_cost_paid_ = 0.0;
   int manual_starts_ = 0;
+  int task_run_ = 1;
   double trial_start_s_ = 0.0;
   std::optional<planner::TrialEndEvent> ended_;
   double ended_s_ = 0.0;

@@ -255,6 +255,7 @@ RosTrialRig::RosTrialRig(RosStation& s, RigConfig c, simop::Subject subj, std::u
                    "vap-study ROS rig (vap-sim-robot, profile " + config.profile.name + ", real-time factor " +
                        std::to_string(station.options().real_time_factor) + ")");
   runner.set_recording(&recording);
+  branches.attach(runner);
   app::TrialRunner* r = &runner;
   station.core().set_vision_listener(
       [r](const app::ProcessedFrame& f) { r->on_frame(f.result, f.depth, f.stamp, f.taken); });
@@ -309,7 +310,7 @@ void RosTrialRig::operate() {
   }
   screen.roll_rad = status.link.robot.roll;
   screen.control = status.control;
-  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts()));
+  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts(), recording.task_run()));
   station.stick().hold(a);
   apply_clicks_and_keys(
       a, runner, [this](cv::Point p) { station.core().request_target(p); }, soft_error_held);

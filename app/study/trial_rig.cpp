@@ -128,6 +128,7 @@ TrialRig::Impl::Impl(RigConfig c, simop::Subject s, std::uint64_t seed)
       op(subject, seed),
       recording(recorder, runner, [this] { return now_s; }, [this](double cost_s) { reset_arm(cost_s); }) {
   loop.set_link_up(true);
+  branches.attach(runner);
   open_rig_session(recorder, config, subject.id, "vap-study lockstep rig (profile " + config.profile.name + ")");
   runner.set_recording(&recording);
 }
@@ -208,7 +209,7 @@ void TrialRig::Impl::operate(teleop::Clock::time_point now) {
   }
   screen.roll_rad = world.arm_pose().roll_rad;
   screen.control = loop.status();
-  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts()));
+  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts(), recording.task_run()));
   joystick.hold(a, now);
   apply_clicks_and_keys(a, runner, [this](cv::Point p) { pipeline.select_target(p); }, soft_error_held);
 }

@@ -277,6 +277,22 @@ int Executive::pick_group(int node, const Plan& plan, const std::vector<int>& gr
   return -1;
 }
 
+int Executive::pass_through_group(int node) const {
+  const int policy = pick_group(node, plan_, evaluation_.node_groups);
+  if (!pass_through_chooser_) return policy;
+  const Node& n = task_.nodes[node];
+  std::vector<int> groups;
+  for (int g = 0; g < static_cast<int>(n.groups.size()); ++g)
+    if (enabled(n.groups[g], plan_)) groups.push_back(g);
+  if (groups.size() < 2) return policy;
+  const int i = pass_through_chooser_(n, groups);
+  if (i < 0) return policy;
+  if (i >= static_cast<int>(groups.size()))
+    throw std::out_of_range("pass-through chooser: index " + std::to_string(i) + " at node '" + n.id + "', which has " +
+                            std::to_string(groups.size()) + " enabled groups");
+  return groups[static_cast<std::size_t>(i)];
+}
+
 void Executive::refresh_current() {
   current_plan_ = plan_;
   if (state_.phase == Phase::Running) current_plan_[state_.subtask] = state_.mode;
@@ -300,7 +316,7 @@ void Executive::advance(int node, int attempt) {
       return;
     }
     const Node& n = task_.nodes[node];
-    const int g = pick_group(node, plan_, evaluation_.node_groups);
+    const int g = n.subtask >= 0 ? pick_group(node, plan_, evaluation_.node_groups) : pass_through_group(node);
     if (g < 0) {
       end_trial(TrialOutcome::Failure, "dead end at node '" + n.id + "': no group is enabled under the plan");
       return;

@@ -2,8 +2,9 @@
 // bin-picking-uncluttered.yaml, seed 1) on which an all-autonomous trial used
 // to fail the same way on every attempt (the planning model, E = A/(1-F), takes
 // each attempt after a reset as a fresh draw): calibration subject s04's and
-// s23's fourth trials, s23's second, and validation scene j = 9. Each runs in
-// the lockstep rig as vap-study runs it, with a shorter trial limit.
+// s23's fourth trials, s23's second, and validation scene j = 9 (all
+// autonomous, and at level 4 with the XY manual). Each runs in the lockstep
+// rig as vap-study runs it, with a shorter trial limit.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -183,6 +184,30 @@ TEST(PickSceneRegression, UnclutteredStudySubject23Trial2GraspsTheIrregularObjec
   const SceneRun run = study_trial(protocol, 1, 22, autonomous_calibration_spec(protocol, 22, 0));
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
   for (const std::string& n : run.notes) EXPECT_EQ(n.find("not aligned"), std::string::npos) << n;
+}
+
+// Validation subject s25's second trial (level 4: only the XY manual; scene
+// derive_seed(1, 2, 9), the rig of phase 2 and subject 24, practice 3): the
+// robot's grasp slipped, the task restarted, and the manual XY never ended:
+// nine soft errors of 23.4 s each until the 240 s limit. The operator had
+// not seen the restart (it inferred restarts from a manual module asked
+// again, and XY was its only one) and kept following the centre of the view
+// it had centred before the reset. It now reads the restart off the task
+// strip and steers to the object in the new view.
+TEST(PickSceneRegression, UnclutteredValidationLevel4ManualXYAfterARestartEnds) {
+  const Protocol& protocol = uncluttered();
+  TrialSpec spec;
+  std::vector<int> autonomous;
+  for (const char* id : {"yaw", "select", "height", "grasp"}) autonomous.push_back(protocol.task.subtask_index(id));
+  spec.plan = planner::plan_with_autonomous(protocol.task, autonomous);
+  spec.info = {4, "vap+"};
+  spec.scene_seed = derive_seed(protocol.seed, 2, 9);
+  spec.branch_rotation = -1;
+  spec.practice = protocol.validation_practice();
+  const SceneRun run = study_trial(protocol, 2, 24, spec);
+  EXPECT_GE(run.result.hard_faults, 1) << "the scene no longer shows the case (the grasp's slip)";
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_LE(most_soft_errors_in_a_row(run, "xy"), 2);
 }
 
 }  // namespace

@@ -601,11 +601,49 @@ TEST(SimOperator, DoesNotChooseAgainAnObjectWhosePickFailedInTheTrial) {
     height.time_s = t;
     op.act(height);
   }
-  // The task restarted: the selection is asked again, the arm back at the imaging pose.
-  EXPECT_FALSE(on(click_in(op, v, 3, t), 0));
+  // The task restarted (the task strip's next run): the selection is asked
+  // again, the arm back at the imaging pose.
+  OperatorView restarted = v;
+  restarted.task_run = 2;
+  EXPECT_FALSE(on(click_in(op, restarted, 3, t), 0));
   op.begin_trial(2);
   t = 0.0;
   EXPECT_TRUE(on(click_in(op, v, 1, t), 0));
+}
+
+// A plan whose only manual module is the XY (the uncluttered study's
+// level 4, validation s25 trial 2): the operator centred its object, the
+// robot's grasp slipped, the task restarted with the arm back at the
+// imaging pose, where the object is off to the side. The operator steers
+// towards it again; it used to keep following the centre of the old view,
+// where nothing is, give up and retry the same until the trial's limit.
+TEST(SimOperator, AfterARestartTheOnlyManualXYSteersToTheObjectFromTheNewView) {
+  const auto first_push = [](int task_run) {
+    SimOperator op({"t", OperatorParams{}}, 5);
+    OperatorView centred = module_view("xy_positioning", ControlMode::kArmXY, {320, 240});
+    centred.target_px.reset();  // the robot's selection is not on the HUD: the operator chose it
+    double t = 0.0;
+    for (; t < 3.0; t += kTickS) {  // centred already: it confirms
+      centred.time_s = t;
+      op.act(centred);
+    }
+    OperatorView again = module_view("xy_positioning", ControlMode::kArmXY, {430, 140});
+    again.target_px.reset();
+    again.module_attempt = 2;
+    again.task_run = task_run;
+    for (const double end = t + 5.0; t < end; t += kTickS) {
+      again.time_s = t;
+      const OperatorAction a = op.act(again);
+      if (a.x != 0.0 || a.y != 0.0) return cv::Point2d(a.x, a.y);
+    }
+    return cv::Point2d(0.0, 0.0);
+  };
+  const cv::Point2d push = first_push(2);
+  EXPECT_GT(push.x, 0.0);  // towards the object: right of the centre and up the image
+  EXPECT_NE(push.y, 0.0);
+  // The same view as a retry of the same run (E, the arm where it was): the
+  // object it followed is not there, so it does not steer to another one.
+  EXPECT_EQ(first_push(1), cv::Point2d(0.0, 0.0));
 }
 
 // A bad depth judgement is noticed at the second look (E) only as often as

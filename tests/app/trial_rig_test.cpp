@@ -315,6 +315,31 @@ TEST(TrialRig, AllManualTrialByTheSimulatedOperatorEndsAndTheEventsSayHow) {
   fs::remove_all(dir);
 }
 
+// The calibration's branch rotation at the start node: an all-manual plan may
+// select first or position first (the task file's second group at S, enabled
+// when xy is manual), and rotations 0..3 take select, select, xy, xy first
+// (rotation / 2), so that with the lower/rotate choice after it (rotation)
+// all four pairs are sampled; without a rotation, the plan's own choice.
+TEST(TrialRig, TheBranchRotationChoosesAtTheStartNodeToo) {
+  const auto first_node = [](int rotation, Mode mode) {
+    const std::string dir = fresh_dir("rotation-" + std::to_string(rotation + 1));
+    RigConfig config = rig_config(dir, "ideal");
+    config.max_trial_s = 0.2;  // the first module's start is all this test needs
+    TrialSpec spec = all_in(mode, config.task, 1);
+    spec.branch_rotation = rotation;
+    run_trial(std::move(config), spec, "branch rotation");
+    const std::vector<nlohmann::json> starts = of_kind(read_events(dir), "module_start");
+    fs::remove_all(dir);
+    return starts.empty() ? std::string("(none)") : starts.front().at("node").get<std::string>();
+  };
+  EXPECT_EQ(first_node(0, Mode::Manual), "n_select");
+  EXPECT_EQ(first_node(1, Mode::Manual), "n_select");
+  EXPECT_EQ(first_node(2, Mode::Manual), "n_xy_manual_first");
+  EXPECT_EQ(first_node(3, Mode::Manual), "n_xy_manual_first");
+  EXPECT_EQ(first_node(-1, Mode::Manual), "n_select");  // the plan's: the cheaper order under the file's p and cost
+  EXPECT_EQ(first_node(2, Mode::Autonomous), "n_select");  // xy autonomous: S has one group
+}
+
 TEST(TrialRig, RefusesAFolderThatHoldsASession) {
   const std::string dir = fresh_dir("twice");
   { TrialRig rig(rig_config(dir), subject(), 1); }

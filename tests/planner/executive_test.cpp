@@ -784,6 +784,67 @@ TEST(ExecutiveModelIII, APassThroughBranchWaitsForTheEdge) {
   EXPECT_EQ(as<ModuleStartEvent>(events.back()).node, "B");
 }
 
+// S offers A first or B first (two single-edge groups); a failure of A goes
+// back to S. The policy takes A ((2 + 0.2 * 1) / 0.8 = 2.75 against
+// (4 + 0.1 * 1) / 0.9 = 4.6 for B, manual modules); the chooser is
+// asked at the start and after every return to S, and nowhere else.
+TEST(ExecutivePassThrough, AChooserPicksTheGroupAtEveryCrossingOfAPassThroughNode) {
+  const Task task = parse(task_yaml(kSubtasksAB,
+                                    "    - {id: S, next: [{to: A}, {to: B}]}\n"
+                                    "    - {id: A, subtask: a, next: [{to: G}], on_failure: {cost: 1, goto: S}}\n"
+                                    "    - {id: B, subtask: b, next: [{to: G}], on_failure: {cost: 1, goto: S}}\n"
+                                    "    - {id: G}\n"));
+  const Plan plan = all_manual_plan(task);
+  ASSERT_EQ(evaluate_plan(task, plan).node_groups[task.start], 0);
+  Executive policy = started(task, plan);
+  EXPECT_EQ(policy.state().node, task.node_index("A")) << "no chooser: the policy's group";
+
+  Executive x(task);
+  x.set_plan(plan, info_of(task, plan));
+  std::vector<std::string> asked;
+  std::vector<std::vector<int>> offered;
+  int next = 1;
+  x.set_pass_through_chooser([&](const Node& node, const std::vector<int>& enabled) {
+    asked.push_back(node.id);
+    offered.push_back(enabled);
+    return next;
+  });
+  x.start_trial();
+  EXPECT_EQ(x.state().node, task.node_index("B"));
+  x.hard_fault();  // back to S: asked again
+  EXPECT_EQ(x.state().node, task.node_index("B"));
+  next = -1;  // the policy's pick
+  x.hard_fault();
+  EXPECT_EQ(x.state().node, task.node_index("A"));
+  x.success();
+  EXPECT_EQ(x.state().outcome, TrialOutcome::Success);
+  EXPECT_EQ(asked, (std::vector<std::string>{"S", "S", "S"}));
+  EXPECT_EQ(offered.front(), (std::vector<int>{0, 1}));
+
+  Executive y(task);
+  y.set_plan(plan, info_of(task, plan));
+  y.set_pass_through_chooser([](const Node&, const std::vector<int>&) { return 2; });
+  EXPECT_THROW(y.start_trial(), std::out_of_range);
+}
+
+// A pass-through node with one enabled group (the other's `when` does not
+// hold under the plan) is crossed without asking.
+TEST(ExecutivePassThrough, OneEnabledGroupIsNotAChoice) {
+  const Task task = parse(task_yaml(kSubtasksAB,
+                                    "    - {id: S, next: [{to: A}, {to: B, when: {a: manual}}]}\n"
+                                    "    - {id: A, subtask: a, next: [{to: G}]}\n"
+                                    "    - {id: B, subtask: b, next: [{to: G}]}\n"
+                                    "    - {id: G}\n"));
+  const Plan plan = all_autonomous_plan(task);
+  Executive x(task);
+  x.set_plan(plan, info_of(task, plan));
+  int asked = 0;
+  x.set_pass_through_chooser([&](const Node&, const std::vector<int>&) { return ++asked, 1; });
+  x.start_trial();
+  EXPECT_EQ(asked, 0);
+  EXPECT_EQ(x.state().node, task.node_index("A"));
+}
+
 TEST(ExecutiveInfeasible, AnInfeasiblePlanIsReportedAndStillWalked) {
   // Manual a never succeeds and retries itself: a failure loop that never exits.
   const std::string subtasks =

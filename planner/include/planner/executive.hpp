@@ -37,6 +37,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <initializer_list>
 #include <optional>
 #include <string>
@@ -229,6 +230,15 @@ class Executive {
   std::vector<int> enabled_groups() const;
   int policy_group() const;
 
+  // Who chooses at a pass-through node (no subtask) with two or more enabled
+  // groups, which the executive otherwise crosses at once by the policy:
+  // given the node and its enabled groups (under the plan), the index among
+  // them to take, or a negative one for the policy's pick. Unset (the
+  // default): always the policy's. An index out of range throws
+  // std::out_of_range from the call that crossed the node.
+  using PassThroughChooser = std::function<int(const Node& node, const std::vector<int>& enabled)>;
+  void set_pass_through_chooser(PassThroughChooser chooser) { pass_through_chooser_ = std::move(chooser); }
+
   const ExecutiveState& state() const { return state_; }
   const Task& task() const { return task_; }
   const ExecutiveOptions& options() const { return options_; }
@@ -246,6 +256,8 @@ class Executive {
   // Effective plan of the current node and its policy (see header comment).
   void refresh_current();
   int pick_group(int node, const Plan& plan, const std::vector<int>& groups) const;
+  // pick_group at a pass-through node, or the chooser's pick (see above).
+  int pass_through_group(int node) const;
   // From `node`, cross pass-through nodes and start the next module, or stop
   // at a branch, or end the trial.
   void advance(int node, int attempt);
@@ -255,6 +267,7 @@ class Executive {
 
   Task task_;
   ExecutiveOptions options_;
+  PassThroughChooser pass_through_chooser_;
   bool has_plan_ = false;
   Plan plan_;
   PlanInfo info_;
