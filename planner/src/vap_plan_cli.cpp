@@ -23,7 +23,7 @@ namespace {
 constexpr const char* kUsage =
     R"(Usage: vap-plan TASK.yaml [--json] [--eval PLAN] [--exact-limit N] [--no-exact]
                  [--sessions DIR... [--blame all|last] [--soft-errors fail|fold]
-                                    [--samples N] [--seed N]]
+                                    [--per-node] [--samples N] [--seed N]]
 
 Plans levels of autonomy for a task file (format vap-task/1; see docs/task-files.md).
 
@@ -55,6 +55,10 @@ Options:
                      vap-stats --blame (docs/sessions.md); needs --sessions
   --soft-errors HOW  fail (default) or fold, as vap-stats --soft-errors;
                      needs --sessions
+  --per-node         also estimate a module per task graph node where its
+                     subtask runs at several, as vap-stats --into --per-node
+                     writes them (explicit edge p), and draw each node's p
+                     from its own posterior in the intervals; needs --sessions
   --samples N        Monte Carlo draws of the intervals, 100 to 1000000
                      (default 2000; needs --sessions)
   --seed N           seed of the draws, 0 to 2^64-1 (default 1; the same seed
@@ -73,6 +77,7 @@ struct Options {
   std::vector<std::string> sessions;  // empty: plan on the task file's own numbers
   UncertaintyOptions uncertainty;
   StatsOptions stats;  // --blame, --soft-errors
+  bool per_node = false;
 };
 
 struct UsageError {
@@ -128,6 +133,9 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       const std::optional<SoftErrors> rule = parse_soft_errors(text);
       if (!rule) throw UsageError{"--soft-errors must be fail or fold, got '" + text + "'"};
       o.stats.soft_errors = *rule;
+    } else if (a == "--per-node") {
+      if (o.per_node) throw UsageError{"--per-node given twice"};
+      o.per_node = true;
     } else if (a == "--samples") {
       samples = true;
       o.uncertainty.samples = static_cast<int>(whole_number(a, value("--samples"), 100, 1000000, "100 to 1000000"));
@@ -145,6 +153,7 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   if ((samples || seed || rules) && !sessions) {
     throw UsageError{"--samples, --seed, --blame and --soft-errors need --sessions"};
   }
+  if (o.per_node && !sessions) throw UsageError{"--per-node needs --sessions"};
   return o;
 }
 
@@ -183,6 +192,7 @@ Plan parse_plan(const Task& task, const std::string& spec) {
 struct Estimated {
   Task task;
   std::vector<ModuleEstimate> evidence;
+  std::vector<NodeEstimate> node_evidence;  // --per-node
   int trials = 0;
   std::size_t sessions = 0;
 };
@@ -194,12 +204,19 @@ Estimated estimate_from_sessions(const Options& o, std::ostream& err) {
   for (const SessionWarning& w : data.warnings) err << w.text() << "\n";
   const StatsReport report = compute_stats(data, o.stats, &task);
   if (report.all.trials == 0) err << "vap-plan: warning: the sessions hold no counted trial: nothing is estimated\n";
-  const IntoResult into = write_estimates_into(text, task, report.all.modules);
+  std::vector<NodeEstimate> nodes;
+  if (o.per_node) {
+    std::vector<const TrialRecord*> trials;
+    for (const TrialRecord& t : data.trials) trials.push_back(&t);
+    nodes = estimate_nodes(trials, o.stats.blame, task, o.stats.soft_errors);
+  }
+  const IntoResult into = write_estimates_into(text, task, report.all.modules, "", nodes);
   for (const auto& m : into.unknown) {
     err << "vap-plan: warning: " << o.task << " has no '" << m.first << "' " << to_string(m.second)
         << " module: its estimate is not used\n";
   }
-  Estimated e{parse_task(into.text, o.task), {}, report.all.trials, data.files.size()};
+  for (const std::string& w : into.warnings) err << "vap-plan: warning: " << w << "\n";
+  Estimated e{parse_task(into.text, o.task), {}, std::move(nodes), report.all.trials, data.files.size()};
   for (const ModuleEstimate& m : report.all.modules) {
     const int s = task.subtask_index(m.subtask);
     if (s >= 0 && task.subtasks[s].module(m.mode)) e.evidence.push_back(m);
@@ -222,7 +239,9 @@ std::string interval_text(const CostInterval& c) {
 
 void write_uncertainty_heading(std::ostream& out, const Options& o, const Estimated& e) {
   out << "\nEstimated from " << e.trials << " trials of " << e.sessions << (e.sessions == 1 ? " session" : " sessions")
-      << " (" << e.evidence.size() << " modules); " << o.uncertainty.level * 100 << "% intervals from "
+      << " (" << e.evidence.size() << " modules"
+      << (o.per_node ? ", " + std::to_string(e.node_evidence.size()) + " per node" : std::string()) << "); "
+      << o.uncertainty.level * 100 << "% intervals from "
       << o.uncertainty.samples << " draws, seed " << o.uncertainty.seed << "\n";
 }
 
@@ -252,7 +271,7 @@ void note_fixed_costs(std::ostream& err, const CostInterval& c) {
 void run_eval_with_sessions(const Options& o, const Estimated& e, std::ostream& out, std::ostream& err) {
   const Plan plan = parse_plan(e.task, *o.eval);
   const Evaluation ev = evaluate_plan(e.task, plan);
-  const CostInterval c = predicted_cost_interval(e.task, plan, e.evidence, o.uncertainty);
+  const CostInterval c = predicted_cost_interval(e.task, plan, e.evidence, o.uncertainty, e.node_evidence);
   note_fixed_costs(err, c);
   if (!o.json) {
     write_evaluation_text(out, e.task, plan, ev);
@@ -272,7 +291,8 @@ void run_levels_with_sessions(const Options& o, const Estimated& e, std::ostream
   const Analysis a = analyze(e.task, o.analysis);
   std::vector<Plan> plans;
   for (const VapPlusLevel& l : a.vap_plus.levels) plans.push_back(plan_with_autonomous(e.task, l.autonomous));
-  const std::vector<CostInterval> ci = predicted_cost_intervals(e.task, plans, e.evidence, o.uncertainty);
+  const std::vector<CostInterval> ci =
+      predicted_cost_intervals(e.task, plans, e.evidence, o.uncertainty, e.node_evidence);
   if (!ci.empty()) note_fixed_costs(err, ci[0]);
   if (!o.json) {
     write_analysis_text(out, e.task, a);

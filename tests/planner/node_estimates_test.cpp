@@ -425,5 +425,47 @@ TEST_F(VapStatsPerNode, WritesTheEdgesAndPrintsTheNodeTable) {
   EXPECT_EQ(testing::run_process(VAP_PLAN_EXE, {out}).exit_code, 0);
 }
 
+// vap-plan --sessions --per-node plans on the task vap-stats --into
+// --per-node writes from the same sessions; without --per-node the height's
+// pooled p (2 of 3) stands at both nodes, and the all-manual plan costs more.
+TEST_F(VapStatsPerNode, VapPlanPerNodeEvaluatesTheTaskVapStatsWrites) {
+  const std::string task = write("order.yaml", kOrderTask);
+  const std::string events = write(
+      "events.jsonl",
+      trial_start(1) + module_end(1, "H1", "height", "hard_fault", 5) + module_end(1, "H1", "height", "success", 6) +
+          module_end(1, "Y2", "yaw", "success", 3) + module_end(1, "GR", "grasp", "success", 4) + trial_end(1) +
+          trial_start(2) + module_end(2, "Y1", "yaw", "success", 3) + module_end(2, "H2", "height", "success", 6) +
+          module_end(2, "GR", "grasp", "success", 4) + trial_end(2));
+  const std::string out = (dir_ / "out.yaml").string();
+  ASSERT_EQ(testing::run_process(VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"})
+                .exit_code,
+            0);
+  const auto cost = [](const testing::ProcessResult& r) {
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const std::string key = "\"expected_cost\": ";
+    const std::size_t at = r.out.find(key);
+    return at == std::string::npos ? -1.0 : std::stod(r.out.substr(at + key.size()));
+  };
+  const std::vector<std::string> eval = {"--json", "--eval", "height=M,yaw=M,grasp=M"};
+  std::vector<std::string> plain = {out};
+  plain.insert(plain.end(), eval.begin(), eval.end());
+  std::vector<std::string> per_node = {task, "--sessions", events, "--blame", "last", "--per-node"};
+  per_node.insert(per_node.end(), eval.begin(), eval.end());
+  std::vector<std::string> pooled = {task, "--sessions", events, "--blame", "last"};
+  pooled.insert(pooled.end(), eval.begin(), eval.end());
+  const double written = cost(testing::run_process(VAP_PLAN_EXE, plain));
+  EXPECT_GT(written, 0.0);
+  EXPECT_DOUBLE_EQ(cost(testing::run_process(VAP_PLAN_EXE, per_node)), written);
+  EXPECT_GT(cost(testing::run_process(VAP_PLAN_EXE, pooled)), written);
+
+  const testing::ProcessResult text =
+      testing::run_process(VAP_PLAN_EXE, {task, "--sessions", events, "--blame", "last", "--per-node"});
+  ASSERT_EQ(text.exit_code, 0) << text.err;
+  EXPECT_NE(text.out.find("(3 modules, 4 per node)"), std::string::npos) << text.out;
+  const testing::ProcessResult alone = testing::run_process(VAP_PLAN_EXE, {task, "--per-node"});
+  EXPECT_EQ(alone.exit_code, 2);
+  EXPECT_NE(alone.err.find("--per-node needs --sessions"), std::string::npos) << alone.err;
+}
+
 }  // namespace
 }  // namespace vap::planner
