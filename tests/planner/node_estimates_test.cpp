@@ -391,18 +391,20 @@ std::string trial_end(int trial) {
          "\n";
 }
 
+// Lower first: the height fails once at H1; rotate first: it never fails at H2.
+std::string order_events() {
+  return trial_start(1) + module_end(1, "H1", "height", "hard_fault", 5) + module_end(1, "H1", "height", "success", 6) +
+         module_end(1, "Y2", "yaw", "success", 3) + module_end(1, "GR", "grasp", "success", 4) + trial_end(1) +
+         trial_start(2) + module_end(2, "Y1", "yaw", "success", 3) + module_end(2, "H2", "height", "success", 6) +
+         module_end(2, "GR", "grasp", "success", 4) + trial_end(2);
+}
+
 TEST_F(VapStatsPerNode, WritesTheEdgesAndPrintsTheNodeTable) {
   // The order task with the author's own p on Y1's edge.
   std::string task_text = kOrderTask;
   task_text = replaced(task_text, "next: [{to: H2}]", "next: [{to: H2, p: {autonomous: 0.8, manual: 0.8}}]");
   const std::string task = write("order.yaml", task_text);
-  // Lower first: the height fails once at H1; rotate first: it never fails at H2.
-  const std::string events = write(
-      "events.jsonl",
-      trial_start(1) + module_end(1, "H1", "height", "hard_fault", 5) + module_end(1, "H1", "height", "success", 6) +
-          module_end(1, "Y2", "yaw", "success", 3) + module_end(1, "GR", "grasp", "success", 4) + trial_end(1) +
-          trial_start(2) + module_end(2, "Y1", "yaw", "success", 3) + module_end(2, "H2", "height", "success", 6) +
-          module_end(2, "GR", "grasp", "success", 4) + trial_end(2));
+  const std::string events = write("events.jsonl", order_events());
   const std::string out = (dir_ / "out.yaml").string();
   const testing::ProcessResult r = testing::run_process(
       VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"});
@@ -430,12 +432,7 @@ TEST_F(VapStatsPerNode, WritesTheEdgesAndPrintsTheNodeTable) {
 // pooled p (2 of 3) stands at both nodes, and the all-manual plan costs more.
 TEST_F(VapStatsPerNode, VapPlanPerNodeEvaluatesTheTaskVapStatsWrites) {
   const std::string task = write("order.yaml", kOrderTask);
-  const std::string events = write(
-      "events.jsonl",
-      trial_start(1) + module_end(1, "H1", "height", "hard_fault", 5) + module_end(1, "H1", "height", "success", 6) +
-          module_end(1, "Y2", "yaw", "success", 3) + module_end(1, "GR", "grasp", "success", 4) + trial_end(1) +
-          trial_start(2) + module_end(2, "Y1", "yaw", "success", 3) + module_end(2, "H2", "height", "success", 6) +
-          module_end(2, "GR", "grasp", "success", 4) + trial_end(2));
+  const std::string events = write("events.jsonl", order_events());
   const std::string out = (dir_ / "out.yaml").string();
   ASSERT_EQ(testing::run_process(VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"})
                 .exit_code,
