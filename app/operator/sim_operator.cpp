@@ -88,6 +88,7 @@ void SimOperator::begin_trial(int practice) {
   choice_px_.reset();
   failed_px_.clear();  // a new scene
   stale_target_ = false;
+  stale_box_px_.reset();
   last_behavior_.clear();
   task_run_ = 1;
   line_memory_.reset();
@@ -149,6 +150,7 @@ void SimOperator::notice_restart(const OperatorView& view) {
     choice_px_.reset();
     chosen_px_.reset();
     stale_target_ = false;  // judged again at its first look
+    stale_box_px_.reset();
     line_memory_.reset();
   }
   last_behavior_ = view.manual_behavior;
@@ -417,9 +419,19 @@ const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& vi
 // look to look; with none chosen yet (xy before the selection) it first
 // decides which object it will pick, as it would for the selection.
 // Until it clicks a new target, a box left on a failed pick stays that
-// object's: it is neither followed nor stepped onto from its own object.
+// object's: it is neither followed nor stepped onto from its own object;
+// unless the box jumps: its object left the view and the tracker took
+// another (in the uncluttered study's calibration s03 trial 1 the XY before
+// the selection carried the failed object out of view, the box jumped onto
+// the object the operator was centring, which it then would not follow: it
+// gave up and retried the same way until the trial's limit).
 std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) {
   if (!chosen_px_ && view.target_px && failed_near(*view.target_px, 0.0)) stale_target_ = true;
+  if (stale_target_ && view.target_px) {
+    if (stale_box_px_ && cv::norm(*view.target_px - *stale_box_px_) > kFollowGatePx) stale_target_ = false;
+    stale_box_px_ = *view.target_px;
+  }
+  if (!stale_target_) stale_box_px_.reset();
   if (trusts_hud_target(view)) return chosen_px_ = *view.target_px;
   const vision::DetectedObject* o = chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx) : choose_object(view);
   if (o != nullptr && stale_target_ && view.target_px && cv::norm(o->centroid_px - *view.target_px) < kFailedGatePx)

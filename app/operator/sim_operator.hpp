@@ -238,6 +238,7 @@ class SimOperator {
   std::optional<cv::Point2d> choice_px_;
   std::vector<cv::Point2d> failed_px_;
   bool stale_target_ = false;  // the HUD's target box is still on a failed pick (not clicked since)
+  std::optional<cv::Point2d> stale_box_px_;  // where that box was at the last look
   std::string last_behavior_;  // the last manual module it was asked (kept while none is)
   int task_run_ = 1;           // the task strip's run it last saw
   // The chosen object's grasp line when last seen, and the roll dial then.

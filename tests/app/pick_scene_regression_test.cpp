@@ -210,5 +210,24 @@ TEST(PickSceneRegression, UnclutteredValidationLevel4ManualXYAfterARestartEnds) 
   EXPECT_LE(most_soft_errors_in_a_row(run, "xy"), 2);
 }
 
+// Calibration subject s03's first trial (all manual: manual_calibration_spec
+// (protocol, 2, 0), branch rotation 0): after the second restart the branch
+// rotation positions first, the HUD's box is left on the object whose grasp
+// failed, and the operator centred another object; as the camera moved, the
+// failed object left the view and the tracker's box jumped onto the object
+// being centred, which the operator then would not follow (a stale box's
+// object): four soft errors of 28.6 s in a row until the limit. The box is
+// no longer stale once it jumps.
+TEST(PickSceneRegression, UnclutteredStudySubject3Trial1XYFirstFollowsItsObjectUnderAJumpedBox) {
+  const Protocol& protocol = uncluttered();
+  const SceneRun run = study_trial(protocol, 1, 2, manual_calibration_spec(protocol, 2, 0), 120.0);
+  int xy_first = 0;
+  for (const nlohmann::json& e : run.events)
+    xy_first += e.value("event", "") == "module_start" && e.value("node", "") == "n_xy_manual_first";
+  EXPECT_GE(xy_first, 2) << "the trial no longer positions first after a restart";
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_LE(most_soft_errors_in_a_row(run, "xy"), 2);
+}
+
 }  // namespace
 }  // namespace vap::study
