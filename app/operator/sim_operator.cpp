@@ -162,6 +162,15 @@ OperatorAction SimOperator::act(const OperatorView& view) {
     behavior_.clear();
     stage_ = Stage::kIdle;
     moving_ = false;
+    // While the robot works a person watches the object it chose slide
+    // across the view. Without this, a manual yaw after the robot's XY
+    // looked for its object where it had clicked it, found nothing there,
+    // gave up and retried until the trial's limit (the uncluttered study's
+    // levels 2 and 3 once their plans ran the XY autonomously and the yaw
+    // manually).
+    if (chosen_px_) {
+      if (const vision::DetectedObject* o = nearest_object(view, *chosen_px_, kFollowGatePx)) chosen_px_ = o->centroid_px;
+    }
     hold_keys(view.time_s, out);
     return out;
   }

@@ -229,5 +229,26 @@ TEST(PickSceneRegression, UnclutteredStudySubject3Trial1XYFirstFollowsItsObjectU
   EXPECT_LE(most_soft_errors_in_a_row(run, "xy"), 2);
 }
 
+// Validation scene j = 5 at a level whose plan runs the XY autonomously and
+// the yaw manually ({xy, grasp}; subject s01's rig, the rotate-first branch):
+// the operator clicked its object, the robot centred it, and the manual yaw
+// looked for the object where it had been clicked, found none there, gave up
+// after 25.6 s and retried the same until the limit. The operator now
+// watches its object while the robot moves the camera.
+TEST(PickSceneRegression, UnclutteredManualYawAfterTheRobotsXYFindsItsObject) {
+  const Protocol& protocol = uncluttered();
+  TrialSpec spec;
+  std::vector<int> autonomous;
+  for (const char* id : {"xy", "grasp"}) autonomous.push_back(protocol.task.subtask_index(id));
+  spec.plan = planner::plan_with_autonomous(protocol.task, autonomous);
+  spec.info = {2, "vap+"};
+  spec.scene_seed = derive_seed(protocol.seed, 2, 5);
+  spec.branch_rotation = 1;  // the plan's group at n_xy: rotate, then lower
+  spec.practice = protocol.validation_practice();
+  const SceneRun run = study_trial(protocol, 2, 0, spec);
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2);
+}
+
 }  // namespace
 }  // namespace vap::study
