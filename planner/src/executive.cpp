@@ -335,7 +335,10 @@ void Executive::advance(int node, int attempt) {
       state_.node = node;
       state_.subtask = -1;
       state_.attempt = 0;
-      state_.group_chosen = false;
+      // A chooser's pick holds (as an operator's choose_group would); the
+      // policy's is re-derived, so a live re-plan may still change it.
+      state_.group = g;
+      state_.group_chosen = pass_through_chooser_ && g != pick_group(node, plan_, evaluation_.node_groups);
       refresh_current();
       return;
     }

@@ -827,6 +827,28 @@ TEST(ExecutivePassThrough, AChooserPicksTheGroupAtEveryCrossingOfAPassThroughNod
   EXPECT_THROW(y.start_trial(), std::out_of_range);
 }
 
+// The chooser's group holds when it is a branch the world decides (two
+// edges): the executive waits in it, not in the policy's (A alone: 2 < 3).
+TEST(ExecutivePassThrough, AChosenGroupWithTwoEdgesIsTheBranchWaitedIn) {
+  const Task task = parse(task_yaml(kSubtasksAB,
+                                    "    - {id: S, next: [{to: A}, {edges: [{to: A}, {to: B}]}]}\n"
+                                    "    - {id: A, subtask: a, next: [{to: G}]}\n"
+                                    "    - {id: B, subtask: b, next: [{to: G}]}\n"
+                                    "    - {id: G}\n"));
+  const Plan plan = all_manual_plan(task);
+  ASSERT_EQ(evaluate_plan(task, plan).node_groups[task.start], 0);
+  Executive x(task);
+  x.set_plan(plan, info_of(task, plan));
+  x.set_pass_through_chooser([](const Node&, const std::vector<int>&) { return 1; });
+  x.start_trial();
+  ASSERT_EQ(x.state().phase, Phase::Branch);
+  EXPECT_EQ(x.state().group, 1);
+  x.set_plan(plan, info_of(task, plan));  // a re-plan keeps the chosen branch
+  EXPECT_EQ(x.state().group, 1);
+  x.success(1);
+  EXPECT_EQ(x.state().node, task.node_index("B"));
+}
+
 // A pass-through node with one enabled group (the other's `when` does not
 // hold under the plan) is crossed without asking.
 TEST(ExecutivePassThrough, OneEnabledGroupIsNotAChoice) {
