@@ -21,13 +21,16 @@ struct Uncertain {
   double cost_se = 0.0;            // standard error of the mean cost; 0: held fixed
 };
 
-// A node estimate whose p is drawn: each explicit group of the node as the
-// fractions of the point p its edges take for the mode, so that a draw gives
-// edge p = fraction x drawn p.
+// Explicit edge p that follow a drawn p: each explicit group of the node
+// as the fractions of the point p its edges take for the mode, so that a
+// draw gives edge p = fraction x drawn p. The drawn p is the node estimate's
+// own (module < 0) or, at a node without evidence for the mode, the module's
+// (write_estimates_into wrote the module's point p there).
 struct UncertainNode {
   int node = -1;
   Mode mode = Mode::Manual;
-  double alpha = 1.0, beta = 1.0;  // of the Beta posterior of p
+  double alpha = 1.0, beta = 1.0;                                   // of the Beta posterior of p (node evidence)
+  int module = -1;                                                  // index of the Uncertain module followed, or -1
   std::vector<std::pair<std::size_t, std::vector<double>>> groups;  // group index, fraction per edge
 };
 
@@ -92,6 +95,29 @@ std::vector<Uncertain> resolve(const Task& task, const std::vector<ModuleEstimat
   return out;
 }
 
+// The explicit groups of a node whose edges for `mode` sum to `point` (a
+// share of it each, as write_estimates_into writes them), as the fraction of
+// the point each edge takes. Groups that sum to anything else are the task
+// author's own transition model and are not drawn.
+std::vector<std::pair<std::size_t, std::vector<double>>> following_groups(const Node& node, Mode mode, double point) {
+  std::vector<std::pair<std::size_t, std::vector<double>>> out;
+  for (std::size_t g = 0; g < node.groups.size(); ++g) {
+    const Group& group = node.groups[g];
+    if (!group.explicit_p) continue;  // it follows the module's p, drawn with the module evidence
+    double sum = 0.0;
+    for (const Edge& edge : group.edges) sum += edge.p[index_of(mode)];
+    if (std::abs(sum - point) > 1e-9 * std::max(1.0, point)) continue;
+    std::vector<double> fractions;
+    for (const Edge& edge : group.edges) {
+      // At a point of 0 every edge holds 0 and the split is unknown: equal shares.
+      const double equal = 1.0 / static_cast<double>(group.edges.size());
+      fractions.push_back(point > 0.0 ? edge.p[index_of(mode)] / point : equal);
+    }
+    out.emplace_back(g, std::move(fractions));
+  }
+  return out;
+}
+
 // The node evidence as draws over the task's nodes.
 std::vector<UncertainNode> resolve_nodes(const Task& task, const std::vector<NodeEstimate>& node_evidence) {
   std::vector<UncertainNode> out;
@@ -115,21 +141,34 @@ std::vector<UncertainNode> resolve_nodes(const Task& task, const std::vector<Nod
     u.mode = e.mode;
     u.alpha = e.n - e.failures + 1.0;  // the uniform prior Beta(1, 1)
     u.beta = e.failures + 1.0;
-    const double point = 1.0 - static_cast<double>(e.failures) / e.n;
-    for (std::size_t g = 0; g < node.groups.size(); ++g) {
-      const Group& group = node.groups[g];
-      if (!group.explicit_p) continue;  // it follows the module's p, drawn with the module evidence
-      std::vector<double> fractions;
-      for (const Edge& edge : group.edges) {
-        // At a point of 0 every edge holds 0 and the split is unknown: equal shares.
-        const double equal = 1.0 / static_cast<double>(group.edges.size());
-        fractions.push_back(point > 0.0 ? edge.p[index_of(e.mode)] / point : equal);
-      }
-      u.groups.emplace_back(g, std::move(fractions));
-    }
+    u.groups = following_groups(node, e.mode, 1.0 - static_cast<double>(e.failures) / e.n);
     out.push_back(std::move(u));
   }
   return out;
+}
+
+// The nodes whose explicit edges carry a module's point p for a mode without
+// node evidence there: they follow that module's draws.
+void add_module_followers(const Task& task, const std::vector<Uncertain>& modules, const Task& point,
+                          std::vector<UncertainNode>& nodes) {
+  const std::size_t with_evidence = nodes.size();
+  for (std::size_t k = 0; k < task.nodes.size(); ++k) {
+    const Node& node = task.nodes[k];
+    for (std::size_t i = 0; node.subtask >= 0 && i < modules.size(); ++i) {
+      const Uncertain& m = modules[i];
+      if (m.subtask != node.subtask) continue;
+      const bool own =
+          std::any_of(nodes.begin(), nodes.begin() + static_cast<std::ptrdiff_t>(with_evidence),
+                      [&](const UncertainNode& u) { return u.node == static_cast<int>(k) && u.mode == m.mode; });
+      if (own) continue;
+      UncertainNode u;
+      u.node = static_cast<int>(k);
+      u.mode = m.mode;
+      u.module = static_cast<int>(i);
+      u.groups = following_groups(node, m.mode, point.subtasks[node.subtask].module(m.mode)->p);
+      if (!u.groups.empty()) nodes.push_back(std::move(u));
+    }
+  }
 }
 
 class Sampler {
@@ -173,7 +212,7 @@ void draw_node(const UncertainNode& u, double p, Task& drawn) {
     Group& group = drawn.nodes[static_cast<std::size_t>(u.node)].groups[g];
     double sum = 0.0;
     for (const double f : fractions) sum += f * p;
-    const double scale = sum > 1.0 ? 1.0 / sum : 1.0;  // a group's edges cannot succeed more than always
+    const double scale = sum > 1.0 ? 1.0 / sum : 1.0;  // the fractions sum to 1 up to rounding
     for (std::size_t i = 0; i < fractions.size(); ++i) group.edges[i].p[index_of(u.mode)] = fractions[i] * p * scale;
   }
 }
@@ -188,7 +227,8 @@ std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::
   for (const Plan& plan : plans) check_plan(task, plan);
   Task drawn = task;
   const std::vector<Uncertain> uncertain = resolve(task, evidence, drawn);
-  const std::vector<UncertainNode> nodes = resolve_nodes(task, node_evidence);
+  std::vector<UncertainNode> nodes = resolve_nodes(task, node_evidence);
+  add_module_followers(task, uncertain, drawn, nodes);
 
   std::vector<CostInterval> out(plans.size());
   std::vector<std::vector<double>> costs(plans.size());
@@ -205,7 +245,12 @@ std::vector<CostInterval> predicted_cost_intervals(const Task& task, const std::
       m.cost = sampler.nonnegative_normal(u.cost, u.cost_se);
     }
     // After the modules, so that empty node evidence leaves the draws as they were.
-    for (const UncertainNode& u : nodes) draw_node(u, sampler.beta(u.alpha, u.beta), drawn);
+    for (const UncertainNode& u : nodes) {
+      const double p = u.module < 0
+                           ? sampler.beta(u.alpha, u.beta)
+                           : drawn.subtasks[uncertain[static_cast<std::size_t>(u.module)].subtask].module(u.mode)->p;
+      draw_node(u, p, drawn);
+    }
     // The evaluator compiles module values at construction, so each draw
     // needs its own; it is shared by all plans of the draw.
     Evaluator evaluator(drawn);

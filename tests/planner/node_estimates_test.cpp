@@ -21,6 +21,9 @@
 namespace vap::planner {
 namespace {
 
+using testing::evidence;
+using testing::node_evidence;
+
 constexpr Mode A = Mode::Autonomous, M = Mode::Manual;
 constexpr ModuleOutcome S = ModuleOutcome::Success, E = ModuleOutcome::SoftError, H = ModuleOutcome::HardFault;
 
@@ -78,8 +81,8 @@ ModuleRun run(const char* node, const char* subtask, ModuleOutcome outcome, doub
 //   trial 4: height at node Z, which the task lacks: in the module estimate only
 std::vector<TrialRecord> order_trials() {
   std::vector<TrialRecord> t(4);
-  t[0].runs = {run("H1", "height", S, 6), run("Y2", "yaw", E, 1), run("Y2", "yaw", H, 2), run("H1", "height", S, 5),
-               run("Y2", "yaw", S, 3),    run("GR", "grasp", S, 4)};
+  t[0].runs = {run("H1", "height", S, 6), run("Y2", "yaw", E, 1), run("Y2", "yaw", H, 2),
+               run("H1", "height", S, 5), run("Y2", "yaw", S, 3), run("GR", "grasp", S, 4)};
   t[1].runs = {run("Y1", "yaw", S, 3), run("H2", "height", E, 2), run("H2", "height", S, 4), run("GR", "grasp", H, 4)};
   t[1].outcome = TrialOutcome::Failure;
   t[2].runs = {run("H1", "height", H, 9)};
@@ -152,28 +155,6 @@ TEST(NodeEstimates, IgnoreRunsAtNodesOfAnotherSubtaskAndAutonomousComesFirst) {
   EXPECT_EQ(got[1].failures, 1);
 }
 
-ModuleEstimate module_estimate(const std::string& subtask, Mode mode, int n, int failures, double cost) {
-  ModuleEstimate e;
-  e.subtask = subtask;
-  e.mode = mode;
-  e.n = n;
-  e.failures = failures;
-  e.p = 1.0 - static_cast<double>(failures) / n;
-  e.cost = cost;
-  return e;
-}
-
-NodeEstimate node_estimate(const std::string& node, const std::string& subtask, Mode mode, int n, int failures) {
-  NodeEstimate e;
-  e.node = node;
-  e.subtask = subtask;
-  e.mode = mode;
-  e.n = n;
-  e.failures = failures;
-  e.p = 1.0 - static_cast<double>(failures) / n;
-  return e;
-}
-
 // Subtask a runs at A1 (flow edges) and A2 (a block edge and a share group);
 // b at B1 and B2, whose group gives its own p.
 const char* const kEdgesTask = R"(format: vap-task/1
@@ -225,10 +206,10 @@ graph:
 // Pooled: a autonomous 0.75, a manual 0.5, b manual 0.5. At A1: autonomous
 // 0.5, manual 0.25; at A2: manual 1 (autonomous: the pooled 0.75); at B2:
 // manual 2/3, not written (the author's p).
-const std::vector<ModuleEstimate> kPooled = {module_estimate("a", A, 4, 1, 2.5), module_estimate("a", M, 8, 4, 3.5),
-                                             module_estimate("b", M, 6, 3, 1.5)};
-const std::vector<NodeEstimate> kNodes = {node_estimate("A1", "a", A, 2, 1), node_estimate("A1", "a", M, 4, 3),
-                                          node_estimate("A2", "a", M, 4, 0), node_estimate("B2", "b", M, 3, 1)};
+const std::vector<ModuleEstimate> kPooled = {evidence("a", A, 4, 1, 2.5), evidence("a", M, 8, 4, 3.5),
+                                             evidence("b", M, 6, 3, 1.5)};
+const std::vector<NodeEstimate> kNodes = {node_evidence("A1", "a", A, 2, 1), node_evidence("A1", "a", M, 4, 3),
+                                          node_evidence("A2", "a", M, 4, 0), node_evidence("B2", "b", M, 3, 1)};
 
 std::string replaced(std::string text, const std::string& from, const std::string& to) {
   const std::size_t at = text.find(from);
@@ -328,7 +309,7 @@ TEST(NodeEstimatesInto, WithoutNodeEstimatesOnlyTheModulesChange) {
 TEST(NodeEstimatesInto, ANodeWithoutAnyEstimateFallsBackToTheFilesP) {
   // No pooled estimate for a: the file's p (0.9, 0.8) at A2 for the modes without a node estimate.
   const Task task = parse_task(kEdgesTask, "edges.yaml");
-  const IntoResult r = write_estimates_into(kEdgesTask, task, {}, "", {node_estimate("A2", "a", M, 2, 1)});
+  const IntoResult r = write_estimates_into(kEdgesTask, task, {}, "", {node_evidence("A2", "a", M, 2, 1)});
   const Task written = parse_task(r.text, "w.yaml");
   using P = std::vector<std::vector<std::array<double, 2>>>;
   EXPECT_EQ(edge_p(written, "A2"), (P{{{0.9, 0.5}}, {{0.75 * 0.9, 0.375}, {0.25 * 0.9, 0.125}}}));
@@ -345,7 +326,7 @@ TEST(NodeEstimatesInto, TrailingCommasMultiLineMapsAndUnknownNodes) {
   const Task task = parse_task(text, "t.yaml");
   const IntoResult r = write_estimates_into(
       text, task, {}, "",
-      {node_estimate("A1", "a", M, 4, 1), node_estimate("A2", "a", A, 2, 0), node_estimate("Q", "a", M, 1, 0)});
+      {node_evidence("A1", "a", M, 4, 1), node_evidence("A2", "a", A, 2, 0), node_evidence("Q", "a", M, 1, 0)});
   EXPECT_NE(r.text.find("{to: G, p: {autonomous: 0.5, manual: 0.75}}"), std::string::npos) << r.text;
   EXPECT_NE(r.text.find("{to: G,   # on\n           when: {a: manual}, p: {autonomous: 1.0, manual: 0.5}\n          }"),
             std::string::npos)
@@ -355,14 +336,13 @@ TEST(NodeEstimatesInto, TrailingCommasMultiLineMapsAndUnknownNodes) {
 }
 
 TEST(NodeEstimatesInto, RefusesEdgesSharedThroughAnAlias) {
-  const std::string text = testing::task_yaml(
-      "  - {id: a, manual: {p: 0.5, cost: 1}}\n",
-      "    - {id: S, next: [{to: A1}, {to: A2}]}\n"
-      "    - {id: A1, subtask: a, next: [&e {to: G}]}\n"
-      "    - {id: A2, subtask: a, next: [*e]}\n    - {id: G}\n");
+  const std::string text = testing::task_yaml("  - {id: a, manual: {p: 0.5, cost: 1}}\n",
+                                              "    - {id: S, next: [{to: A1}, {to: A2}]}\n"
+                                              "    - {id: A1, subtask: a, next: [&e {to: G}]}\n"
+                                              "    - {id: A2, subtask: a, next: [*e]}\n    - {id: G}\n");
   const Task task = parse_task(text, "alias.yaml");
   try {
-    write_estimates_into(text, task, {}, "", {node_estimate("A1", "a", M, 4, 1), node_estimate("A2", "a", M, 2, 0)});
+    write_estimates_into(text, task, {}, "", {node_evidence("A1", "a", M, 4, 1), node_evidence("A2", "a", M, 2, 0)});
     FAIL() << "no error";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("(a YAML anchor, alias or tag?)"), std::string::npos) << e.what();
@@ -379,8 +359,8 @@ class VapStatsPerNode : public testing::TempDirTest {
 // An events line of a manual trial's module_end, trial_start or trial_end.
 std::string module_end(int trial, const char* node, const char* subtask, const char* outcome, double duration) {
   return std::string(R"({"event":"module_end","t":1,"trial":)") + std::to_string(trial) + R"(,"node":")" + node +
-         R"(","subtask":")" + subtask + R"(","mode":"manual","outcome":")" + outcome +
-         R"(","duration":)" + std::to_string(duration) + "}\n";
+         R"(","subtask":")" + subtask + R"(","mode":"manual","outcome":")" + outcome + R"(","duration":)" +
+         std::to_string(duration) + "}\n";
 }
 std::string trial_start(int trial) {
   return R"({"event":"trial_start","t":0,"trial":)" + std::to_string(trial) +
@@ -406,8 +386,8 @@ TEST_F(VapStatsPerNode, WritesTheEdgesAndPrintsTheNodeTable) {
   const std::string task = write("order.yaml", task_text);
   const std::string events = write("events.jsonl", order_events());
   const std::string out = (dir_ / "out.yaml").string();
-  const testing::ProcessResult r = testing::run_process(
-      VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"});
+  const testing::ProcessResult r =
+      testing::run_process(VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("Modules per node (subtasks run at several nodes)"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("H1    height   manual  2         1  0.500  [0.095, 0.905]"), std::string::npos) << r.out;
@@ -434,9 +414,10 @@ TEST_F(VapStatsPerNode, VapPlanPerNodeEvaluatesTheTaskVapStatsWrites) {
   const std::string task = write("order.yaml", kOrderTask);
   const std::string events = write("events.jsonl", order_events());
   const std::string out = (dir_ / "out.yaml").string();
-  ASSERT_EQ(testing::run_process(VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"})
-                .exit_code,
-            0);
+  ASSERT_EQ(
+      testing::run_process(VAP_STATS_EXE, {events, "--task", task, "--into", out, "--per-node", "--blame", "last"})
+          .exit_code,
+      0);
   const auto cost = [](const testing::ProcessResult& r) {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const std::string key = "\"expected_cost\": ";

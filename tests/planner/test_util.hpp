@@ -11,16 +11,43 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <random>
 #include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
 
+#include "planner/session_stats.hpp"
 #include "planner/task.hpp"
 #include "planner/task_loader.hpp"
 
 namespace vap::planner::testing {
+
+// Evidence as the estimators give it: p = 1 - failures / n.
+inline ModuleEstimate evidence(const std::string& subtask, Mode mode, int n, int failures, double cost,
+                               double sd = std::numeric_limits<double>::quiet_NaN()) {
+  ModuleEstimate e;
+  e.subtask = subtask;
+  e.mode = mode;
+  e.n = n;
+  e.failures = failures;
+  e.p = 1.0 - static_cast<double>(failures) / n;
+  e.cost = cost;
+  e.cost_sd = sd;
+  return e;
+}
+
+inline NodeEstimate node_evidence(const std::string& node, const std::string& subtask, Mode mode, int n, int failures) {
+  NodeEstimate e;
+  e.node = node;
+  e.subtask = subtask;
+  e.mode = mode;
+  e.n = n;
+  e.failures = failures;
+  e.p = 1.0 - static_cast<double>(failures) / n;
+  return e;
+}
 
 inline Task parse(const std::string& yaml) { return parse_task(yaml, "test.yaml"); }
 

@@ -21,19 +21,9 @@ namespace vap::planner {
 namespace {
 
 using testing::chain_yaml;
+using testing::evidence;
+using testing::node_evidence;
 using testing::parse;
-
-ModuleEstimate evidence(const std::string& subtask, Mode mode, int n, int failures, double cost, double sd) {
-  ModuleEstimate e;
-  e.subtask = subtask;
-  e.mode = mode;
-  e.n = n;
-  e.failures = failures;
-  e.p = 1.0 - static_cast<double>(failures) / n;
-  e.cost = cost;
-  e.cost_sd = sd;
-  return e;
-}
 
 // One manual module retried in place until it succeeds: E = c / p.
 Task retry_task() {
@@ -217,17 +207,6 @@ TEST(PredictedCostInterval, BadInputIsRefused) {
 
 // ---- Node evidence (estimate_nodes, written as explicit edge p)
 
-NodeEstimate node_evidence(const std::string& node, const std::string& subtask, Mode mode, int n, int failures) {
-  NodeEstimate e;
-  e.node = node;
-  e.subtask = subtask;
-  e.mode = mode;
-  e.n = n;
-  e.failures = failures;
-  e.p = 1.0 - static_cast<double>(failures) / n;
-  return e;
-}
-
 // Subtask a at A1 and then at A2, each retried in place, with explicit edge
 // p: E = 1 / p1 + 1 / p2 with the cost of 1 s held fixed.
 Task two_node_task() {
@@ -250,11 +229,14 @@ TEST(PredictedCostInterval, NodeEvidenceDrawsTheNodesEdgesFromTheirPosterior) {
   auto cdf = [](double x) { return beta_cdf(x, 16, 6); };
   EXPECT_NEAR(c.low, 1.0 / invert(cdf, 0.975, 0.0, 1.0) + 2.0, 0.005);
   EXPECT_NEAR(c.high, 1.0 / invert(cdf, 0.025, 0.0, 1.0) + 2.0, 0.015);
-  // Without node evidence the explicit edges do not vary, and the cost is fixed.
+  // Without node evidence A1's edge (0.75, the module's point p, as
+  // write_estimates_into writes it) follows the module's Beta(31, 11); A2's
+  // 0.5 is the author's and stays.
   const CostInterval pooled =
       predicted_cost_interval(task, plan, {evidence("a", Mode::Manual, 40, 10, 1.0, 0.0)}, draws(20000));
-  EXPECT_DOUBLE_EQ(pooled.low, c.point);
-  EXPECT_DOUBLE_EQ(pooled.high, c.point);
+  auto module_cdf = [](double x) { return beta_cdf(x, 31, 11); };
+  EXPECT_NEAR(pooled.low, 1.0 / invert(module_cdf, 0.975, 0.0, 1.0) + 2.0, 0.005);
+  EXPECT_NEAR(pooled.high, 1.0 / invert(module_cdf, 0.025, 0.0, 1.0) + 2.0, 0.01);
 }
 
 TEST(PredictedCostInterval, NodeEvidenceWidensTheIntervalWhereNodesDiffer) {
@@ -273,17 +255,14 @@ TEST(PredictedCostInterval, NodeEvidenceWidensTheIntervalWhereNodesDiffer) {
   const CostInterval with = predicted_cost_interval(task, plan, pooled, draws(4000), nodes);
   EXPECT_DOUBLE_EQ(with.point, without.point);
   EXPECT_GT(with.high - with.low, 2.0 * (without.high - without.low));
-  // Empty node evidence: exactly the interval without the argument.
-  const CostInterval empty = predicted_cost_interval(task, plan, pooled, draws(4000), {});
-  EXPECT_EQ(empty.low, without.low);
-  EXPECT_EQ(empty.high, without.high);
-  EXPECT_EQ(empty.point, without.point);
-  EXPECT_EQ(empty.p_best, without.p_best);
 }
 
-TEST(PredictedCostInterval, NodeEvidenceAtZeroSplitsEquallyAndNeverSumsAboveOne) {
-  // A2's group of two edges was written at p = 0 (both edges 0); A1's author
-  // group sums to 0.9 at a point of 0.5, so a drawn p above 0.55 is capped.
+// A2's group of two edges was written at p = 0 (node evidence 0 of 3): a
+// draw splits its Beta(1, 4) p equally over them. A1's group sums to 0.9, not
+// its node's point 0.5: the author's transition model, never drawn. So
+// E = 1 / 0.9 + 0.45 / 0.9 x 1 / p2 (A1 retried until it succeeds, then A2
+// half the time).
+TEST(PredictedCostInterval, NodeEvidenceAtZeroSplitsEquallyAndLeavesTheAuthorsGroups) {
   const Task task = parse(testing::task_yaml(
       "  - id: a\n    manual: {p: 0.5, cost: 1}\n",
       "    - {id: S, next: [{to: A1}]}\n"
@@ -291,12 +270,14 @@ TEST(PredictedCostInterval, NodeEvidenceAtZeroSplitsEquallyAndNeverSumsAboveOne)
       "on_failure: {cost: 0, goto: A1}}\n"
       "    - {id: A2, subtask: a, next: [{edges: [{to: G, p: 0}, {to: G, p: 0}]}], on_failure: {cost: 0, goto: A2}}\n"
       "    - {id: G}\n"));
-  const CostInterval c = predicted_cost_interval(task, all_manual_plan(task), {}, draws(2000),
-                                                 {node_evidence("A1", "a", Mode::Manual, 2, 1),
-                                                  node_evidence("A2", "a", Mode::Manual, 3, 3)});
+  const CostInterval c = predicted_cost_interval(
+      task, all_manual_plan(task), {}, draws(20000),
+      {node_evidence("A1", "a", Mode::Manual, 2, 1), node_evidence("A2", "a", Mode::Manual, 3, 3)});
   EXPECT_EQ(c.infeasible, 0);  // A2's edges take the drawn p, not 0
-  EXPECT_TRUE(std::isfinite(c.high));
-  EXPECT_GE(c.low, 1.0);
+  // Beta(1, 4): the quantile u is 1 - (1 - u)^(1/4).
+  auto cost = [](double p2) { return 1.0 / 0.9 + 0.5 / p2; };
+  EXPECT_NEAR(c.low, cost(1.0 - std::pow(0.025, 0.25)), 0.01);
+  EXPECT_NEAR(c.high / cost(1.0 - std::pow(0.975, 0.25)), 1.0, 0.1);
 }
 
 TEST(PredictedCostInterval, BadNodeEvidenceIsRefused) {

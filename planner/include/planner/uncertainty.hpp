@@ -20,11 +20,14 @@
 // node, written into the task as explicit edge p by write_estimates_into),
 // each draw also takes each node estimate's p from its Beta(n - f + 1, f + 1)
 // posterior and scales that node's explicit edge probabilities for that mode
-// by drawn / point (point = 1 - f/n; a group whose scaled p would sum above 1
-// is scaled down to 1; at a point of 0 the drawn p is split equally over the
-// group's edges). The evaluator takes an explicit edge p instead of the
-// module's p (docs/task-files.md §5), so without node evidence such edges
-// would not vary at all.
+// by drawn / point (point = 1 - f/n; at a point of 0 the drawn p is split
+// equally over the group's edges). At a node without evidence for a mode, the
+// explicit edges that carry the module's point p (write_estimates_into writes
+// it there) follow the module's draw the same way. Only groups whose edges sum
+// to that point are drawn: any other explicit p is the task author's
+// transition model and stays. The evaluator takes an explicit edge p instead
+// of the module's p (docs/task-files.md §5), so otherwise such edges would not
+// vary at all.
 #pragma once
 
 #include <cstdint>
