@@ -607,6 +607,27 @@ void SimWorld::step(double dt) {
   colliding_ = collided;
 }
 
+// The object the fingers close on: of those within the centring tolerance
+// whose sides span the fingertips' height, the one whose centre is nearest;
+// else the nearest of all (set_gripper's checks then say why the grasp
+// fails). A centre distance alone judged a stacked target's grasp against the
+// object it stands on, 1.4 cm away beneath it; a level object farther off than
+// the tolerance would turn a grasp too high over the target into "not
+// centred" on that other object.
+std::pair<int, double> SimWorld::object_at_fingers(const ArmPose& w) const {
+  const cv::Point2d tcp(w.x_m, w.y_m);
+  std::pair<int, double> nearest{-1, 1e300}, level{-1, 1e300};
+  for (std::size_t j = 0; j < scene_.objects.size(); ++j) {
+    const double d = cv::norm(centroid(vision::object_outline_world(scene_.objects[j])) - tcp);
+    const int id = static_cast<int>(j) + 1;
+    if (d < nearest.second) nearest = {id, d};
+    const bool spans = w.z_m >= placed_[j].bottom_m - config_.height_tolerance_m &&
+                       w.z_m <= scene_.objects[j].height_m + config_.height_tolerance_m;
+    if (spans && d <= config_.centre_tolerance_m && d < level.second) level = {id, d};
+  }
+  return level.first > 0 ? level : nearest;
+}
+
 GraspResult SimWorld::set_gripper(bool close) {
   GraspResult r;
   if (close == closed_) {
@@ -627,31 +648,7 @@ GraspResult SimWorld::set_gripper(bool close) {
   closed_ = true;
   ++grasps_;
   const ArmPose w = arm_pose();
-  const cv::Point2d tcp(w.x_m, w.y_m);
-  // The fingers close on an object whose sides span their height: of those,
-  // the one whose centre is nearest; only when none does, the nearest of all
-  // (the checks below then say why the grasp fails). A centre distance alone
-  // judged a stacked target's grasp against the object it stands on, 1.4 cm
-  // away beneath it.
-  int best = -1, best_level = -1;
-  double best_d = 1e300, best_level_d = 1e300;
-  for (std::size_t j = 0; j < scene_.objects.size(); ++j) {
-    const double d = cv::norm(centroid(vision::object_outline_world(scene_.objects[j])) - tcp);
-    if (d < best_d) {
-      best_d = d;
-      best = static_cast<int>(j) + 1;
-    }
-    const bool level = w.z_m >= placed_[j].bottom_m - config_.height_tolerance_m &&
-                       w.z_m <= scene_.objects[j].height_m + config_.height_tolerance_m;
-    if (level && d < best_level_d) {
-      best_level_d = d;
-      best_level = static_cast<int>(j) + 1;
-    }
-  }
-  if (best_level > 0) {
-    best = best_level;
-    best_d = best_level_d;
-  }
+  const auto [best, best_d] = object_at_fingers(w);
   r.object_id = best;
   auto fail = [&](const std::string& why) {
     r.success = false;

@@ -45,8 +45,9 @@
 //
 // Grasps. Closing the gripper grasps object k when all hold:
 //  - centred: the TCP is within centre_tolerance_m of the object's centre
-//    (xy; of the objects whose sides span the fingertips' height, within
-//    height_tolerance_m, the nearest; the nearest of all when none does);
+//    (xy; of the objects within that tolerance whose sides span the
+//    fingertips' height, within height_tolerance_m, the nearest; the nearest
+//    of all when none does);
 //  - aligned: the closing axis is across the object's short side within
 //    angle_tolerance_rad;
 //  - at height: the TCP (fingertips) is within height_tolerance_m of the
@@ -91,6 +92,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "teleop/command.hpp"
@@ -281,6 +283,9 @@ class SimWorld {
   double floor_z(const ArmPose& world, int* hit, bool* by_held = nullptr) const;
   void move_held(const ArmPose& world);
   void drop_held();  // onto the surface under it; the gripper stays as it is
+  // The object the closing fingers judge (1-based id, -1 in an empty scene) and
+  // its centre's distance from the TCP.
+  std::pair<int, double> object_at_fingers(const ArmPose& pose) const;
   void decide_slip(int object_id, double centre_error_m, double angle_error_rad, double height_error_m);
   void check_slip();
   void give(bool arm, const teleop::Twist& twist);

@@ -486,6 +486,25 @@ TEST(SimWorld, TheFingersCloseOnTheObjectAtTheirHeightNotTheNearestCentreBeneath
   EXPECT_TRUE(r.success) << r.reason;
 }
 
+// Fingers too high over a low box are judged against that box (wrong
+// height), not against a tall object 15 cm away whose sides span them.
+TEST(SimWorld, AFarObjectAtTheFingersHeightIsNotTheOneJudged) {
+  vision::TabletopScene scene = one_box();
+  vision::TabletopObject tall;
+  tall.length_m = 0.05;
+  tall.width_m = 0.04;
+  tall.height_m = 0.12;
+  tall.x_m = 0.15;
+  scene.objects.push_back(tall);
+  SimWorld w(quiet_config());
+  w.load_scene(scene);
+  w.set_arm_pose({0.0, 0.0, 0.08, aligned_roll(scene.objects[0])});
+  const GraspResult r = w.set_gripper(true);
+  EXPECT_EQ(r.object_id, 1);
+  EXPECT_FALSE(r.success);
+  EXPECT_NE(r.reason.find("wrong height"), std::string::npos) << r.reason;
+}
+
 TEST(SimWorld, ConfigValidationNamesTheKey) {
   SimConfig c;
   c.v_lim_mps = 0.0;
