@@ -241,6 +241,7 @@ int main(int argc, char** argv) {
     if (o.study.mode == study::StudyMode::kRos) station = start_ros_station(protocol, o);
     const study::StudyResult result = study::run_study(protocol, o.study);
     write_reports(result, o.study.out_dir);
+    for (const std::string& w : result.estimation_warnings) std::cerr << "vap-study: warning: " << w << "\n";
     std::cerr << "vap-study: wrote " << o.study.out_dir << "/study.json, report.md, cost-curves.png"
               << (result.complete ? "" : " (stopped " + result.stopped + ")") << "\n";
   } catch (const std::invalid_argument& e) {  // the output folder

@@ -64,8 +64,7 @@ class Reader {
   }
 
   template <typename T>
-  T number(const YAML::Node& map, const std::string& parent, const std::string& name, T fallback, T min,
-           T max) const {
+  T number(const YAML::Node& map, const std::string& parent, const std::string& name, T fallback, T min, T max) const {
     const YAML::Node n = child(map, parent, name, false);
     if (!n) return fallback;
     T v{};
@@ -74,7 +73,7 @@ class Reader {
       v = n.as<T>();
     } catch (const YAML::Exception&) {
       const char* kind = std::is_integral<T>::value ? "an integer" : "a number";
-      fail(n, join(parent, name), std::string("expected ") + kind + ", got '" + n.Scalar() + "'");
+      fail(at(map, name, n), join(parent, name), std::string("expected ") + kind + ", got " + shown(n));
     }
     if (!(v >= min && v <= max)) {
       std::ostringstream os;
@@ -87,14 +86,28 @@ class Reader {
   bool boolean(const YAML::Node& map, const std::string& parent, const std::string& name, bool fallback) const {
     const YAML::Node n = child(map, parent, name, false);
     if (!n) return fallback;
-    if (!n.IsScalar()) {
-      fail(n, join(parent, name), std::string("expected true or false, got a ") + (n.IsSequence() ? "list" : "map"));
-    }
     try {
+      if (!n.IsScalar()) throw YAML::Exception(n.Mark(), "not a scalar");
       return n.as<bool>();
     } catch (const YAML::Exception&) {
-      fail(n, join(parent, name), "expected true or false, got '" + n.Scalar() + "'");
+      fail(at(map, name, n), join(parent, name), "expected true or false, got " + shown(n));
     }
+  }
+
+  // Where a value's error points: the value, or for `key:` with no value
+  // (whose mark is where the next line starts) the key.
+  static YAML::Node at(const YAML::Node& map, const std::string& name, const YAML::Node& value) {
+    if (!value.IsNull()) return value;
+    for (const auto& kv : map)
+      if (kv.first.Scalar() == name) return kv.first;
+    return value;
+  }
+
+  // A value as an error message quotes it: a scalar in quotes, else its kind
+  // (`key:` with nothing after it is a null, not an empty string).
+  static std::string shown(const YAML::Node& n) {
+    if (n.IsScalar()) return "'" + n.Scalar() + "'";
+    return n.IsSequence() ? "a list" : n.IsMap() ? "a map" : "no value";
   }
 
   static std::string join(const std::string& parent, const std::string& name) {
@@ -116,7 +129,7 @@ void read_subjects(const Reader& r, const YAML::Node& root, Protocol& out) {
   r.mapping(s, "subjects", {"count", "population_seed"});
   out.subjects = r.number<int>(s, "subjects", "count", out.subjects, 1, 1000);
   out.population_seed = r.number<std::uint64_t>(s, "subjects", "population_seed", out.population_seed, 0,
-                                                 std::numeric_limits<std::uint64_t>::max());
+                                                std::numeric_limits<std::uint64_t>::max());
 }
 
 void read_calibration(const Reader& r, const YAML::Node& root, Protocol& out) {

@@ -108,6 +108,7 @@ Json study_json(const StudyResult& r, const fs::path& folder) {
       {"quick", r.quick},
       {"validation", {{"sessions", relative_paths(folder, r.validation_sessions)}, {"trials", validation_trials(r)}}},
       {"assumptions", assumptions},
+      {"estimation_warnings", r.estimation_warnings},
       {"complete", r.complete},
       {"stopped", r.stopped},
       {"elapsed_s", number(r.elapsed_s)},
@@ -238,6 +239,13 @@ void md_optima(std::ostream& out, const StudyResult& r) {
           << fixed(ci.high) << "].\n";
     }
   }
+  out << "\n";
+}
+
+void md_warnings(std::ostream& out, const StudyResult& r) {
+  if (r.estimation_warnings.empty()) return;
+  out << "## Estimation warnings\n\n";
+  for (const std::string& w : r.estimation_warnings) out << "- " << w << "\n";
   out << "\n";
 }
 
@@ -427,6 +435,7 @@ void write_report_md(const StudyResult& result, const std::string& path) {
   md_levels(out, result);
   md_optima(out, result);
   md_assumptions(out, result);
+  md_warnings(out, result);
   write_text(path, out.str());
 }
 

@@ -165,6 +165,11 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
   const std::string why = planner::write_file_atomic(out_path, into.text);
   if (!why.empty()) throw std::runtime_error("cannot write " + why);
   out.task = planner::parse_task(into.text, out_path);
+  for (const planner::SessionWarning& w : data.warnings) out.warnings.push_back(w.text());
+  for (const auto& [subtask, mode] : into.unknown)
+    out.warnings.push_back(protocol.task_path + " has no '" + subtask + "' " + planner::to_string(mode) +
+                           " module: its estimate is not used");
+  out.warnings.insert(out.warnings.end(), into.warnings.begin(), into.warnings.end());
   return out;
 }
 
@@ -251,8 +256,8 @@ namespace {
 
 // One subject's trials of one phase, recorded in one session folder.
 struct SubjectWork {
-  int subject = 0;           // index into the population
-  std::string session;       // relative to the output folder
+  int subject = 0;      // index into the population
+  std::string session;  // relative to the output folder
   RigConfig config;
   std::vector<TrialSpec> trials;
 };
@@ -264,8 +269,7 @@ class PhaseRunner {
       : options_(options), subjects_(std::move(subjects)), seed_(seed), start_(Clock::now()) {}
 
   // Runs every subject's trials; returns false when stopped before the end.
-  bool run(const std::string& phase, std::uint64_t phase_id, const std::vector<SubjectWork>& work,
-           StudyResult& result);
+  bool run(const std::string& phase, std::uint64_t phase_id, const std::vector<SubjectWork>& work, StudyResult& result);
   bool stopped() const { return (options_.stop && options_.stop->load()) || failed_.load(); }
   double elapsed_s() const { return seconds_since(start_); }
 
@@ -457,11 +461,11 @@ std::vector<AssumptionFinding> findings(const planner::Task& task, const std::ve
   std::vector<AssumptionFinding> out;
   for (const planner::ModeContextTest& m : report.mode_context) {
     std::ostringstream os;
-    os << "after manual " << m.after_manual_success << " ok / " << m.after_manual_failure << " failed, after autonomous "
-       << m.after_autonomous_success << " ok / " << m.after_autonomous_failure << " failed"
-       << (m.testable ? "" : " (not testable: one context only)");
-    out.push_back({m.subtask + " (" + mode_name(m.mode) + ")", "mode-context (Fisher)", m.p_value, m.violated,
-                   os.str(), m.testable});
+    os << "after manual " << m.after_manual_success << " ok / " << m.after_manual_failure
+       << " failed, after autonomous " << m.after_autonomous_success << " ok / " << m.after_autonomous_failure
+       << " failed" << (m.testable ? "" : " (not testable: one context only)");
+    out.push_back({m.subtask + " (" + mode_name(m.mode) + ")", "mode-context (Fisher)", m.p_value, m.violated, os.str(),
+                   m.testable});
   }
   for (const planner::RetryTest& t : report.retries) {
     std::ostringstream os;
@@ -534,6 +538,7 @@ StudyResult run_study(const Protocol& protocol, const StudyOptions& options) {
     estimated = estimate_task(protocol, calibration_paths, estimated_path);
     result.calibration_trials = estimated.trials;
     result.estimated_task = "estimated-task.yaml";
+    result.estimation_warnings = estimated.warnings;
   }
   if (!calibrated) {
     mark_stopped(result, "calibration");

@@ -19,8 +19,8 @@
 #include <string>
 #include <vector>
 
-#include "planner/session_stats.hpp"
 #include "operator/sim_operator.hpp"
+#include "planner/session_stats.hpp"
 #include "planner/task.hpp"
 #include "study/protocol.hpp"
 #include "study/rig.hpp"
@@ -58,16 +58,16 @@ struct StudyOptions {
   // The rigs of the ROS mode (vap-study makes them over its RosStation); the
   // fast mode makes TrialRigs when this is empty.
   RigFactory make_rig;
-  std::string out_dir;                    // created; must be empty or absent
-  std::optional<std::uint64_t> seed;      // replaces the protocol's seed
-  bool quick = false;                     // kQuick* sizes
-  std::optional<int> subjects;            // after --quick
-  std::optional<int> trials_per_mode;     // calibration, after --quick
-  std::optional<int> trials_per_level;    // validation, after --quick
-  std::optional<std::vector<int>> levels;  // validation levels, replacing the protocol's
-  std::optional<double> max_trial_s;      // simulated seconds before a trial is stopped
-  int jobs = 2;                           // worker threads over subjects (the ROS mode: 1)
-  int interval_samples = 2000;            // Monte Carlo draws per predicted interval
+  std::string out_dir;                      // created; must be empty or absent
+  std::optional<std::uint64_t> seed;        // replaces the protocol's seed
+  bool quick = false;                       // kQuick* sizes
+  std::optional<int> subjects;              // after --quick
+  std::optional<int> trials_per_mode;       // calibration, after --quick
+  std::optional<int> trials_per_level;      // validation, after --quick
+  std::optional<std::vector<int>> levels;   // validation levels, replacing the protocol's
+  std::optional<double> max_trial_s;        // simulated seconds before a trial is stopped
+  int jobs = 2;                             // worker threads over subjects (the ROS mode: 1)
+  int interval_samples = 2000;              // Monte Carlo draws per predicted interval
   const std::atomic<bool>* stop = nullptr;  // set: running trials abort, no new ones start
   // Called after every trial, from the worker threads one at a time.
   std::function<void(const Progress&)> progress;
@@ -97,6 +97,10 @@ struct EstimatedTask {
   std::vector<planner::NodeEstimate> node_evidence;  // the node estimates written (per_node only)
   int trials = 0;                                    // calibration trials recorded (finished, not aborted)
   int trials_used = 0;                               // of them, the ones estimated from
+  // What the estimation could not use or left as it was, in words: bad
+  // session lines, estimates the task has no module or node for, groups that
+  // keep their author's explicit p (as vap-stats --into warns).
+  std::vector<std::string> warnings;
 };
 // Throws std::runtime_error when the sessions or the task cannot be read or
 // the file cannot be written.

@@ -44,6 +44,7 @@ struct StudyResult {
   std::string estimated_task;  // "estimated-task.yaml"
   std::vector<std::string> calibration_sessions;
   int calibration_trials = 0;
+  std::vector<std::string> estimation_warnings;  // EstimatedTask::warnings
   std::vector<std::string> validation_sessions;
   std::vector<LevelResult> levels;
   int predicted_optimum = -1;

@@ -25,18 +25,18 @@ const std::string kResources = VAP_RESOURCES_DIR;
 // A valid protocol, one key per line so that a test can break one line.
 std::vector<std::string> base_lines() {
   return {
-      "format: vap-study/1",                                                      // 1
-      "task: " + kResources + "/tasks/bin-picking-uncluttered-trial3.yaml",       // 2
-      "profile: uncluttered",                                                     // 3
-      "profiles_file: " + kResources + "/sim/scene-profiles.yaml",                // 4
-      "subjects: {count: 4, population_seed: 7}",                                 // 5
-      "calibration:",                                                             // 6
-      "  trials_per_mode: 2",                                                     // 7
-      "  estimate_from_trial: 2",                                                 // 8
-      "validation:",                                                              // 9
-      "  planner: vap",                                                           // 10
-      "  trials_per_level: 3",                                                    // 11
-      "  levels: [0, 2]",                                                         // 12
+      "format: vap-study/1",                                                 // 1
+      "task: " + kResources + "/tasks/bin-picking-uncluttered-trial3.yaml",  // 2
+      "profile: uncluttered",                                                // 3
+      "profiles_file: " + kResources + "/sim/scene-profiles.yaml",           // 4
+      "subjects: {count: 4, population_seed: 7}",                            // 5
+      "calibration:",                                                        // 6
+      "  trials_per_mode: 2",                                                // 7
+      "  estimate_from_trial: 2",                                            // 8
+      "validation:",                                                         // 9
+      "  planner: vap",                                                      // 10
+      "  trials_per_level: 3",                                               // 11
+      "  levels: [0, 2]",                                                    // 12
   };
 }
 
@@ -115,7 +115,7 @@ TEST_F(ProtocolFile, ReadsEveryKey) {
 
 TEST_F(ProtocolFile, PracticeDefaultsToTheEstimatedTrial) {
   const Protocol p = load_protocol(write(base_lines()));
-  EXPECT_EQ(p.validation_practice(), 2);  // estimate_from_trial of line 8
+  EXPECT_EQ(p.validation_practice(), 2);                // estimate_from_trial of line 8
   EXPECT_EQ(p.name, "bin-picking-uncluttered-trial3");  // the task's name
 }
 
@@ -146,8 +146,8 @@ TEST_F(ProtocolFile, ErrorsNameFileLineAndKey) {
       {with_line(base_lines(), 5, "subjects: {count: many}"), ":5: subjects.count:", "expected an integer"},
       {with_line(base_lines(), 5, "subjects: {count: 0}"), ":5: subjects.count:", "must be in"},
       {with_line(base_lines(), 11, "  trials_per_level: 2.5"), ":11: validation.trials_per_level:", "2.5"},
-      {with_line(base_lines(), 2, "task: " + (fs::path("/nonexistent") / "t.yaml").string()), ":2: task:",
-       "/nonexistent/t.yaml"},
+      {with_line(base_lines(), 2, "task: " + (fs::path("/nonexistent") / "t.yaml").string()),
+       ":2: task:", "/nonexistent/t.yaml"},
       {no_task, ":1: task:", "missing"},
       {with_line(base_lines(), 5, "subjects: 3"), ":5: subjects:", "expected a map"},
   };
@@ -188,10 +188,15 @@ TEST_F(ProtocolFile, PerNodeIsABooleanDefaultingToFalse) {
   lines.insert(lines.begin() + 8, "  per_node: true");  // line 9, in calibration
   EXPECT_TRUE(load_protocol(write(lines)).calibration.per_node);
   const std::string file = (dir / "protocol.yaml").string();
-  for (const std::string bad :
-       {"  per_node: sometimes", "  per_node: 1.5", "  per_node: [true]", "  per_node: {a: 1}"}) {
-    lines[8] = bad;
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"  per_node: sometimes", "'sometimes'"}, {"  per_node: 1.5", "'1.5'"}, {"  per_node: [true]", "a list"},
+      {"  per_node: {a: 1}", "a map"},          {"  per_node:", "no value"},  {"  per_node: ~", "no value"}};
+  for (const auto& [line, shown] : bad) {
+    lines[8] = line;
     const std::string message = error_of(lines);
-    EXPECT_EQ(message.rfind(file + ":9: calibration.per_node: expected true or false, got ", 0), 0u) << message;
+    EXPECT_EQ(message, file + ":9: calibration.per_node: expected true or false, got " + shown) << message;
   }
+  lines[8] = "  per_node: true";
+  lines[6] = "  trials_per_mode:";  // a number without a value
+  EXPECT_EQ(error_of(lines), file + ":7: calibration.trials_per_mode: expected an integer, got no value");
 }

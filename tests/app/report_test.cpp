@@ -66,7 +66,8 @@ struct ReportTest : ::testing::Test {
 
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir = fs::temp_directory_path() / ("vap-report-test-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
+    dir =
+        fs::temp_directory_path() / ("vap-report-test-" + std::string(info->name()) + "-" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir);
   }
@@ -145,6 +146,7 @@ TEST_F(ReportTest, StudyJsonHasTheExampleKeysInOrderThenTheRest) {
                                           "quick",
                                           "validation",
                                           "assumptions",
+                                          "estimation_warnings",
                                           "complete",
                                           "stopped",
                                           "elapsed_s",
@@ -274,9 +276,22 @@ TEST_F(ReportTest, ReportMdStatesModeOptimaAndAssumptions) {
   EXPECT_NE(md.find("- Measured optimum: level 1 (19.5 s)"), std::string::npos) << md;
   EXPECT_NE(md.find("The measured optimum is the predicted one."), std::string::npos) << md;
   EXPECT_NE(md.find("| grasp_lift (manual) | mode-context (Fisher) | 0.012 | **violated** |"), std::string::npos) << md;
-  EXPECT_NE(md.find("| height (autonomous) | failure model | 1.000 | not testable | no trials |"), std::string::npos) << md;
+  EXPECT_NE(md.find("| height (autonomous) | failure model | 1.000 | not testable | no trials |"), std::string::npos)
+      << md;
   EXPECT_NE(md.find("Modules that break the model's assumptions: grasp_lift (manual)."), std::string::npos) << md;
   EXPECT_EQ(md.find("Incomplete"), std::string::npos) << md;
+}
+
+TEST_F(ReportTest, EstimationWarningsAreListedOnlyWhenThereAreAny) {
+  vap::study::write_report_md(sample(), (dir / "report.md").string());
+  EXPECT_EQ(read_text(dir / "report.md").find("Estimation warnings"), std::string::npos);
+  StudyResult r = sample();
+  r.estimation_warnings = {"group 1 of node 'n_x' (line 9) gives its own edge p"};
+  vap::study::write_report_md(r, (dir / "report.md").string());
+  EXPECT_NE(read_text(dir / "report.md").find("## Estimation warnings\n\n- group 1 of node 'n_x' (line 9) gives"),
+            std::string::npos);
+  vap::study::write_study_json(r, (dir / "study.json").string());
+  EXPECT_EQ(read_json(dir / "study.json")["estimation_warnings"], Json::array({r.estimation_warnings[0]}));
 }
 
 TEST_F(ReportTest, ReportMdTellsWhetherDifferentOptimaAreWithinTheInterval) {

@@ -5,8 +5,8 @@
 #include "study/study.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
 #include <cmath>
@@ -247,6 +247,25 @@ TEST(StudySteps, PerNodeWritesEachNodesSuccessOnItsEdges) {
   for (const study::LevelResult& l : levels) EXPECT_GT(l.predicted_ci.high, l.predicted) << l.level;
 }
 
+// A group with its author's own edge p keeps it, and the estimation says so
+// (in report.md and on stderr).
+TEST(StudySteps, AGroupWithItsAuthorsEdgePIsKeptAndWarnedAbout) {
+  TempDir tmp;
+  study::Protocol p = two_way_protocol(tmp.path, true);
+  std::string text = kTwoWayTask;
+  const std::string right = "        - to: G            # from the right\n";
+  text.replace(text.find(right), right.size(), "        - {to: G, p: {autonomous: 0.8, manual: 0.7}}\n");
+  write_file(tmp.path / "two-way.yaml", text);
+  p.task = planner::load_task_file(p.task_path);
+  const study::EstimatedTask e =
+      study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, (tmp.path / "e.yaml").string());
+  // The fixture's session has no session.json: the reader's warning comes too.
+  ASSERT_EQ(e.warnings.size(), 2u) << testing::PrintToString(e.warnings);
+  EXPECT_NE(e.warnings[0].find("cannot read session.json"), std::string::npos) << e.warnings[0];
+  EXPECT_EQ(e.warnings[1].rfind("group 1 of node 'n_right' (line 22) gives its own edge p", 0), 0u) << e.warnings[1];
+  EXPECT_EQ(e.task.nodes[2].groups[0].edges[0].p, (std::array<double, 2>{0.8, 0.7}));
+}
+
 TEST(StudySteps, WithoutPerNodeTheModulesPooledPStands) {
   TempDir tmp;
   const std::string out = (tmp.path / "estimated-task.yaml").string();
@@ -288,7 +307,7 @@ TEST(StudySteps, SummaryErrorsAndOptima) {
   EXPECT_NEAR(r.mean_abs_error_pct, (100.0 * 3 / 33 + 100.0 / 24 + 100.0 * 2 / 30) / 3, 1e-9);
   EXPECT_TRUE(std::isnan(r.levels[3].error_pct));  // not measured
   EXPECT_TRUE(std::isnan(r.levels[4].error_pct));  // infeasible prediction: no error, not in the mean
-  EXPECT_EQ(r.predicted_optimum, 3);  // predicted even where nothing was measured
+  EXPECT_EQ(r.predicted_optimum, 3);               // predicted even where nothing was measured
   EXPECT_EQ(r.measured_optimum, 1);
 }
 
@@ -369,14 +388,14 @@ TEST(StudyCli, HelpDescribesBothModesAndTheirOptionsAreChecked) {
     EXPECT_NE(help.out.find(text), std::string::npos) << text << "\n" << help.out;
   }
   const std::string protocol = kResources + "/studies/bin-picking-uncluttered.yaml";
-  const Outcome both = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --fast --real-time-factor 2 --out " +
-                               (tmp.path / "o").string(),
-                           tmp.path);
+  const Outcome both = run(
+      std::string(VAP_STUDY_EXE) + " " + protocol + " --fast --real-time-factor 2 --out " + (tmp.path / "o").string(),
+      tmp.path);
   EXPECT_EQ(both.code, 2);
   EXPECT_NE(both.err.find("--real-time-factor is for the ROS mode"), std::string::npos) << both.err;
-  const Outcome zero = run(std::string(VAP_STUDY_EXE) + " " + protocol + " --real-time-factor 0 --out " +
-                               (tmp.path / "o").string(),
-                           tmp.path);
+  const Outcome zero =
+      run(std::string(VAP_STUDY_EXE) + " " + protocol + " --real-time-factor 0 --out " + (tmp.path / "o").string(),
+          tmp.path);
   EXPECT_EQ(zero.code, 2);
   EXPECT_NE(zero.err.find("--real-time-factor"), std::string::npos) << zero.err;
   EXPECT_FALSE(fs::exists(tmp.path / "o"));
@@ -397,16 +416,16 @@ TEST(StudyCli, RosModeWithoutTheSimulatorNextToItExitsOne) {
 TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
   TempDir tmp;
   write_file(tmp.path / "p.yaml", "format: vap-study/1\nsubjects: 3\n");
-  const Outcome bad = run(std::string(VAP_STUDY_EXE) + " " + (tmp.path / "p.yaml").string() + " --fast --out " +
-                          (tmp.path / "o").string(),
-                      tmp.path);
+  const Outcome bad = run(
+      std::string(VAP_STUDY_EXE) + " " + (tmp.path / "p.yaml").string() + " --fast --out " + (tmp.path / "o").string(),
+      tmp.path);
   EXPECT_EQ(bad.code, 2);
   EXPECT_EQ(bad.err.rfind((tmp.path / "p.yaml").string() + ":1: task: missing", 0), 0u) << bad.err;
 
   write_file(tmp.path / "full" / "x", "");
-  const Outcome full = run(std::string(VAP_STUDY_EXE) + " " + kResources + "/studies/bin-picking-uncluttered.yaml --fast --out " +
-                           (tmp.path / "full").string(),
-                       tmp.path);
+  const Outcome full = run(std::string(VAP_STUDY_EXE) + " " + kResources +
+                               "/studies/bin-picking-uncluttered.yaml --fast --out " + (tmp.path / "full").string(),
+                           tmp.path);
   EXPECT_EQ(full.code, 2);
   EXPECT_NE(full.err.find("is not empty"), std::string::npos) << full.err;
 
@@ -415,10 +434,10 @@ TEST(StudyCli, BadProtocolsAndFoldersExitTwo) {
   EXPECT_NE(usage.err.find("--jobs"), std::string::npos) << usage.err;
 
   for (const std::string levels : {"0,", "a", "0,,5", "7"}) {
-    const Outcome r = run(std::string(VAP_STUDY_EXE) + " " + kResources +
-                              "/studies/bin-picking-uncluttered.yaml --fast --levels " + levels + " --out " +
-                              (tmp.path / "l").string(),
-                          tmp.path);
+    const Outcome r =
+        run(std::string(VAP_STUDY_EXE) + " " + kResources + "/studies/bin-picking-uncluttered.yaml --fast --levels " +
+                levels + " --out " + (tmp.path / "l").string(),
+            tmp.path);
     EXPECT_EQ(r.code, 2) << levels;
     EXPECT_NE(r.err.find(levels == "7" ? "level 7 is outside 0..5" : "--levels"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(tmp.path / "l")) << levels;
@@ -449,11 +468,12 @@ TEST(StudyCli, SigintWritesTheReportOfWhatRan) {
   TempDir tmp;
   const fs::path out = tmp.path / "study";
   const Outcome r = run("timeout --preserve-status -s INT 15 " + std::string(VAP_STUDY_EXE) + " " + kResources +
-                        "/studies/bin-picking-cluttered.yaml --fast --out " + out.string(),
-                    tmp.path);
+                            "/studies/bin-picking-cluttered.yaml --fast --out " + out.string(),
+                        tmp.path);
   ASSERT_EQ(r.code, 130) << r.err;
   const json s = json::parse(read_file(out / "study.json"));
   EXPECT_EQ(s.at("format"), "vap-study/1");
-  const Outcome stats = run(std::string(VAP_STATS_EXE) + " --strict " + (out / "calibration" / "s01").string(), tmp.path);
+  const Outcome stats =
+      run(std::string(VAP_STATS_EXE) + " --strict " + (out / "calibration" / "s01").string(), tmp.path);
   EXPECT_EQ(stats.code, 0) << stats.err;
 }

@@ -96,7 +96,6 @@ inline void expect_predictions_match_vap_plan(const json& s, const fs::path& out
   }
 }
 
-// The output of a tiny study of `subjects` subjects on the bundled protocol
 // The assumption table: an entry is testable exactly when its detail does not
 // say otherwise, and the four subtasks the bin-picking graph runs at two nodes
 // (xy, yaw, select, height) each have a node test per mode. The autonomous
@@ -116,6 +115,7 @@ inline void expect_assumption_entries(const json& s) {
   EXPECT_EQ(node_tests, 8);
 }
 
+// The output of a tiny study of `subjects` subjects on the bundled protocol
 // `profile` in `mode`: its schema, the predictions, and sessions that
 // vap-stats reads without a bad line. `err` is vap-study's stderr.
 inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const std::string& profile,
