@@ -453,8 +453,7 @@ std::string mode_name(planner::Mode mode) { return planner::to_string(mode); }
 
 std::vector<AssumptionFinding> findings(const planner::Task& task, const std::vector<std::string>& sessions) {
   const planner::SessionData data = planner::read_sessions(sessions);
-  std::vector<const planner::TrialRecord*> trials;
-  for (const planner::TrialRecord& t : data.trials) trials.push_back(&t);
+  const std::vector<const planner::TrialRecord*> trials = planner::trial_pointers(data);
   // The same soft-error rule as the estimates: the checks test the model the
   // predictions were made with.
   const planner::AssumptionReport report = planner::check_assumptions(task, trials, kSoftErrors);

@@ -869,13 +869,19 @@ std::vector<NodeEstimate> estimate_nodes(const std::vector<const TrialRecord*>& 
   return out;
 }
 
+std::vector<const TrialRecord*> trial_pointers(const SessionData& data) {
+  std::vector<const TrialRecord*> out;
+  out.reserve(data.trials.size());
+  for (const TrialRecord& t : data.trials) out.push_back(&t);
+  return out;
+}
+
 StatsReport compute_stats(const SessionData& data, const StatsOptions& options, const Task* task) {
   StatsReport report;
   report.blame = options.blame;
   report.soft_errors = options.soft_errors;
   report.by = options.by;
-  std::vector<const TrialRecord*> all;
-  for (const TrialRecord& t : data.trials) all.push_back(&t);
+  const std::vector<const TrialRecord*> all = trial_pointers(data);
   report.all = estimate(all, options.blame, task, options.soft_errors);
   if (options.by == GroupBy::None) return report;
   std::map<std::string, std::vector<const TrialRecord*>> by_text;

@@ -205,11 +205,7 @@ Estimated estimate_from_sessions(const Options& o, std::ostream& err) {
   const StatsReport report = compute_stats(data, o.stats, &task);
   if (report.all.trials == 0) err << "vap-plan: warning: the sessions hold no counted trial: nothing is estimated\n";
   std::vector<NodeEstimate> nodes;
-  if (o.per_node) {
-    std::vector<const TrialRecord*> trials;
-    for (const TrialRecord& t : data.trials) trials.push_back(&t);
-    nodes = estimate_nodes(trials, o.stats.blame, task, o.stats.soft_errors);
-  }
+  if (o.per_node) nodes = estimate_nodes(trial_pointers(data), o.stats.blame, task, o.stats.soft_errors);
   const IntoResult into = write_estimates_into(text, task, report.all.modules, "", nodes);
   for (const auto& m : into.unknown) {
     err << "vap-plan: warning: " << o.task << " has no '" << m.first << "' " << to_string(m.second)

@@ -318,11 +318,7 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
     std::vector<NodeEstimate> nodes;
     if (write_task) {
       written = output_path(o, task_path);
-      if (o.per_node) {
-        std::vector<const TrialRecord*> trials;
-        for (const TrialRecord& t : data.trials) trials.push_back(&t);
-        nodes = estimate_nodes(trials, o.stats.blame, *task, o.stats.soft_errors);
-      }
+      if (o.per_node) nodes = estimate_nodes(trial_pointers(data), o.stats.blame, *task, o.stats.soft_errors);
       into = write_task_copy(o, {task_text, *task, task_path}, data.files.size(), report, nodes, written, err);
     }
 

@@ -257,6 +257,9 @@ struct NodeEstimate {
 std::vector<NodeEstimate> estimate_nodes(const std::vector<const TrialRecord*>& trials, Blame blame, const Task& task,
                                          SoftErrors soft_errors = SoftErrors::Fail);
 
+// Every trial of `data`, in order, as the estimators take them.
+std::vector<const TrialRecord*> trial_pointers(const SessionData& data);
+
 // The node estimates as a table (vap-stats --per-node).
 void write_node_estimates_text(std::ostream& out, const std::vector<NodeEstimate>& nodes);
 
