@@ -30,7 +30,7 @@ constexpr double kTypicalThicknessM = 0.03;  // guessed before the read-outs tel
 constexpr double kMinThicknessM = 0.005;     // a smaller difference of read-outs: both saw the table
 constexpr double kMaxThicknessM = 0.25;
 constexpr double kTableClearanceThickness = 4.0;  // the fingertips stay 1/4 of the object's side above the table
-constexpr double kLiftTolerances = 3.0;  // the lift is judged more loosely than the height
+constexpr double kLiftTolerances = 3.0;           // the lift is judged more loosely than the height
 constexpr int kMaxClicks = 3;
 // Taken off the score of an object where a pick failed in this trial: more
 // than any difference of room and centring (px), so it is chosen only alone.
@@ -38,11 +38,14 @@ constexpr double kFailedPickPenalty = 1000.0;
 // Where a pick failed is remembered to about half an object (in clutter the
 // boxes' centroids shift by some pixels from frame to frame).
 constexpr double kFailedGatePx = 20.0;
+// Boxes within this of one at the last tick are taken as the same object
+// when judging how far the view slid (at 30 Hz a view moves a few pixels a
+// tick).
+constexpr double kSceneMatchPx = 15.0;
 // Each look adds a jitter of this fraction of the judgement's spread to the
 // attempt's systematic misjudgement; the operator aims no finer than twice
 // that jitter (it cannot see finer).
 constexpr double kLookJitter = 0.25;
-
 
 cv::Point2d image_centre(const OperatorView& v) {
   const cv::Size size = v.colour.empty() ? v.image_size : v.colour.size();
@@ -168,13 +171,13 @@ OperatorAction SimOperator::act(const OperatorView& view) {
     // gave up and retried until the trial's limit (the uncluttered study's
     // levels 2 and 3 once their plans ran the XY autonomously and the yaw
     // manually).
-    if (chosen_px_) {
-      if (const vision::DetectedObject* o = nearest_object(view, *chosen_px_, kFollowGatePx)) chosen_px_ = o->centroid_px;
-    }
+    pursue(view);
+    remember_boxes(view);
     hold_keys(view.time_s, out);
     return out;
   }
   if (view.manual_behavior != behavior_ || view.module_attempt != attempt_) start_attempt(view);
+  pursue(view);
   // A person watches the object while doing the modules before the yaw: its
   // grasp line stays in mind when the yaw's close-up view then loses it (the
   // study's s08 trial 3: a yaw after the height saw no box from its first
@@ -183,6 +186,7 @@ OperatorAction SimOperator::act(const OperatorView& view) {
     line_memory_ = LineMemory{*view.target_grasp_deg, view.roll_rad};
   }
   if (!view.estop) advance(view, out);
+  remember_boxes(view);
   hold_keys(view.time_s, out);
   return out;
 }
@@ -410,6 +414,52 @@ std::optional<SimOperator::Percept> SimOperator::perceive_lift(const OperatorVie
 
 // ------------------------------------------------------------------ percepts
 
+// A person sees the camera image, not the HUD's boxes: in a pile the
+// segmentation merges and splits the objects from frame to frame, and the
+// box of the object being watched can vanish for seconds while the view
+// slides under the stick, but the eye keeps to the object (smooth pursuit
+// of the scene). Without this, the XY before the selection in clutter lost
+// its object's box as the camera moved, kept the place where it had seen it
+// (by then 90 px off the object), found no box there and gave up, again and
+// again until the trial's limit (the cluttered study's calibration s02
+// trial 1).
+cv::Point2d SimOperator::scene_shift(const OperatorView& view) const {
+  std::vector<double> dx, dy;
+  for (const vision::DetectedObject& o : view.objects) {
+    const cv::Point2d* nearest = nullptr;
+    double best = kSceneMatchPx;
+    for (const cv::Point2d& p : seen_px_) {
+      const double d = cv::norm(o.centroid_px - p);
+      if (d < best) {
+        best = d;
+        nearest = &p;
+      }
+    }
+    if (nearest == nullptr) continue;
+    dx.push_back(o.centroid_px.x - nearest->x);
+    dy.push_back(o.centroid_px.y - nearest->y);
+  }
+  if (dx.size() < 2) return {};
+  auto median = [](std::vector<double>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  return {median(dx), median(dy)};
+}
+
+void SimOperator::pursue(const OperatorView& view) {
+  if (!chosen_px_) return;
+  if (const vision::DetectedObject* o = nearest_object(view, *chosen_px_, kFollowGatePx))
+    chosen_px_ = o->centroid_px;
+  else
+    *chosen_px_ += scene_shift(view);
+}
+
+void SimOperator::remember_boxes(const OperatorView& view) {
+  seen_px_.clear();
+  for (const vision::DetectedObject& o : view.objects) seen_px_.push_back(o.centroid_px);
+}
+
 const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& view, cv::Point2d px,
                                                           double gate_px) const {
   const vision::DetectedObject* nearest = nullptr;
@@ -561,9 +611,9 @@ bool SimOperator::steer(Steer kind, const std::optional<Percept>& percept, doubl
   // soon as what remains along the push is what the arm coasts after a
   // release (lead_s at the push's rate), not when it has reached the goal.
   // The push was cut short, so it teaches the internal model nothing.
-  const bool lets_coast = moving_ && percept && last_error_ &&
-                          percept->error.dot(*last_error_ / cv::norm(*last_error_)) <=
-                              push_ * rate(kind) * subject_.params.lead_s;
+  const bool lets_coast =
+      moving_ && percept && last_error_ &&
+      percept->error.dot(*last_error_ / cv::norm(*last_error_)) <= push_ * rate(kind) * subject_.params.lead_s;
   if (lets_coast) last_error_.reset();
   if (moving_ && (now_s >= move_until_s_ || lets_coast)) {
     moving_ = false;

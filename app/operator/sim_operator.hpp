@@ -21,8 +21,8 @@
 //    centre (the reticle: the gripper is under it), trigger;
 //  - yaw_rotation: ARM ROLL and twist until the target's grasp line is level
 //    (while the view has lost the object: the line last seen, in this module
-//    or the ones since the selection, turned by the roll dial since), trigger; or (Subject::params.prefers_yaw_select) YAW SELECT, twist the
-//    proposed line onto the grasp line, trigger, and the robot turns;
+//    or the ones since the selection, turned by the roll dial since), trigger; or (Subject::params.prefers_yaw_select)
+//    YAW SELECT, twist the proposed line onto the grasp line, trigger, and the robot turns;
 //  - height: ARM Z, lowers until the centre read-out says the fingertips are
 //    at half the object's height (thickness = side read-out - centre read-out;
 //    the fingertips are fingertip_offset_m below the camera; the side
@@ -183,6 +183,13 @@ class SimOperator {
   std::optional<Percept> perceive(Steer kind, const OperatorView& view, const Judgement& j);
   std::optional<Percept> perceive_lift(const OperatorView& view);
   std::optional<cv::Point2d> follow_target(const OperatorView& view);
+  // How far the whole view slid since the last tick: the median displacement
+  // of the boxes that stayed (zero when fewer than two did).
+  cv::Point2d scene_shift(const OperatorView& view) const;
+  // Keeps the chosen object under the eye: on its box when it shows one,
+  // else carried along with the view's slide.
+  void pursue(const OperatorView& view);
+  void remember_boxes(const OperatorView& view);
   const vision::DetectedObject* nearest_object(const OperatorView& view, cv::Point2d px, double gate_px) const;
   // The object it decides to pick (work_select's judgement), not one where a
   // pick already failed in this trial while another is there.
@@ -231,23 +238,24 @@ class SimOperator {
   double rate_xy_px_s_ = 130.0, rate_z_m_s_ = 0.05, rate_roll_deg_s_ = 34.0, rate_yaw_deg_s_ = 86.0;
   // Memory of the scene.
   std::optional<cv::Point2d> chosen_px_;  // the object it chose, followed frame to frame
+  std::vector<cv::Point2d> seen_px_;      // the object boxes' centres at the last tick (scene_shift)
   // Where it chose the object of this run of the task (the imaging pose, to
   // which every restart returns), and where it chose the objects of the
   // trial's earlier runs that failed in the height or as the fingers closed:
   // it does not choose them again while another is there.
   std::optional<cv::Point2d> choice_px_;
   std::vector<cv::Point2d> failed_px_;
-  bool stale_target_ = false;  // the HUD's target box is still on a failed pick (not clicked since)
+  bool stale_target_ = false;                // the HUD's target box is still on a failed pick (not clicked since)
   std::optional<cv::Point2d> stale_box_px_;  // where that box was at the last look
-  std::string last_behavior_;  // the last manual module it was asked (kept while none is)
-  int task_run_ = 1;           // the task strip's run it last saw
+  std::string last_behavior_;                // the last manual module it was asked (kept while none is)
+  int task_run_ = 1;                         // the task strip's run it last saw
   // The chosen object's grasp line when last seen, and the roll dial then.
   struct LineMemory {
     double angle_deg = 0.0;
     double roll_rad = 0.0;
   };
   std::optional<LineMemory> line_memory_;
-  double thickness_sum_m_ = 0.0;          // of this attempt's looks (side read-out - centre read-out)
+  double thickness_sum_m_ = 0.0;  // of this attempt's looks (side read-out - centre read-out)
   int thickness_looks_ = 0;
   std::optional<double> lift_ref_m_;
   cv::Point2d aim_px_;         // object selection: where it points

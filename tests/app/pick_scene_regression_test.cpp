@@ -18,10 +18,10 @@
 
 #include "behaviors/pick_behavior.hpp"
 #include "planner/task.hpp"
+#include "scene_replay.hpp"
 #include "sim/sim_world.hpp"
 #include "study/protocol.hpp"
 #include "study/study.hpp"
-#include "scene_replay.hpp"
 #include "study/trial_rig.hpp"
 
 namespace vap::study {
@@ -248,6 +248,23 @@ TEST(PickSceneRegression, UnclutteredManualYawAfterTheRobotsXYFindsItsObject) {
   const SceneRun run = study_trial(protocol, 2, 0, spec);
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
   EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2);
+}
+
+// Cluttered calibration s02 trial 1, all manual, positioning before the
+// selection: as the camera moved, the pile's segmentation lost the chosen
+// object's box for seconds; the operator kept the place it had seen it,
+// 90 px off the object once the view had slid, found no box there and gave
+// up after 29.7 s, eight times until the 240 s limit. Its eye now follows
+// the sliding view.
+TEST(PickSceneRegression, ClutteredStudySubject2Trial1XYFirstKeepsItsObjectWhileItsBoxFlickers) {
+  const Protocol& protocol = bundled_protocol("bin-picking-cluttered.yaml");
+  const SceneRun run = study_trial(protocol, 1, 1, manual_calibration_spec(protocol, 1, 0), 70.0);
+  int xy_done = 0;
+  for (const nlohmann::json& e : run.events)
+    xy_done +=
+        e.value("event", "") == "module_end" && e.value("subtask", "") == "xy" && e.value("outcome", "") == "success";
+  EXPECT_GE(xy_done, 1);
+  EXPECT_LE(most_soft_errors_in_a_row(run, "xy"), 1);
 }
 
 }  // namespace
