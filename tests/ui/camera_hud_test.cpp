@@ -413,6 +413,20 @@ TEST_F(CameraHudTest, ToHudObjectTakesTheGraspBox) {
   }
   EXPECT_NEAR(minx, 45, 1e-4);
   EXPECT_NEAR(maxx, 55, 1e-4);
+  EXPECT_FALSE(h.height_m.has_value());
+  d.height_m = 0.0425;
+  EXPECT_EQ(vap::ui::to_hud_object(d).height_m, 0.0425);
+}
+
+// Each box is labelled with its number and how high it stands, in cm.
+TEST_F(CameraHudTest, ObjectLabelsSayHowHighEachObjectStands) {
+  HudObject o;
+  o.id = 3;
+  EXPECT_EQ(vap::ui::object_label(o), QStringLiteral("3"));
+  o.height_m = 0.0427;
+  EXPECT_EQ(vap::ui::object_label(o), QStringLiteral("3  4.3 cm"));
+  o.height_m = 0.002;
+  EXPECT_EQ(vap::ui::object_label(o), QStringLiteral("3  0.2 cm"));
 }
 
 // At 1280x720 (the station's usual view) the 640x480 frame fills the middle

@@ -371,6 +371,32 @@ TEST(Depth, HudDistancesNoValueWhenTooFewValid) {
   }
 }
 
+// The HUD's height label of an object: the table's distance minus the
+// median depth around the point, in both encodings; robust to holes and
+// flying pixels, and no value where the window is mostly holes.
+TEST(Depth, HeightAbovePlaneOfAnObjectTop) {
+  cv::Mat d(480, 640, CV_32FC1, cv::Scalar(0.6f));
+  d(cv::Rect(300, 200, 40, 30)).setTo(0.55f);  // a 5 cm object
+  d.at<float>(215, 320) = 0.3f;                // a flying pixel at its centre
+  for (const cv::Mat& in : {d, to_mm(d)}) {
+    const std::optional<double> h = height_above_plane_m(in, {320.0, 215.0}, 0.6);
+    ASSERT_TRUE(h.has_value());
+    EXPECT_NEAR(*h, 0.05, 1e-3);
+    const std::optional<double> table = height_above_plane_m(in, {100.0, 100.0}, 0.6);
+    ASSERT_TRUE(table.has_value());
+    EXPECT_NEAR(*table, 0.0, 1e-3);
+  }
+  cv::Mat holes = d.clone();
+  holes(cv::Rect(317, 212, 7, 7)).setTo(kNaN);
+  holes(cv::Rect(317, 212, 7, 2)).setTo(0.55f);  // 14 of 49 valid: under a third
+  EXPECT_FALSE(height_above_plane_m(holes, {320.0, 215.0}, 0.6).has_value());
+  holes(cv::Rect(317, 214, 7, 1)).setTo(0.55f);  // 21 of 49: enough
+  ASSERT_TRUE(height_above_plane_m(holes, {320.0, 215.0}, 0.6).has_value());
+  // At the frame's corner the window is cut by the border, not read outside it.
+  EXPECT_NEAR(*height_above_plane_m(d, {0.0, 0.0}, 0.6), 0.0, 1e-6);
+  EXPECT_THROW(height_above_plane_m(cv::Mat(4, 4, CV_8UC1), {1.0, 1.0}, 0.6), std::invalid_argument);
+}
+
 TEST(Depth, HudDistancesTinyFrames) {
   HudDistances h = hud_distances(cv::Mat(1, 1, CV_32FC1, cv::Scalar(0.5)));
   ASSERT_TRUE(h.center_m.has_value());

@@ -160,6 +160,40 @@ TEST(Pipeline, ClutteredFiguresAreMeasured) {
   EXPECT_GE(fused.precision(), colour.precision());  // measured, only "not lower" is asserted
 }
 
+// Every detected object carries its height above the table (the HUD's
+// label), measured against the rendered truth: the top face under its
+// centroid, in cluttered scenes with stacked objects and flat sheets.
+TEST(Pipeline, ObjectsCarryTheirHeightAboveTheTable) {
+  const TabletopRenderer renderer;
+  VisionPipeline pipeline;
+  int on_a_top = 0, within_5mm = 0, flat_sheets = 0, flat_read_flat = 0;
+  for (std::uint64_t seed = 1; seed <= 10; ++seed) {
+    const TabletopFrame frame = renderer.render(make_cluttered_scene(seed), seed);
+    const VisionResult result = pipeline.process(frame.color, frame.depth);
+    for (const DetectedObject& o : result.objects) {
+      const int label = frame.labels.at<std::uint16_t>(cv::Point(cvRound(o.centroid_px.x), cvRound(o.centroid_px.y)));
+      if (label == 0) continue;  // the centroid falls between tops: no truth to compare with
+      ASSERT_TRUE(o.height_m.has_value()) << "seed " << seed << " object " << o.id;
+      const ObjectTruth& truth = frame.objects[static_cast<std::size_t>(label - 1)];
+      ++on_a_top;
+      within_5mm += std::abs(*o.height_m - (frame.table_distance_m - truth.distance_m)) <= 0.005 ? 1 : 0;
+      if (truth.distractor) {
+        ++flat_sheets;
+        flat_read_flat += *o.height_m < 0.01 ? 1 : 0;
+      }
+    }
+  }
+  std::printf("object heights: %d of %d within 5 mm; %d of %d sheets under 1 cm\n", within_5mm, on_a_top,
+              flat_read_flat, flat_sheets);
+  ASSERT_GT(on_a_top, 50);
+  EXPECT_GE(within_5mm, 0.9 * on_a_top);
+  ASSERT_GT(flat_sheets, 0);
+  EXPECT_EQ(flat_read_flat, flat_sheets);
+  // Without depth there is no height to show.
+  const TabletopFrame frame = renderer.render(make_cluttered_scene(1), 1);
+  for (const DetectedObject& o : pipeline.process(frame.color, cv::Mat()).objects) EXPECT_FALSE(o.height_m.has_value());
+}
+
 TEST(Pipeline, WithoutDepthTheColourPatchesAreTheObjects) {
   const TabletopRenderer renderer;
   const TabletopFrame frame = renderer.render(make_uncluttered_scene(4), 4);

@@ -112,6 +112,7 @@ HudObject to_hud_object(const vision::DetectedObject& object) {
   h.id = object.id;
   h.centroid_px = QPointF(object.centroid_px.x, object.centroid_px.y);
   h.grasp_angle_deg = object.grasp_angle_deg;
+  h.height_m = object.height_m;
   if (object.grasp.valid) {
     for (std::size_t i = 0; i < 4; ++i)
       h.corners_px[i] =
@@ -123,6 +124,12 @@ HudObject to_hud_object(const vision::DetectedObject& object) {
       h.corners_px[i] = QPointF(static_cast<double>(pts[i].x), static_cast<double>(pts[i].y));
   }
   return h;
+}
+
+QString object_label(const HudObject& o) {
+  QString text = QString::number(o.id);
+  if (o.height_m && std::isfinite(*o.height_m)) text += QStringLiteral("  %1 cm").arg(*o.height_m * 100.0, 0, 'f', 1);
+  return text;
 }
 
 CameraHud::CameraHud(QWidget* parent) : QWidget(parent) {
@@ -328,7 +335,7 @@ void CameraHud::draw_objects(QPainter& p, const HudLayout& l) const {
     const QPolygonF poly = box_of(o);
     halo_polygon(p, poly, opaque(kObjectColour), 1.6 * l.k);
     if (o.id != target_id || !state_.target)
-      label_above(p, l, poly.boundingRect(), QString::number(o.id), opaque(kObjectColour));
+      label_above(p, l, poly.boundingRect(), object_label(o), opaque(kObjectColour));
   }
 }
 
@@ -354,8 +361,9 @@ void CameraHud::draw_target(QPainter& p, const HudLayout& l) const {
   p.setPen(Qt::NoPen);
   p.setBrush(opaque(kTargetColour));
   p.drawEllipse(c, 3.5 * k, 3.5 * k);
-  const QString label = QStringLiteral("TARGET") + (t.id > 0 ? QStringLiteral(" #%1").arg(t.id) : QString()) +
-                        QStringLiteral("  %1\u00b0").arg(t.grasp_angle_deg, 0, 'f', 0);
+  QString label = QStringLiteral("TARGET") + (t.id > 0 ? QStringLiteral(" #%1").arg(t.id) : QString()) +
+                  QStringLiteral("  %1\u00b0").arg(t.grasp_angle_deg, 0, 'f', 0);
+  if (t.height_m && std::isfinite(*t.height_m)) label += QStringLiteral("  %1 cm").arg(*t.height_m * 100.0, 0, 'f', 1);
   // Above the box and the grasp line, so that neither hides the label.
   QPolygonF all = poly;
   all << c - d * half << c + d * half;

@@ -14,6 +14,9 @@ namespace {
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 constexpr double kMaxPlaneBins = 1e6;
+// An object's top needs valid depth in a third of its window (as the pick
+// behaviour's depth_at asks).
+constexpr double kObjectHeightValidFraction = 1.0 / 3.0;
 
 void require(bool ok, const std::string& key, const std::string& what) {
   if (!ok) throw std::invalid_argument("DepthConfig." + key + ": " + what);
@@ -58,13 +61,15 @@ void dispatch(const cv::Mat& depth, F&& f) {
   }
 }
 
-// Median of valid samples of `depth` in `roi` on a stride grid.
+// Median of valid samples of `depth` in `roi` on a grid of at least
+// `stride` (more when the region holds over hud_max_samples of them); nullopt
+// when fewer than `min_valid_fraction` of the samples are valid.
 template <class T>
 std::optional<double> region_median(const cv::Mat& depth, const cv::Rect& roi, const DepthConfig& c, const Range& r,
-                                    std::vector<float>& buf) {
+                                    int stride, double min_valid_fraction, std::vector<float>& buf) {
   if (roi.width <= 0 || roi.height <= 0) return std::nullopt;
   const double area = static_cast<double>(roi.width) * static_cast<double>(roi.height);
-  const int s = std::max(c.hud_stride, static_cast<int>(std::ceil(std::sqrt(area / c.hud_max_samples))));
+  const int s = std::max(stride, static_cast<int>(std::ceil(std::sqrt(area / c.hud_max_samples))));
   const int x0 = roi.x + std::min(s / 2, roi.width - 1);
   const int y0 = roi.y + std::min(s / 2, roi.height - 1);
   buf.clear();
@@ -78,7 +83,7 @@ std::optional<double> region_median(const cv::Mat& depth, const cv::Rect& roi, c
       if (m == m) buf.push_back(m);
     }
   }
-  const double needed = std::max(1.0, std::ceil(c.hud_min_valid_fraction * static_cast<double>(sampled)));
+  const double needed = std::max(1.0, std::ceil(min_valid_fraction * static_cast<double>(sampled)));
   if (static_cast<double>(buf.size()) < needed) return std::nullopt;
   const std::size_t mid = buf.size() / 2;
   std::nth_element(buf.begin(), buf.begin() + static_cast<std::ptrdiff_t>(mid), buf.end());
@@ -113,6 +118,8 @@ void DepthConfig::validate() const {
   require(std::isfinite(hud_side_fraction) && hud_side_fraction > 0.0 && hud_side_fraction <= 0.5, "hud_side_fraction",
           "must be in (0, 0.5]");
   require(hud_stride >= 1, "hud_stride", "must be >= 1");
+  require(object_height_window_px >= 0 && object_height_window_px <= 100, "object_height_window_px",
+          "must be in [0, 100]");
   require(hud_max_samples >= 1, "hud_max_samples", "must be >= 1");
   require(std::isfinite(hud_min_valid_fraction) && hud_min_valid_fraction >= 0.0 && hud_min_valid_fraction <= 1.0,
           "hud_min_valid_fraction", "must be in [0, 1]");
@@ -344,11 +351,30 @@ HudDistances hud_distances(const cv::Mat& depth, const DepthConfig& config) {
   std::vector<float> buf;
   dispatch(depth, [&](auto tag) {
     using T = decltype(tag);
-    out.center_m = region_median<T>(depth, center, config, r, buf);
-    out.left_m = region_median<T>(depth, left, config, r, buf);
-    out.right_m = region_median<T>(depth, right, config, r, buf);
+    const auto median = [&](const cv::Rect& roi) {
+      return region_median<T>(depth, roi, config, r, config.hud_stride, config.hud_min_valid_fraction, buf);
+    };
+    out.center_m = median(center);
+    out.left_m = median(left);
+    out.right_m = median(right);
   });
   return out;
+}
+
+std::optional<double> height_above_plane_m(const cv::Mat& depth, cv::Point2d px, double plane_m,
+                                           const DepthConfig& config) {
+  check_depth(depth);
+  const int u = static_cast<int>(std::lround(px.x)), v = static_cast<int>(std::lround(px.y));
+  const int k = config.object_height_window_px;
+  const cv::Rect roi = cv::Rect(u - k, v - k, 2 * k + 1, 2 * k + 1) & cv::Rect(0, 0, depth.cols, depth.rows);
+  std::optional<double> top;
+  std::vector<float> buf;
+  dispatch(depth, [&](auto tag) {
+    using T = decltype(tag);
+    top = region_median<T>(depth, roi, config, Range(config), 1, kObjectHeightValidFraction, buf);
+  });
+  if (!top) return std::nullopt;
+  return plane_m - *top;
 }
 
 // Thesis alg. 4.5:

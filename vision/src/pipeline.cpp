@@ -190,6 +190,8 @@ VisionResult VisionPipeline::process(const cv::Mat& color, const cv::Mat& depth)
     o.grasp = s.grasp;
     o.patch_ids = std::move(s.patch_ids);
     if (scale != 1.0) to_frame_pixels(o, processing, bgr.size());
+    if (use_depth && result.distances.plane_m)
+      o.height_m = height_above_plane_m(depth, o.centroid_px, *result.distances.plane_m, config_.depth);
     result.objects.push_back(std::move(o));
   }
 

@@ -77,11 +77,18 @@ struct HudObject {
   // Finger closing line, [0, 180) degrees from image +x, counter-clockwise on
   // screen (vision/grasp.hpp's convention).
   double grasp_angle_deg = 0.0;
+  // How high its top stands above the table (vision::DetectedObject::height_m),
+  // metres; labelled in cm beside its number so an operator can tell a flat
+  // card from a box and a short object from its tall neighbour.
+  std::optional<double> height_m;
 };
 
 // From the vision pipeline's object: the minimal box of its grasp pose (or
 // its min_area_rect when the grasp pose is not valid).
 HudObject to_hud_object(const vision::DetectedObject& object);
+// The label above an object's box: its number and, when known, its height,
+// e.g. "3  4.2 cm".
+QString object_label(const HudObject& object);
 
 // Everything the HUD shows besides the frame. Plain values; set as a whole.
 struct HudState {

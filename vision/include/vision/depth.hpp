@@ -59,6 +59,12 @@ struct DepthConfig {
   // pixels (and at least one) is valid.
   double hud_min_valid_fraction = 0.1;
 
+  // --- Object heights (the HUD's label on each object box) ---
+  // The top of an object is the median depth in a square of this half-width
+  // around its centroid (a 7x7 window: robust to the flying pixels at its
+  // edges, small against a 640x480 object of 30-70 px).
+  int object_height_window_px = 3;
+
   // --- Depth segmentation (alg. 4.5) ---
   int segmentation_blur_ksize = 5;  // box blur aperture of the unsharp mask, odd >= 3
 
@@ -103,6 +109,13 @@ struct HudDistances {
   std::optional<double> right_m;
 };
 HudDistances hud_distances(const cv::Mat& depth, const DepthConfig& config = {});
+
+// How high the surface at `px` stands above a support plane `plane_m` from
+// the camera (plane_distance_m): plane_m minus the median valid depth in the
+// window of object_height_window_px around it. nullopt when under a third of
+// that window holds valid depth. Negative below the plane.
+std::optional<double> height_above_plane_m(const cv::Mat& depth, cv::Point2d px, double plane_m,
+                                           const DepthConfig& config = {});
 
 struct DepthSegmentation {
   cv::Mat labels;  // CV_32SC1, 0 = boundary or hole, 1..region_count

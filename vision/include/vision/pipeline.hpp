@@ -94,6 +94,10 @@ struct DetectedObject {
   double grasp_angle_deg = 0.0;  // [0, 180), see grasp.hpp
   GraspPose grasp;
   std::vector<int> patch_ids;  // colour patches joined into it
+  // How high its top stands above the table at its centroid, metres
+  // (height_above_plane_m): the HUD labels each box with it; nullopt without
+  // depth, without a table plane, or without valid depth there.
+  std::optional<double> height_m;
 };
 
 // What select_target() chose.
