@@ -32,6 +32,28 @@ constexpr double kMaxThicknessM = 0.25;
 constexpr double kTableClearanceThickness = 4.0;  // the fingertips stay 1/4 of the object's side above the table
 constexpr double kLiftTolerances = 3.0;           // the lift is judged more loosely than the height
 constexpr int kMaxClicks = 3;
+// What a person takes for a flat card from the HUD's height label (the
+// simulator's flat clutter is 1-3 mm thick, a graspable object at least 1.5 cm).
+constexpr double kFlatObjectM = 0.01;
+// A neighbour at least this much lower than the fingertips at the grasp
+// height is passed over by the fingers (they stop above it).
+constexpr double kFingerPassM = 0.01;
+// Taken off the score of an object with a taller one within kClearanceCapPx:
+// more than any difference of room and centring, less than a failed pick. A
+// person takes a pile from the top (thesis §6.2: a collision with another
+// item is a hard fault; the fingers beside a low object come down on its
+// tall neighbour).
+constexpr double kOvertoppedPenalty = 200.0;
+// The height labels are read with their own stream of noise, so that reading
+// them leaves every other judgement of a trial as it was.
+constexpr std::uint64_t kHeightStream = 1;
+// An object whose box overlaps a lower one's by this fraction of the smaller
+// box lies on it (in clutter the boxes of objects side by side touch or
+// overlap by a sliver; one on top of another covers a good part of it) ...
+constexpr double kStackedOverlap = 0.25;
+// ... when the lower one reads at least this much lower (two objects side by
+// side read about alike).
+constexpr double kSupportStepM = 0.015;
 // Taken off the score of an object where a pick failed in this trial: more
 // than any difference of room and centring (px), so it is chosen only alone.
 constexpr double kFailedPickPenalty = 1000.0;
@@ -46,6 +68,11 @@ constexpr double kSceneMatchPx = 15.0;
 // attempt's systematic misjudgement; the operator aims no finer than twice
 // that jitter (it cannot see finer).
 constexpr double kLookJitter = 0.25;
+// A grasp line more than this off the one the operator has made out is
+// another reading of the object; it takes it for the object's only after
+// this many looks in a row (a quarter to half a second at 30 Hz).
+constexpr double kLineJumpDeg = 20.0;
+constexpr int kLineSteadyLooks = 15;
 
 cv::Point2d image_centre(const OperatorView& v) {
   const cv::Size size = v.colour.empty() ? v.image_size : v.colour.size();
@@ -80,7 +107,9 @@ SimOperator::SimOperator(Subject subject, std::uint64_t seed)
 
 void SimOperator::begin_trial(int practice) {
   factor_ = simop::practice_factor(subject_.params, practice);
-  rng_.seed(vision::split_seed(seed_, static_cast<std::uint64_t>(std::max(1, practice))));
+  const std::uint64_t trial_seed = vision::split_seed(seed_, static_cast<std::uint64_t>(std::max(1, practice)));
+  rng_.seed(trial_seed);
+  height_rng_.seed(vision::split_seed(trial_seed, kHeightStream));
   behavior_.clear();
   attempt_ = -1;
   stage_ = Stage::kIdle;
@@ -89,6 +118,7 @@ void SimOperator::begin_trial(int practice) {
   moving_ = false;
   chosen_px_.reset();
   choice_px_.reset();
+  support_m_ = 0.0;
   failed_px_.clear();  // a new scene
   stale_target_ = false;
   stale_box_px_.reset();
@@ -148,9 +178,17 @@ void SimOperator::start_attempt(const OperatorView& view) {
 void SimOperator::notice_restart(const OperatorView& view) {
   if (view.task_run != task_run_) {
     task_run_ = view.task_run;
-    const bool object_failed = last_behavior_ == "height" || (last_behavior_ == "grasp_lift" && step_ < 3);
+    // The strip's failed chip says which module failed, the robot's too (an
+    // autonomous height that refused to descend beside the object it had
+    // chosen was otherwise taken for a failure elsewhere, and the operator
+    // chose that object again and again); whether the lift had begun it
+    // knows only of its own grasp.
+    const std::string& failed = view.failed_behavior.empty() ? last_behavior_ : view.failed_behavior;
+    const bool own_grasp_before_lift = last_behavior_ == "grasp_lift" && step_ < 3;
+    const bool object_failed = failed == "height" || (failed == "grasp_lift" && own_grasp_before_lift);
     if (choice_px_ && object_failed) failed_px_.push_back(*choice_px_);
     choice_px_.reset();
+    support_m_ = 0.0;
     chosen_px_.reset();
     stale_target_ = false;  // judged again at its first look
     stale_box_px_.reset();
@@ -183,7 +221,7 @@ OperatorAction SimOperator::act(const OperatorView& view) {
   // study's s08 trial 3: a yaw after the height saw no box from its first
   // tick, gave up and retried the same empty view until the trial's limit).
   if (behavior_ != "object_selection" && view.target_grasp_deg && trusts_hud_target(view)) {
-    line_memory_ = LineMemory{*view.target_grasp_deg, view.roll_rad};
+    see_line(*view.target_grasp_deg, view.roll_rad);
   }
   if (!view.estop) advance(view, out);
   remember_boxes(view);
@@ -278,27 +316,71 @@ void SimOperator::work(const OperatorView& view, OperatorAction& out) {
 
 // The operator picks the object with the most room around it (the fingers
 // need it, thesis §6.1 cluttered picking), nearer the centre on a tie; one
-// where a pick failed in this trial only when no other is there.
+// where a pick failed in this trial only when no other is there. It reads
+// the HUD's height labels: a flat card (under kFlatObjectM) is not worth a
+// pick while another is there, nor one with a taller neighbour close by (a
+// pile is taken from the top); an object whose box lies over a lower one's
+// rests on it (support_under), and its fingertips go to half its own
+// thickness above that; a neighbour lower than the fingertips there takes
+// no room: the fingers pass over it.
 const vision::DetectedObject* SimOperator::choose_object(const OperatorView& view) {
   const OperatorParams& p = subject_.params;
   const cv::Point2d centre = image_centre(view);
+  std::normal_distribution<double> height_noise(0.0, std::max(1e-9, p.depth_noise_m * factor_));
+  std::vector<std::optional<double>> seen_height;
+  for (const vision::DetectedObject& o : view.objects)
+    seen_height.push_back(o.height_m ? std::optional<double>(*o.height_m + height_noise(height_rng_)) : std::nullopt);
   const vision::DetectedObject* best = nullptr;
   double best_score = -std::numeric_limits<double>::infinity();
-  for (const vision::DetectedObject& o : view.objects) {
+  double best_support = 0.0;
+  for (std::size_t i = 0; i < view.objects.size(); ++i) {
+    const vision::DetectedObject& o = view.objects[i];
+    const double support = support_under(view.objects, seen_height, i);
+    const std::optional<double> fingertips =
+        seen_height[i] ? std::optional<double>((*seen_height[i] + support) / 2.0) : std::nullopt;
     double clearance = kClearanceCapPx;
-    for (const vision::DetectedObject& other : view.objects) {
-      if (&other != &o) clearance = std::min(clearance, box_gap_px(o.bbox, other.bbox));
+    bool overtopped = false;
+    for (std::size_t k = 0; k < view.objects.size(); ++k) {
+      if (k == i) continue;
+      const double gap = box_gap_px(o.bbox, view.objects[k].bbox);
+      const bool passed_over = fingertips && seen_height[k] && *seen_height[k] < *fingertips - kFingerPassM;
+      if (!passed_over) clearance = std::min(clearance, gap);
+      overtopped |=
+          gap < kClearanceCapPx && seen_height[i] && seen_height[k] && *seen_height[k] > *seen_height[i] + kFingerPassM;
     }
     const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
     double score = clearance - kCentrePreference * cv::norm(seen - centre) + gauss(p.position_noise_px);
     if (failed_here(o)) score -= kFailedPickPenalty;
+    if (seen_height[i] && *seen_height[i] < kFlatObjectM) score -= kFailedPickPenalty;
+    if (overtopped) score -= kOvertoppedPenalty;
     if (score > best_score) {
       best_score = score;
       best = &o;
+      best_support = support;
     }
   }
-  if (best != nullptr && !choice_px_) choice_px_ = best->centroid_px;
+  if (best != nullptr && !choice_px_) {
+    choice_px_ = best->centroid_px;
+    support_m_ = best_support;
+  }
   return best;
+}
+
+// What object i lies on, as its box and the labels show: the highest label
+// among the boxes that overlap its own by at least kStackedOverlap of the
+// smaller one and read at least kSupportStepM lower (0: the table).
+double SimOperator::support_under(const std::vector<vision::DetectedObject>& objects,
+                                  const std::vector<std::optional<double>>& seen_height, std::size_t i) {
+  double support = 0.0;
+  if (!seen_height[i]) return support;
+  const cv::Rect& box = objects[i].bbox;
+  for (std::size_t k = 0; k < objects.size(); ++k) {
+    if (k == i || !seen_height[k] || *seen_height[k] > *seen_height[i] - kSupportStepM) continue;
+    const cv::Rect& other = objects[k].bbox;
+    const double smaller = std::min(box.area(), other.area());
+    if (smaller > 0 && (box & other).area() >= kStackedOverlap * smaller) support = std::max(support, *seen_height[k]);
+  }
+  return support;
 }
 
 // A place where a pick failed: the restart brings the camera back to the
@@ -509,12 +591,29 @@ std::optional<double> SimOperator::target_angle_deg(const OperatorView& view) {
     const vision::DetectedObject* o = nearest_object(view, *t, kFollowGatePx);
     if (o != nullptr) seen = o->grasp_angle_deg;
   }
-  if (seen) {
-    line_memory_ = LineMemory{*seen, view.roll_rad};
-    return seen;
-  }
+  if (seen) see_line(*seen, view.roll_rad);
+  return remembered_line(view.roll_rad);
+}
+
+std::optional<double> SimOperator::remembered_line(double roll_rad) const {
   if (!line_memory_) return std::nullopt;
-  return line_memory_->angle_deg - (view.roll_rad - line_memory_->roll_rad) * 180.0 / kPi;
+  return line_memory_->angle_deg - (roll_rad - line_memory_->roll_rad) * 180.0 / kPi;
+}
+
+// In clutter the box of the object watched is sometimes drawn around a
+// neighbour or a merged pair for a frame or two, and its grasp line jumps to
+// another axis (the cluttered study's calibration s03 trial 3: the line
+// flicked between two directions 60 degrees apart every few frames, the
+// operator twisted towards each in turn and gave up, six times until the
+// limit). A person keeps the line it has made out, turned with the roll it
+// applied, and takes a new one only when the image shows it steadily.
+void SimOperator::see_line(double seen_deg, double roll_rad) {
+  const std::optional<double> expected = remembered_line(roll_rad);
+  if (expected && std::abs(wrap_half_turn_deg(seen_deg - *expected)) > kLineJumpDeg &&
+      ++line_disagreements_ < kLineSteadyLooks)
+    return;
+  line_disagreements_ = 0;
+  line_memory_ = LineMemory{seen_deg, roll_rad};
 }
 
 SimOperator::Steer SimOperator::steer_kind() const {
@@ -564,12 +663,15 @@ std::optional<SimOperator::Percept> SimOperator::perceive_height(const OperatorV
     ++thickness_looks_;
   }
   const double thickness = thickness_looks_ > 0 ? thickness_sum_m_ / thickness_looks_ : kTypicalThicknessM;
+  // On another object (support_m_ from the labels when it chose it) the
+  // fingertips go to half the object's own thickness above its support.
+  const double own = std::max(kMinThicknessM, thickness - support_m_);
   const double tolerance = std::max(p.height_tolerance_m, 2.0 * jitter);
   double down = 0.0;  // how far it wants the fingertips lower
   if (centre && on_object) {
-    down = *centre - (p.fingertip_offset_m - thickness / 2.0 + j.depth_m);
+    down = *centre - (p.fingertip_offset_m - own / 2.0 + j.depth_m);
   } else if (side) {
-    down = *side - (p.fingertip_offset_m + thickness / 2.0 + j.depth_m);
+    down = *side - (p.fingertip_offset_m + support_m_ + own / 2.0 + j.depth_m);
   } else {
     return std::nullopt;
   }
@@ -577,9 +679,9 @@ std::optional<SimOperator::Percept> SimOperator::perceive_height(const OperatorV
   // high above the table the fingertips are (the read-out minus
   // fingertip_offset_m) and keeps them out of the lowest quarter of the
   // object's side, allowing for its own tolerance, instead of driving them
-  // into the table.
+  // into what it stands on.
   if (side) {
-    down = std::min(down, *side - p.fingertip_offset_m - thickness / kTableClearanceThickness - tolerance);
+    down = std::min(down, *side - p.fingertip_offset_m - support_m_ - own / kTableClearanceThickness - tolerance);
   }
   return Percept{{down, 0.0}, tolerance};
 }

@@ -11,9 +11,10 @@
 // it) and remembers, within a trial, where its picks failed.
 //
 // Per manual module (OperatorView::manual_behavior, thesis §6.1 P_1..P_5):
-//  - object_selection: looks for an object (the most isolated one, nearest
-//    the centre, not one whose pick failed in this trial while another is
-//    there; after xy by hand the one it centred), points at it (Fitts's
+//  - object_selection: looks for an object (the most room for the fingers,
+//    nearest the centre, by the boxes and their height labels; not a flat
+//    card, not one whose pick failed in this trial while another is there;
+//    after xy by hand the one it centred), points at it (Fitts's
 //    law), clicks, checks the HUD's target box, then pulls the trigger (or
 //    presses E when it sees it took the wrong object);
 //  - xy_positioning: mode button to ARM XY, steers the target (before any
@@ -28,6 +29,8 @@
 //    the fingertips are fingertip_offset_m below the camera; the side
 //    read-outs alone while the centre one shows the table), never into the
 //    lowest quarter of the object's side (the side read-outs show the table);
+//    for an object lying on another one (its box over a lower one's, by the
+//    HUD's height labels when it chose it) the same above that support;
 //  - grasp_lift: gripper button, ARM Z, lifts until the side read-outs grew
 //    by lift_m, trigger.
 // Before a trigger that ends a steered module it takes a second look with a
@@ -115,6 +118,10 @@ struct OperatorView {
   // hard fault restarts the task (thesis §6.2.1; the strip shows the failure
   // and its chips start over, the arm goes back to the imaging pose).
   int task_run = 1;
+  // The task strip's failed chip: the task behaviour of the module whose hard
+  // fault restarted the task (the robot's or the operator's own); empty in
+  // the first run.
+  std::string failed_behavior;
   // The camera frame's size (the reticle is at its centre); used when
   // `colour` is empty.
   cv::Size image_size{640, 480};
@@ -194,6 +201,8 @@ class SimOperator {
   // The object it decides to pick (work_select's judgement), not one where a
   // pick already failed in this trial while another is there.
   const vision::DetectedObject* choose_object(const OperatorView& view);
+  static double support_under(const std::vector<vision::DetectedObject>& objects,
+                              const std::vector<std::optional<double>>& seen_height, std::size_t i);
   bool failed_near(cv::Point2d px, double gate_px) const;
   bool failed_here(const vision::DetectedObject& o) const;
   bool trusts_hud_target(const OperatorView& view) const;
@@ -201,6 +210,9 @@ class SimOperator {
   // failure (thesis §6.2.1: a hard fault restarts the process).
   void notice_restart(const OperatorView& view);
   std::optional<double> target_angle_deg(const OperatorView& view);
+  // The line it made out, turned by the roll since it saw it.
+  std::optional<double> remembered_line(double roll_rad) const;
+  void see_line(double seen_deg, double roll_rad);
   std::optional<Percept> perceive_height(const OperatorView& view, const Judgement& j);
   double gauss(double sd);
   double& rate(Steer kind);
@@ -208,6 +220,7 @@ class SimOperator {
   Subject subject_;
   std::uint64_t seed_ = 0;
   std::mt19937_64 rng_;
+  std::mt19937_64 height_rng_;  // the reading of the HUD's height labels
   double factor_ = 1.0;
 
   // The module attempt being done.
@@ -244,6 +257,7 @@ class SimOperator {
   // trial's earlier runs that failed in the height or as the fingers closed:
   // it does not choose them again while another is there.
   std::optional<cv::Point2d> choice_px_;
+  double support_m_ = 0.0;  // how high what that object lies on stands (its label), 0: the table
   std::vector<cv::Point2d> failed_px_;
   bool stale_target_ = false;                // the HUD's target box is still on a failed pick (not clicked since)
   std::optional<cv::Point2d> stale_box_px_;  // where that box was at the last look
@@ -255,6 +269,7 @@ class SimOperator {
     double roll_rad = 0.0;
   };
   std::optional<LineMemory> line_memory_;
+  int line_disagreements_ = 0;    // looks in a row whose line is far from the remembered one
   double thickness_sum_m_ = 0.0;  // of this attempt's looks (side read-out - centre read-out)
   int thickness_looks_ = 0;
   std::optional<double> lift_ref_m_;

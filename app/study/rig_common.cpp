@@ -39,6 +39,12 @@ void hud_target(const vision::VisionResult& r, const app::TrialRunner& runner, s
   v.target_grasp_deg = target->grasp_angle_deg;
 }
 
+std::string behavior_of(const planner::Task& task, const std::string& subtask) {
+  for (const planner::Subtask& s : task.subtasks)
+    if (s.id == subtask) return s.behavior;
+  return {};
+}
+
 }  // namespace
 
 double thread_cpu_s() {
@@ -73,8 +79,8 @@ void open_rig_session(session::Recorder& recorder, const RigConfig& config, cons
   }
 }
 
-simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt,
-                                  int task_run) {
+simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner,
+                                  const RigRecording& recording) {
   simop::OperatorView v;
   v.time_s = screen.time_s;
   v.image_size = screen.image_size;
@@ -97,8 +103,9 @@ simop::OperatorView operator_view(const StationScreen& screen, const app::TrialR
   if (s.phase == planner::Phase::Running && s.mode == planner::Mode::Manual && runner.view().can_report) {
     v.manual_behavior = runner.task().subtasks[static_cast<std::size_t>(s.subtask)].behavior;
   }
-  v.module_attempt = module_attempt;
-  v.task_run = task_run;
+  v.module_attempt = recording.manual_starts();
+  v.task_run = recording.task_run();
+  v.failed_behavior = recording.failed_behavior();
   return v;
 }
 
@@ -143,6 +150,7 @@ void RigRecording::begin_trial() {
   reset_pending_ = false;
   failure_cost_paid_ = 0.0;
   task_run_ = 1;
+  failed_behavior_.clear();
   ended_.reset();
 }
 
@@ -163,6 +171,7 @@ void RigRecording::record(const planner::ExecutiveEvent& event) {
   }
   if (const auto* end = std::get_if<planner::ModuleEndEvent>(&event)) {
     reset_pending_ = end->outcome == planner::ModuleOutcome::HardFault;
+    if (reset_pending_) failed_behavior_ = behavior_of(runner_.task(), end->subtask);
   } else if (const auto* start = std::get_if<planner::ModuleStartEvent>(&event)) {
     if (start->mode == planner::Mode::Manual) ++manual_starts_;
   } else if (std::holds_alternative<planner::TrialStartEvent>(event)) {

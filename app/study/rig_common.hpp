@@ -52,10 +52,11 @@ struct StationScreen {
 // What the station's screen shows (StationController::update_hud and the
 // task strip): the frame with the object boxes, the target, the distance
 // read-outs, the roll dial, the yaw proposal, mode, gripper and e-stop, and
-// which manual module is asked for (module_attempt: manual starts so far;
-// task_run: RigRecording::task_run()).
-simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner, int module_attempt,
-                                  int task_run);
+// which manual module is asked for, how many ran, which run of the task this
+// is and which module's failure restarted it (from `recording`).
+class RigRecording;
+simop::OperatorView operator_view(const StationScreen& screen, const app::TrialRunner& runner,
+                                  const RigRecording& recording);
 
 // The operator's clicks and keys: a click through the HUD's selection path
 // (`select`: the pipeline's tracker, then the runner's target, as
@@ -111,6 +112,9 @@ class RigRecording : public app::TrialRecording {
   int manual_starts() const { return manual_starts_; }
   // 1, +1 at every restart after a hard fault (what the task strip shows).
   int task_run() const { return task_run_; }
+  // The task behaviour of the module whose hard fault started this run of
+  // the task (the task strip shows the failed chip); empty in the first run.
+  const std::string& failed_behavior() const { return failed_behavior_; }
   double trial_elapsed_s() const { return now_s_() - trial_start_s_; }
   // The ended trial's result (wall and CPU time from the given starts).
   TrialResult result(std::chrono::steady_clock::time_point wall_start, double cpu_start) const;
@@ -124,6 +128,7 @@ class RigRecording : public app::TrialRecording {
   double failure_cost_paid_ = 0.0;
   int manual_starts_ = 0;
   int task_run_ = 1;
+  std::string failed_behavior_;
   double trial_start_s_ = 0.0;
   std::optional<planner::TrialEndEvent> ended_;
   double ended_s_ = 0.0;

@@ -310,7 +310,7 @@ void RosTrialRig::operate() {
   }
   screen.roll_rad = status.link.robot.roll;
   screen.control = status.control;
-  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts(), recording.task_run()));
+  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording));
   station.stick().hold(a);
   apply_clicks_and_keys(
       a, runner, [this](cv::Point p) { station.core().request_target(p); }, soft_error_held);

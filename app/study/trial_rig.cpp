@@ -209,7 +209,7 @@ void TrialRig::Impl::operate(teleop::Clock::time_point now) {
   }
   screen.roll_rad = world.arm_pose().roll_rad;
   screen.control = loop.status();
-  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording.manual_starts(), recording.task_run()));
+  const simop::OperatorAction a = op.act(operator_view(screen, runner, recording));
   joystick.hold(a, now);
   apply_clicks_and_keys(a, runner, [this](cv::Point p) { pipeline.select_target(p); }, soft_error_held);
 }

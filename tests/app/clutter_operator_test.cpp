@@ -48,5 +48,18 @@ TEST(ClutterOperator, CalibrationS01Trials2And3DoNotGraspTheFlatSheetAgain) {
   }
 }
 
+// Calibration subject s04's second all-manual trial (scene derive_seed(1, 1,
+// 3, 2)): most objects lie in one pile, a tower of five whose top stands
+// 11.7 cm high. The operator took the pile's height for each object's
+// thickness and kept lowering the fingers onto the tops around the object it
+// chose: twelve collisions, failed at the 240 s limit. With the HUD's height
+// labels it picks an object with room above the grasp height, grasped at
+// half its own thickness above what it lies on.
+TEST(ClutterOperator, CalibrationS04Trial2PicksWithoutComingDownOnThePile) {
+  const SceneRun run = study_trial(cluttered(), 1, 3, manual_calibration_spec(cluttered(), 3, 1), 120.0);
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success);
+  EXPECT_LE(run.result.hard_faults, 2);
+}
+
 }  // namespace
 }  // namespace vap::study

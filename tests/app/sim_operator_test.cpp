@@ -62,6 +62,9 @@ OperatorView module_view(const std::string& behavior, ControlMode mode, cv::Poin
   return v;
 }
 
+std::size_t clicked_object(const OperatorView& v, cv::Point2d click);
+cv::Point2d click_in(SimOperator& op, OperatorView v, int attempt, double& t);
+
 // The first action of `op` on `view` held still, stepping by dt.
 OperatorAction first_move(SimOperator& op, OperatorView view, double dt = 0.001, double limit_s = 5.0) {
   for (double t = 0.0; t < limit_s; t += dt) {
@@ -483,6 +486,32 @@ TEST(SimOperator, KeepsTurningItsObjectWhenTheTargetBoxFlicksToANeighbour) {
   }
 }
 
+// In clutter the vision sometimes draws the watched object's box around a
+// neighbour or a merged pair, and its grasp line jumps to another axis for a
+// few frames (the cluttered study's calibration s03 trial 3: the line flicked
+// 60 degrees back and forth, the operator twisted towards each reading in
+// turn and gave up, six times until the trial's limit). A person keeps the
+// line it made out and turns it level.
+TEST(SimOperator, KeepsTheGraspLineItMadeOutWhenTheBoxsLineJumps) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    SimOperator op({"t", OperatorParams{}}, seed);
+    SyntheticStation s("yaw_rotation", {ControlMode::kArmRoll});
+    s.angle_deg = 40.0;
+    int tick = 0;
+    while (!s.confirmed && s.time_s < 30.0) {
+      OperatorView v = s.view();
+      if (++tick % 5 >= 3) {  // two frames in five show the other reading
+        v.target_grasp_deg = std::fmod(*v.target_grasp_deg + 60.0, 180.0);
+        v.objects[0].grasp_angle_deg = *v.target_grasp_deg;
+      }
+      s.step(op.act(v));
+    }
+    ASSERT_TRUE(s.confirmed) << seed;
+    EXPECT_LE(s.soft_errors, 1) << seed;
+    EXPECT_LT(std::abs(wrap_half_turn_deg(s.angle_deg)), 10.0) << seed;
+  }
+}
+
 TEST(SimOperator, LowersToHalfTheObjectsHeight) {
   int near = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
@@ -495,6 +524,71 @@ TEST(SimOperator, LowersToHalfTheObjectsHeight) {
     if (std::abs(fingertips - s.thickness_m / 2.0) < 0.01) ++near;
   }
   EXPECT_GE(near, 16);  // the rest misjudged the depth (the reason manual grasps fail)
+}
+
+// A pile is taken from the top: X, nearest the centre with the most room,
+// has a taller neighbour Y 46 px away; without labels X is chosen, with them
+// not (Y, the top, or Z, alone far out).
+TEST(SimOperator, DoesNotChooseAnObjectBesideATallerOne) {
+  OperatorView v = module_view("object_selection", ControlMode::kHold, {320, 240});
+  v.target_px.reset();
+  v.target_grasp_deg.reset();
+  for (const cv::Point2d c : {cv::Point2d(320, 310), cv::Point2d(120, 240)}) {  // Y, Z
+    vision::DetectedObject o = v.objects[0];
+    o.id = static_cast<int>(v.objects.size()) + 1;
+    o.centroid_px = c;
+    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
+    v.objects.push_back(o);
+  }
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    double t = 0.0;
+    SimOperator unlabelled({"t", OperatorParams{}}, seed);
+    EXPECT_EQ(clicked_object(v, click_in(unlabelled, v, 1, t)), 0u) << seed;
+    OperatorView labelled = v;
+    const double heights[] = {0.03, 0.08, 0.05};  // X, Y, Z
+    for (std::size_t i = 0; i < labelled.objects.size(); ++i) labelled.objects[i].height_m = heights[i];
+    t = 0.0;
+    SimOperator reader({"t", OperatorParams{}}, seed);
+    EXPECT_NE(clicked_object(labelled, click_in(reader, labelled, 1, t)), 0u) << seed;
+  }
+}
+
+// An object lying on another (its box over a lower one's, the labels 7 and
+// 4 cm): a person grasps it at half its own 3 cm above the one beneath, at
+// 5.5 cm, not at half the pile's height (3.5 cm, where the fingers came
+// down on the object beneath in the cluttered study). Without the labels it
+// takes the pile for one object.
+TEST(SimOperator, LowersToHalfAStackedObjectsOwnThicknessAboveItsSupport) {
+  OperatorView pile = module_view("object_selection", ControlMode::kHold, {320, 240});
+  pile.target_px.reset();
+  pile.target_grasp_deg.reset();
+  vision::DetectedObject beneath = pile.objects[0];
+  beneath.id = 2;
+  beneath.centroid_px = {375.0, 258.0};        // of what shows of it
+  beneath.bbox = cv::Rect(280, 215, 120, 60);  // the object's 40x24 box lies inside it
+  pile.objects.push_back(beneath);
+  for (const bool labelled : {true, false}) {
+    int near = 0;
+    for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+      pile.objects[0].height_m = labelled ? std::optional<double>(0.07) : std::nullopt;
+      pile.objects[1].height_m = labelled ? std::optional<double>(0.04) : std::nullopt;
+      SimOperator op({"t", OperatorParams{}}, seed);
+      double t = 0.0;
+      const std::size_t clicked = clicked_object(pile, click_in(op, pile, 1, t));
+      if (labelled) {
+        ASSERT_EQ(clicked, 0u) << seed;  // the top of the pile
+      }
+      SyntheticStation s("height", {ControlMode::kArmZ});
+      s.modes.cycle();
+      s.thickness_m = 0.07;  // the side read-outs show the table: the top is 7 cm above it
+      s.attempt = 2;
+      s.time_s = t;
+      ASSERT_TRUE(s.run(op, t + 60.0)) << seed;
+      const double goal = labelled ? 0.055 : 0.035;
+      if (std::abs(s.camera_z_m - 0.20 - goal) < 0.01) ++near;
+    }
+    EXPECT_GE(near, 16) << (labelled ? "labelled" : "unlabelled");
+  }
 }
 
 // However badly a subject misjudges the goal depth (here a spread of 1.2 cm
@@ -609,6 +703,93 @@ TEST(SimOperator, DoesNotChooseAgainAnObjectWhosePickFailedInTheTrial) {
   op.begin_trial(2);
   t = 0.0;
   EXPECT_TRUE(on(click_in(op, v, 1, t), 0));
+}
+
+// The object it clicks in `v` (the nearest box to the click).
+std::size_t clicked_object(const OperatorView& v, cv::Point2d click) {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < v.objects.size(); ++i)
+    if (cv::norm(v.objects[i].centroid_px - click) < cv::norm(v.objects[best].centroid_px - click)) best = i;
+  return best;
+}
+
+// The HUD labels each box with its height. A person does not pick a flat
+// card (a sheet of paper: "is flat clutter, not graspable" in the cluttered
+// study, again and again) while an object is there: in two_choices_view the
+// lone object A is its choice until its label says 0.2 cm.
+TEST(SimOperator, LeavesAnObjectLabelledFlatAlone) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    OperatorView v = two_choices_view();
+    for (vision::DetectedObject& o : v.objects) o.height_m = 0.04;
+    double t = 0.0;
+    SimOperator labelled_tall({"t", OperatorParams{}}, seed);
+    EXPECT_EQ(clicked_object(v, click_in(labelled_tall, v, 1, t)), 0u) << seed;
+    v.objects[0].height_m = 0.002;
+    t = 0.0;
+    SimOperator labelled_flat({"t", OperatorParams{}}, seed);
+    EXPECT_NE(clicked_object(v, click_in(labelled_flat, v, 1, t)), 0u) << seed;
+  }
+}
+
+// Room for the fingers is room above the grasp height: a neighbour lower
+// than the fingertips at half the object's height is passed over. A (near
+// the centre) touches a taller neighbour, B (farther out) touches one 1 cm
+// high: without labels the two look equally hemmed in and A, nearer, is
+// chosen; with them B has the room.
+TEST(SimOperator, ANeighbourBelowTheFingertipsLeavesRoomForThem) {
+  OperatorView v = module_view("object_selection", ControlMode::kHold, {300, 240});
+  v.target_px.reset();
+  v.target_grasp_deg.reset();
+  const auto add = [&](cv::Point2d c) {
+    vision::DetectedObject o = v.objects[0];
+    o.id = static_cast<int>(v.objects.size()) + 1;
+    o.centroid_px = c;
+    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
+    v.objects.push_back(o);
+  };
+  add({342, 240});  // A's neighbour, touching it
+  add({420, 240});  // B
+  add({462, 240});  // B's neighbour, touching it
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
+    double t = 0.0;
+    SimOperator unlabelled({"t", OperatorParams{}}, seed);
+    EXPECT_NE(clicked_object(v, click_in(unlabelled, v, 1, t)), 2u) << seed;
+    OperatorView labelled = v;
+    const double heights[] = {0.04, 0.06, 0.06, 0.01};  // A, A's neighbour, B, B's neighbour
+    for (std::size_t i = 0; i < labelled.objects.size(); ++i) labelled.objects[i].height_m = heights[i];
+    t = 0.0;
+    SimOperator reader({"t", OperatorParams{}}, seed);
+    EXPECT_EQ(clicked_object(labelled, click_in(reader, labelled, 1, t)), 2u) << seed;
+  }
+}
+
+// The operator selected, the robot's height failed (it refused to descend
+// beside the object, or came down on a neighbour): the task strip's failed
+// chip says so, and the operator does not choose that object again while
+// another is there. A failure it cannot blame on the object (the robot's
+// yaw) brings the same choice.
+TEST(SimOperator, AfterTheRobotsHeightFailedItChoosesAnotherObject) {
+  const OperatorView v = two_choices_view();
+  for (const bool height_failed : {true, false}) {
+    SimOperator op({"t", OperatorParams{}}, 3);
+    double t = 0.0;
+    ASSERT_EQ(clicked_object(v, click_in(op, v, 1, t)), 0u);
+    OperatorView robot_works = v;
+    robot_works.manual_behavior.clear();  // the robot does the height (or the yaw)
+    for (const double end = t + 1.0; t < end; t += kTickS) {
+      robot_works.time_s = t;
+      op.act(robot_works);
+    }
+    OperatorView restarted = v;
+    restarted.task_run = 2;
+    restarted.failed_behavior = height_failed ? "height" : "yaw_rotation";
+    const std::size_t again = clicked_object(v, click_in(op, restarted, 2, t));
+    if (height_failed) {
+      EXPECT_NE(again, 0u);
+    } else {
+      EXPECT_EQ(again, 0u);
+    }
+  }
 }
 
 // A plan whose only manual module is the XY (the uncluttered study's
