@@ -208,6 +208,13 @@ void PickBehavior::reset() {
   retries_ = 0;
   excluded_px_.reset();
   last_pose_.reset();
+  selected_px_.reset();
+  failed_picks_px_.clear();
+}
+
+void PickBehavior::note_run_failed() {
+  if (selected_px_) failed_picks_px_.push_back(*selected_px_);
+  selected_px_.reset();
 }
 
 void PickBehavior::clear_target() {
@@ -570,11 +577,15 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
   for (std::size_t i = 0; i < vision.objects.size(); ++i) {
     const vision::DetectedObject& o = vision.objects[i];
     if (excluded_px_ && cv::norm(o.centroid_px - *excluded_px_) <= config_.association_gate_px) continue;
+    const bool failed_before = std::any_of(failed_picks_px_.begin(), failed_picks_px_.end(), [&](cv::Point2d f) {
+      return cv::norm(o.centroid_px - f) <= config_.association_gate_px;
+    });
     const std::optional<double> top = depth_at(depth, o.centroid_px);
     if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
-    // Rank: room for the gripper, then on top of the pile, then the nearest
-    // to the image centre (each rank 1e6 px behind the one before).
-    double d = cv::norm(o.centroid_px - centre);
+    // Rank: not where a pick of this trial failed, room for the gripper,
+    // then on top of the pile, then the nearest to the image centre (each
+    // rank 1e6 px behind the one before).
+    double d = cv::norm(o.centroid_px - centre) + (failed_before ? 4e6 : 0.0);
     if (plane && top) {
       const std::optional<Surroundings> around = surroundings(vision, static_cast<int>(i) + 1, depth, *plane, *top);
       const double h = *plane - *top;
@@ -740,6 +751,7 @@ PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vi
   const vision::DetectedObject* chosen = choose(vision, depth);
   if (chosen == nullptr) return p;
   new_target(chosen->centroid_px);
+  selected_px_ = chosen->centroid_px;
   const std::optional<double> chosen_top = depth_at(depth, chosen->centroid_px);
   target_area_m2_ = top_area_m2(*chosen, chosen_top);
   if (chosen_top && vision.distances.plane_m) target_top_h_m_ = *vision.distances.plane_m - *chosen_top;

@@ -40,7 +40,8 @@
 // ez = Z - (offset - t/2).
 //
 // Clutter (thesis §6.2: collisions with non-target items are hard faults).
-// The selector ranks the candidates: first those whose fingers and palm have
+// The selector ranks the candidates: first those not where a pick of this
+// trial failed (note_run_failed), then those whose fingers and palm have
 // room at the grasp height (see PickBehaviorConfig), among them the ones on
 // top of the pile (no surface higher than their top in a ring around the
 // mask: nothing rests on them, nothing beside them is taller), then the
@@ -305,6 +306,13 @@ class PickBehavior {
   cv::Point2d set_target(cv::Point2d image_px);
   void clear_target();
   void reset();  // no target, no goal: as constructed
+  // The run of the task after this behaviour's last selection failed (a hard
+  // fault restarts it from the imaging pose, thesis §6.2.1): later
+  // selections take that object only when every other candidate failed too.
+  // The scene stays as it was, and a robot that chose by the same rule
+  // again would fail the same way again, run after run, until the trial's
+  // limit. A manual selection (set_target) is not remembered.
+  void note_run_failed();
 
   PickGoal goal() const { return goal_; }
   PickPhase phase() const { return phase_; }
@@ -454,6 +462,11 @@ class PickBehavior {
   bool rechecked_ = false;                  // the descent's close-up clearance check ran
   int retries_ = 0;                         // candidates rejected in this goal
   std::optional<cv::Point2d> excluded_px_;  // the rejected candidate, for the next selection
+  // Where this behaviour's last selection found its target (the imaging
+  // pose), and where the targets of its selections were whose run of the
+  // task then failed (note_run_failed): for as long as the behaviour lives.
+  std::optional<cv::Point2d> selected_px_;
+  std::vector<cv::Point2d> failed_picks_px_;
   std::optional<ArmPoseSample> last_pose_;  // at the goal's previous step
 };
 

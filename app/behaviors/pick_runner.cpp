@@ -54,6 +54,11 @@ void PickRunner::clear_target() {
   status_.target_px.reset();
 }
 
+void PickRunner::note_run_failed() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  behavior_.note_run_failed();
+}
+
 const cv::Mat& PickRunner::depth_mm(const cv::Mat& depth) {
   if (depth.type() == CV_16UC1) return depth;
   if (depth.type() == CV_32FC1) {

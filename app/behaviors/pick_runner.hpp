@@ -76,6 +76,9 @@ class PickRunner {
   // frame); later goals use that object. Returns the target's centroid.
   cv::Point2d set_target(cv::Point2d image_px);
   void clear_target();
+  // The run of the task after the behaviour's last selection failed
+  // (PickBehavior::note_run_failed).
+  void note_run_failed();
 
   // One frame: depth is the frame's aligned depth, 16UC1 mm or 32FC1 m (any
   // other type, or empty, counts as no depth); stamp_s its time (the

@@ -259,6 +259,9 @@ void TrialRunner::report(ModuleOutcome outcome, const std::string& why) {
         break;
       case ModuleOutcome::HardFault:
         executive_.hard_fault();
+        // The restart must not walk into the same failure: the robot's
+        // next selection passes over the object it failed on.
+        if (pick_) pick_->note_run_failed();
         break;
     }
   } catch (const std::invalid_argument& e) {

@@ -757,6 +757,31 @@ TEST(PickSubtasks, SelectIsDoneOnTheFrameThatChoosesTheNearestObject) {
   EXPECT_EQ(pick.step(f.vision, f.depth, kDt, {}).phase, PickPhase::kDone);
 }
 
+// A hard fault restarts the task with the scene as it was: the robot's next
+// selection passes over the object its last run failed on (it would fail
+// the same way again, run after run), and takes it again only when nothing
+// else is there. A manual selection is not remembered.
+TEST(PickSubtasks, AfterAFailedRunTheNextSelectionPassesOverItsObject) {
+  behaviors::PickBehavior pick(unit_config());
+  const Synthetic two = frame({{{500, 400}}, {{350, 250}, 30.0}});
+  const auto select = [&](const Synthetic& f) {
+    pick.begin(PickGoal::kSelect);
+    EXPECT_EQ(pick.step(f.vision, f.depth, 0.0, {}).phase, PickPhase::kDone);
+    return *pick.target_px();
+  };
+  EXPECT_EQ(select(two), cv::Point2d(350, 250));
+  EXPECT_EQ(select(two), cv::Point2d(350, 250));  // nothing failed: the same rule, the same choice
+  pick.note_run_failed();
+  EXPECT_EQ(select(two), cv::Point2d(500, 400));
+  pick.note_run_failed();  // both failed: the nearest again
+  EXPECT_EQ(select(two), cv::Point2d(350, 250));
+  const Synthetic one = frame({{{350, 250}, 30.0}});
+  EXPECT_EQ(select(one), cv::Point2d(350, 250));  // alone, it is chosen
+  pick.reset();                                   // a new trial forgets
+  pick.note_run_failed();                         // nothing selected since: nothing to remember
+  EXPECT_EQ(select(two), cv::Point2d(350, 250));
+}
+
 TEST(PickSubtasks, SelectWithoutObjectsTimesOut) {
   behaviors::PickBehavior pick(unit_config());
   pick.begin(PickGoal::kSelect);

@@ -288,6 +288,16 @@ TEST(TrialRig, HardFaultIsFollowedByTheResetMoveOverTheFailureCost) {
     checked = true;
   }
   EXPECT_TRUE(checked) << "no hard fault followed by another module";
+  // After a failed run the robot's selection passes over the object it
+  // failed on: the next run's grasp slips on another one (the notes name it).
+  std::vector<std::string> slipped;
+  for (const nlohmann::json& e : events) {
+    const std::string text = e.value("text", "");
+    const std::size_t at = text.find("grasp failed: object ");
+    if (e.at("event") == "note" && at != std::string::npos) slipped.push_back(text.substr(at + 21, 3));
+  }
+  ASSERT_GE(slipped.size(), 2u);
+  EXPECT_NE(slipped[0], slipped[1]);
   fs::remove_all(dir);
 }
 
