@@ -76,8 +76,11 @@ add_test(NAME SimStack.PrivateStackListensOnLoopbackOnly
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} loopback)
 add_test(NAME SimStack.SigtermAndSigintStopEverythingWithin5s
   COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} signals)
+add_test(NAME SimStack.ClutteredGivesTheWindowStationTheClutteredTask
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/sim_stack_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR} task)
 set_tests_properties(SimStack.ExternalMasterGetsNoSimulatorUnlessSim SimStack.PrivateStackListensOnLoopbackOnly
-  SimStack.SigtermAndSigintStopEverythingWithin5s PROPERTIES TIMEOUT 180
+  SimStack.SigtermAndSigintStopEverythingWithin5s SimStack.ClutteredGivesTheWindowStationTheClutteredTask
+  PROPERTIES TIMEOUT 180
   ENVIRONMENT "SDL_VIDEODRIVER=dummy;SDL_AUDIODRIVER=dummy;ROS_LOG_DIR=/tmp/vap-ros-test-logs")
 
 add_test(NAME SimSession.LaunchFileStartsSimulatorAndStation

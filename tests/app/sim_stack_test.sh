@@ -15,6 +15,9 @@
 #   signals: SIGTERM, then SIGINT, to the script while the station runs: it
 #     exits 143 (130) within 5 s, and everything it started is gone by then;
 #     also when the station ignores both signals (a stand-in that does).
+#   task: --cluttered gives the window station the cluttered task, not when
+#     the caller names a task, and not the headless core (stand-ins that print
+#     their arguments).
 set -uo pipefail
 root=$1
 build=$2
@@ -244,6 +247,32 @@ signals)
   status=$?
   [[ $status -eq 143 ]] || fail "with a stubborn station, sim-stack exited $status after SIGTERM, not 143"
   gone "${pids[@]}" || fail "processes of the stubborn run are still alive: $(names_of "${pids[@]}")"
+  no_survivors
+  ;;
+task)
+  mkdir -p "$tmp/fake/app"
+  printf '#!/usr/bin/env bash\nexec sleep 30\n' >"$tmp/fake/app/vap-sim-robot"
+  for station in vap-station vap-station-cli; do
+    printf '#!/usr/bin/env bash\necho "station args: $*"\n' >"$tmp/fake/app/$station"
+  done
+  chmod +x "$tmp/fake/app/"*
+  cluttered_task="--task $root/resources/tasks/bin-picking-cluttered-trial2.yaml"
+  run_fake() {
+    local name=$1
+    shift
+    QT_QPA_PLATFORM=offscreen VAP_BUILD_DIR=$tmp/fake launch "$name" "$@"
+    wait "$script_pid" || fail "sim-stack $* exited $?: $(cat "$tmp/$name.log")"
+    grep "^station args:" "$tmp/$name.log" || fail "the stand-in station did not run: $(cat "$tmp/$name.log")"
+  }
+  run_fake cluttered --cluttered --duration 1
+  grep -q -- "$cluttered_task" "$tmp/cluttered.log" || fail "--cluttered did not pass the cluttered task"
+  run_fake own --cluttered --station-arg --task --station-arg my.yaml
+  grep -q -- "--task my.yaml$" "$tmp/own.log" || fail "the caller's --task was not the only one"
+  grep -q "trial2" "$tmp/own.log" && fail "the cluttered task was added beside the caller's"
+  run_fake plain --duration 1
+  grep -q -- "--task" "$tmp/plain.log" && fail "without --cluttered a task was passed"
+  run_fake headless --cluttered --headless
+  grep -q -- "--task" "$tmp/headless.log" && fail "the headless core was given --task"
   no_survivors
   ;;
 *) fail "unknown mode '$mode'" ;;
