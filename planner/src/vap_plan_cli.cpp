@@ -10,6 +10,7 @@
 #include <optional>
 #include <sstream>
 
+#include "cli_errors.hpp"
 #include "planner/analysis.hpp"
 #include "planner/report.hpp"
 #include "planner/session_stats.hpp"
@@ -80,9 +81,7 @@ struct Options {
   bool per_node = false;
 };
 
-struct UsageError {
-  std::string message;
-};
+using cli::UsageError;
 
 // A whole number in [min, max] written in decimal digits only.
 std::uint64_t whole_number(const std::string& name, const std::string& v, std::uint64_t min, std::uint64_t max,
@@ -237,8 +236,8 @@ void write_uncertainty_heading(std::ostream& out, const Options& o, const Estima
   out << "\nEstimated from " << e.trials << " trials of " << e.sessions << (e.sessions == 1 ? " session" : " sessions")
       << " (" << e.evidence.size() << " modules"
       << (o.per_node ? ", " + std::to_string(e.node_evidence.size()) + " per node" : std::string()) << "); "
-      << o.uncertainty.level * 100 << "% intervals from "
-      << o.uncertainty.samples << " draws, seed " << o.uncertainty.seed << "\n";
+      << o.uncertainty.level * 100 << "% intervals from " << o.uncertainty.samples << " draws, seed "
+      << o.uncertainty.seed << "\n";
 }
 
 // [low, high], an infinite end as null.
@@ -316,7 +315,7 @@ void run_levels_with_sessions(const Options& o, const Estimated& e, std::ostream
 }  // namespace
 
 int run_vap_plan(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  try {
+  return cli::run_reporting_errors("vap-plan", err, [&]() -> int {
     bool help = false;
     const Options o = parse_arguments(args, help);
     if (help) {
@@ -350,19 +349,7 @@ int run_vap_plan(const std::vector<std::string>& args, std::ostream& out, std::o
       write_analysis_text(out, task, a);
     }
     return kExitOk;
-  } catch (const UsageError& e) {
-    err << "vap-plan: error: " << e.message << "\n(try vap-plan --help)\n";
-    return kExitInvalid;
-  } catch (const TaskError& e) {
-    err << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const SessionInputError& e) {
-    err << "vap-plan: error: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    err << "vap-plan: error: " << e.what() << "\n";
-    return kExitFailure;
-  }
+  });
 }
 
 }  // namespace vap::planner

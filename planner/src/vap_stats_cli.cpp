@@ -6,6 +6,7 @@
 #include <optional>
 #include <sstream>
 
+#include "cli_errors.hpp"
 #include "planner/atomic_file.hpp"
 #include "planner/session_stats.hpp"
 #include "planner/task_loader.hpp"
@@ -104,9 +105,7 @@ struct Options {
   bool per_node = false;
 };
 
-struct UsageError {
-  std::string message;
-};
+using cli::UsageError;
 
 Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   Options o;
@@ -192,8 +191,9 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
   if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
   if (o.per_node && !o.into && !o.in_place) {
-    throw UsageError{"--per-node needs --into OUT.yaml (or --in-place): the node estimates are written on the edges "
-                     "of the task file"};
+    throw UsageError{
+        "--per-node needs --into OUT.yaml (or --in-place): the node estimates are written on the edges "
+        "of the task file"};
   }
   return o;
 }
@@ -256,7 +256,7 @@ IntoResult write_task_copy(const Options& o, const TaskSource& source, std::size
 }  // namespace
 
 int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::ostream& err) {
-  try {
+  return cli::run_reporting_errors("vap-stats", err, [&]() -> int {
     bool help = false;
     const Options o = parse_arguments(args, help);
     if (help) {
@@ -338,19 +338,7 @@ int run_vap_stats(const std::vector<std::string>& args, std::ostream& out, std::
       }
     }
     return kExitOk;
-  } catch (const UsageError& e) {
-    err << "vap-stats: error: " << e.message << "\n(try vap-stats --help)\n";
-    return kExitInvalid;
-  } catch (const TaskError& e) {
-    err << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const SessionInputError& e) {
-    err << "vap-stats: error: " << e.what() << "\n";
-    return kExitInvalid;
-  } catch (const std::exception& e) {
-    err << "vap-stats: error: " << e.what() << "\n";
-    return kExitFailure;
-  }
+  });
 }
 
 }  // namespace vap::planner
