@@ -107,6 +107,32 @@ struct Options {
 
 using cli::UsageError;
 
+GroupBy group_by(const std::string& v) {
+  if (v == "subject") return GroupBy::Subject;
+  if (v == "trial") return GroupBy::Trial;
+  if (v == "condition") return GroupBy::Condition;
+  throw UsageError{"--by must be subject, trial or condition, got '" + v + "'"};
+}
+
+Blame blame(const std::string& v) {
+  if (v == "all") return Blame::All;
+  if (v == "last") return Blame::Last;
+  throw UsageError{"--blame must be all or last, got '" + v + "'"};
+}
+
+// The options that need or exclude one another.
+void check_combination(const Options& o) {
+  if (o.files.empty()) throw UsageError{"no session folders or events files given"};
+  if (o.in_place && o.into)
+    throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
+  if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
+  if (o.per_node && !o.into && !o.in_place) {
+    throw UsageError{
+        "--per-node needs --into OUT.yaml (or --in-place): the node estimates are written on the edges "
+        "of the task file"};
+  }
+}
+
 Options parse_arguments(const std::vector<std::string>& args, bool& help) {
   Options o;
   bool by_given = false, blame_given = false, soft_given = false;
@@ -137,27 +163,11 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
     } else if (a == "--by") {
       if (by_given) throw UsageError{"--by given twice"};
       by_given = true;
-      const std::string v = value("--by");
-      if (v == "subject") {
-        o.stats.by = GroupBy::Subject;
-      } else if (v == "trial") {
-        o.stats.by = GroupBy::Trial;
-      } else if (v == "condition") {
-        o.stats.by = GroupBy::Condition;
-      } else {
-        throw UsageError{"--by must be subject, trial or condition, got '" + v + "'"};
-      }
+      o.stats.by = group_by(value("--by"));
     } else if (a == "--blame") {
       if (blame_given) throw UsageError{"--blame given twice"};
       blame_given = true;
-      const std::string v = value("--blame");
-      if (v == "all") {
-        o.stats.blame = Blame::All;
-      } else if (v == "last") {
-        o.stats.blame = Blame::Last;
-      } else {
-        throw UsageError{"--blame must be all or last, got '" + v + "'"};
-      }
+      o.stats.blame = blame(value("--blame"));
     } else if (a == "--soft-errors") {
       if (soft_given) throw UsageError{"--soft-errors given twice"};
       soft_given = true;
@@ -185,16 +195,7 @@ Options parse_arguments(const std::vector<std::string>& args, bool& help) {
       o.files.push_back(args[i]);
     }
   }
-  if (help) return o;
-  if (o.files.empty()) throw UsageError{"no session folders or events files given"};
-  if (o.in_place && o.into)
-    throw UsageError{"--in-place replaces the --task file: give --into or --in-place, not both"};
-  if (o.in_place && !o.task) throw UsageError{"--in-place needs --task TASK.yaml (the file it replaces)"};
-  if (o.per_node && !o.into && !o.in_place) {
-    throw UsageError{
-        "--per-node needs --into OUT.yaml (or --in-place): the node estimates are written on the edges "
-        "of the task file"};
-  }
+  if (!help) check_combination(o);
   return o;
 }
 
