@@ -62,6 +62,21 @@ OperatorView module_view(const std::string& behavior, ControlMode mode, cv::Poin
   return v;
 }
 
+// An object selection's view: 40x24 boxes at `centres`, no target box yet.
+OperatorView selection_view(std::initializer_list<cv::Point2d> centres) {
+  OperatorView v = module_view("object_selection", ControlMode::kHold, *centres.begin());
+  v.target_px.reset();
+  v.target_grasp_deg.reset();
+  for (auto c = centres.begin() + 1; c != centres.end(); ++c) {
+    vision::DetectedObject o = v.objects[0];
+    o.id = static_cast<int>(v.objects.size()) + 1;
+    o.centroid_px = *c;
+    o.bbox = cv::Rect(static_cast<int>(c->x) - 20, static_cast<int>(c->y) - 12, 40, 24);
+    v.objects.push_back(o);
+  }
+  return v;
+}
+
 std::size_t clicked_object(const OperatorView& v, cv::Point2d click);
 cv::Point2d click_in(SimOperator& op, OperatorView v, int attempt, double& t);
 
@@ -530,16 +545,7 @@ TEST(SimOperator, LowersToHalfTheObjectsHeight) {
 // has a taller neighbour Y 46 px away; without labels X is chosen, with them
 // not (Y, the top, or Z, alone far out).
 TEST(SimOperator, DoesNotChooseAnObjectBesideATallerOne) {
-  OperatorView v = module_view("object_selection", ControlMode::kHold, {320, 240});
-  v.target_px.reset();
-  v.target_grasp_deg.reset();
-  for (const cv::Point2d c : {cv::Point2d(320, 310), cv::Point2d(120, 240)}) {  // Y, Z
-    vision::DetectedObject o = v.objects[0];
-    o.id = static_cast<int>(v.objects.size()) + 1;
-    o.centroid_px = c;
-    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
-    v.objects.push_back(o);
-  }
+  const OperatorView v = selection_view({{320, 240}, {320, 310}, {120, 240}});  // X, Y, Z
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     double t = 0.0;
     SimOperator unlabelled({"t", OperatorParams{}}, seed);
@@ -559,9 +565,7 @@ TEST(SimOperator, DoesNotChooseAnObjectBesideATallerOne) {
 // down on the object beneath in the cluttered study). Without the labels it
 // takes the pile for one object.
 TEST(SimOperator, LowersToHalfAStackedObjectsOwnThicknessAboveItsSupport) {
-  OperatorView pile = module_view("object_selection", ControlMode::kHold, {320, 240});
-  pile.target_px.reset();
-  pile.target_grasp_deg.reset();
+  OperatorView pile = selection_view({{320, 240}});
   vision::DetectedObject beneath = pile.objects[0];
   beneath.id = 2;
   beneath.centroid_px = {375.0, 258.0};        // of what shows of it
@@ -647,19 +651,7 @@ TEST(SimOperator, ClicksTheObjectAndConfirmsOnceTheTargetBoxShows) {
 
 // Two objects on screen; the operator picks the one with more room (A, on
 // the left, alone) over B (right, next to a third box).
-OperatorView two_choices_view() {
-  OperatorView v = module_view("object_selection", ControlMode::kHold, {250, 240});
-  v.target_px.reset();
-  v.target_grasp_deg.reset();
-  for (const cv::Point2d c : {cv::Point2d(420, 240), cv::Point2d(462, 240)}) {
-    vision::DetectedObject o = v.objects[0];
-    o.id = static_cast<int>(v.objects.size()) + 1;
-    o.centroid_px = c;
-    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
-    v.objects.push_back(o);
-  }
-  return v;
-}
+OperatorView two_choices_view() { return selection_view({{250, 240}, {420, 240}, {462, 240}}); }
 
 // The selection module of `v` (attempt `attempt`) up to its click; the HUD's
 // box then shows on the clicked object and the operator confirms.
@@ -737,19 +729,8 @@ TEST(SimOperator, LeavesAnObjectLabelledFlatAlone) {
 // high: without labels the two look equally hemmed in and A, nearer, is
 // chosen; with them B has the room.
 TEST(SimOperator, ANeighbourBelowTheFingertipsLeavesRoomForThem) {
-  OperatorView v = module_view("object_selection", ControlMode::kHold, {300, 240});
-  v.target_px.reset();
-  v.target_grasp_deg.reset();
-  const auto add = [&](cv::Point2d c) {
-    vision::DetectedObject o = v.objects[0];
-    o.id = static_cast<int>(v.objects.size()) + 1;
-    o.centroid_px = c;
-    o.bbox = cv::Rect(static_cast<int>(c.x) - 20, static_cast<int>(c.y) - 12, 40, 24);
-    v.objects.push_back(o);
-  };
-  add({342, 240});  // A's neighbour, touching it
-  add({420, 240});  // B
-  add({462, 240});  // B's neighbour, touching it
+  // A, A's neighbour touching it, B, B's neighbour touching it.
+  const OperatorView v = selection_view({{300, 240}, {342, 240}, {420, 240}, {462, 240}});
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     double t = 0.0;
     SimOperator unlabelled({"t", OperatorParams{}}, seed);
