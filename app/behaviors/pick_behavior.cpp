@@ -848,10 +848,14 @@ PickBehavior::PhaseStep PickBehavior::step_descend(const vision::VisionResult& v
   } else {
     out.dead_reckoning = true;
   }
-  if (m.found)
+  if (m.found) {
+    const double roll_before = estimate_.eroll;
     sight(m, top ? *top : target_top_m + std::max(0.0, *ez_estimate_));
-  else
+    if (std::abs(std::remainder(estimate_.eroll - roll_before, kPi)) > config_.descent_roll_jump_rad)
+      estimate_.eroll = roll_before;
+  } else {
     out.dead_reckoning = true;
+  }
   p.error = estimate_;
   p.error.ez = *ez_estimate_;
   if (!out.dead_reckoning) p.failure = descent_stall(p.error.ez, now_s);  // progress is judged on measured depth only

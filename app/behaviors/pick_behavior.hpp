@@ -166,6 +166,11 @@ struct PickBehaviorConfig {
   double aligned_rad = 0.03490658503988659;        // |eroll| below this (2°)
   double at_height_m = 0.004;                      // and |ez| below this; also the lift's tolerance
   double min_object_height_m = 0.008;              // thinner detections (paper, cards) are not chosen
+  // Close up during the descent, a box nearly as wide as long can be read
+  // across either side from one frame to the next (its grasp angle jumps by
+  // tens of degrees); a reading this far from the alignment reached before
+  // the descent (dead-reckoned since) is not taken: 20°.
+  double descent_roll_jump_rad = 0.3490658503988659;
   // Selection prefers objects whose fingers have room: under each finger disc
   // (finger_radius_m, at finger_offset_m either side along the grasp
   // direction) the highest surface (from depth) must be at least

@@ -3,6 +3,23 @@
 #include <utility>
 
 namespace vap::behaviors {
+
+const vision::DetectedObject* shown_target(const vision::VisionResult& result,
+                                           const std::optional<PickRunnerStatus>& pick) {
+  constexpr double kTargetGatePx = 40.0;
+  const vision::DetectedObject* target = result.tracked_object();
+  if (target != nullptr || (result.target && !result.target->track.lost) || !pick || !pick->target_px) return target;
+  double best = kTargetGatePx;
+  for (const vision::DetectedObject& o : result.objects) {
+    const double d = cv::norm(o.centroid_px - *pick->target_px);
+    if (d < best) {
+      best = d;
+      target = &o;
+    }
+  }
+  return target;
+}
+
 namespace {
 
 // The displacement between two readings of ControlStatus::arm_travel.

@@ -59,6 +59,13 @@ struct PickRunnerStatus {
   bool finished() const { return phase == PickPhase::kDone || phase == PickPhase::kFailed; }
 };
 
+// The object the HUD marks as the target: the one the pipeline tracks; while
+// it tracks none (the robot selected the object itself), the detection within
+// 40 px of the pick's own target, which the operator watched it choose.
+// nullptr: neither.
+const vision::DetectedObject* shown_target(const vision::VisionResult& result,
+                                           const std::optional<PickRunnerStatus>& pick);
+
 class PickRunner {
  public:
   // The loop must outlive the runner. Validates the config. `goal` starts at

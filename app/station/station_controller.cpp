@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <utility>
 
+#include "behaviors/pick_runner.hpp"
 #include "planner/task_loader.hpp"
 #include "session/atomic_file.hpp"
 #include "station/link_snapshot.hpp"
@@ -591,7 +592,7 @@ void StationController::update_hud(const StationStatus& status) {
     h.left_m = r.distances.left_m;
     h.right_m = r.distances.right_m;
     for (const vision::DetectedObject& o : r.objects) h.objects.push_back(ui::to_hud_object(o));
-    if (const vision::DetectedObject* t = r.tracked_object()) h.target = ui::to_hud_object(*t);
+    if (const vision::DetectedObject* t = behaviors::shown_target(r, pick)) h.target = ui::to_hud_object(*t);
   }
   const teleop::Twist& v = c.last.arm;
   h.speed_mps = std::sqrt(v.vx * v.vx + v.vy * v.vy + v.vz * v.vz);

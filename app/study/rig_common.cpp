@@ -8,32 +8,15 @@
 #include <utility>
 #include <variant>
 
+#include "behaviors/pick_runner.hpp"
 #include "teleop/teleop_config.hpp"
 
 namespace vap::study {
 namespace {
 
-// The HUD's target when the pipeline tracks none: the object under the pick
-// runner's target within this many pixels.
-constexpr double kTargetGatePx = 40.0;
-
-// The HUD's target (StationController::update_hud): the object the pipeline
-// tracks; while it tracks none (the robot selected the object itself), the
-// object under the pick runner's target, which the operator watched it choose.
+// The HUD's target as the station shows it (behaviors::shown_target).
 void hud_target(const vision::VisionResult& r, const app::TrialRunner& runner, simop::OperatorView& v) {
-  const vision::DetectedObject* target = r.tracked_object();
-  if (target == nullptr && !(r.target && !r.target->track.lost)) {
-    const auto pick = runner.pick_status();
-    if (!pick || !pick->target_px) return;
-    double best = kTargetGatePx;
-    for (const vision::DetectedObject& o : r.objects) {
-      const double d = cv::norm(o.centroid_px - *pick->target_px);
-      if (d < best) {
-        best = d;
-        target = &o;
-      }
-    }
-  }
+  const vision::DetectedObject* target = behaviors::shown_target(r, runner.pick_status());
   if (target == nullptr) return;
   v.target_px = target->centroid_px;
   v.target_grasp_deg = target->grasp_angle_deg;

@@ -49,6 +49,7 @@ profiles:
       clutter_max_objects: 9
       clutter_min_distractors: 1
       clutter_max_distractors: 3
+      clutter_max_levels: 2     # an object may lie on one on the table, no towers
       object_similarity: 0.3
     lighting:
       shadows: true

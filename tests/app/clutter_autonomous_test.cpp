@@ -1,5 +1,7 @@
 // Scenes of the cluttered bin-picking study (resources/studies/
-// bin-picking-cluttered.yaml, seed 1), replayed in the lockstep rig.
+// bin-picking-cluttered.yaml, seed 1) as they were generated with towers
+// (scene_replay.hpp: cluttered_protocol_with_towers), replayed in the lockstep
+// rig.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -10,7 +12,7 @@
 namespace vap::study {
 namespace {
 
-const Protocol& cluttered() { return bundled_protocol("bin-picking-cluttered.yaml"); }
+const Protocol& cluttered() { return cluttered_protocol_with_towers(); }
 
 // Calibration subject s01's first all-autonomous trial: the target stands in
 // a pile of six objects stacked up to 11.8 cm near the image centre. On some

@@ -1,7 +1,8 @@
 // Scenes of the cluttered bin-picking study (resources/studies/
-// bin-picking-cluttered.yaml, seed 1), replayed in the lockstep rig: the
-// simulated operator's manual trials that failed the same way at every
-// restart until the 240 s limit.
+// bin-picking-cluttered.yaml, seed 1) as they were generated with towers
+// (scene_replay.hpp: cluttered_protocol_with_towers), replayed in the lockstep
+// rig: the simulated operator's manual trials that failed the same way at
+// every restart until the 240 s limit.
 #include <gtest/gtest.h>
 
 #include <string>
@@ -11,7 +12,7 @@
 namespace vap::study {
 namespace {
 
-const Protocol& cluttered() { return bundled_protocol("bin-picking-cluttered.yaml"); }
+const Protocol& cluttered() { return cluttered_protocol_with_towers(); }
 
 int notes_with(const SceneRun& run, const std::string& text) {
   int n = 0;

@@ -64,8 +64,10 @@ teleop::Twist travel(const teleop::Twist& twist, double dt_s, teleop::Twist sum 
 // step is given the travel of the commands since the previous one.
 class SimPick {
  public:
-  SimPick(std::uint64_t seed, bool cluttered, const vision::TabletopRenderer& renderer)
-      : config_(make_config(seed, cluttered)), world_(config_), renderer_(renderer), pick_(pick_config()) {}
+  // levels: the cluttered generator's bound on piles (vision::SceneOptions).
+  SimPick(std::uint64_t seed, bool cluttered, const vision::TabletopRenderer& renderer,
+          int levels = vision::SceneOptions{}.clutter_max_levels)
+      : config_(make_config(seed, cluttered, levels)), world_(config_), renderer_(renderer), pick_(pick_config()) {}
 
   // Runs `goal` (begin(goal), then a behaviour step per tick) until it is done
   // or failed, or max_s of simulated time passed. Returns its last step.
@@ -173,10 +175,11 @@ class SimPick {
   bool held() const { return world_.held_object() > 0; }
 
  private:
-  static sim::SimConfig make_config(std::uint64_t seed, bool cluttered) {
+  static sim::SimConfig make_config(std::uint64_t seed, bool cluttered, int levels) {
     sim::SimConfig c;
     c.seed = seed;
     c.cluttered = cluttered;
+    c.scene_options.clutter_max_levels = levels;
     return c;
   }
   behaviors::PickBehaviorConfig pick_config() const {
@@ -492,7 +495,11 @@ TEST(PickClosedLoop, PausedEstopLongerThanThePhaseTimeoutWhileCentringThenComple
 // pile ranked first, the support read around the mask and the close-up
 // re-check, 11 with the support read per direction in a thin band around the
 // mask (a stacked target's grasp height; the floor leaves room for small
-// changes). But every miss must say
+// changes), 17 on the scenes with towers; 13 since piles stand at most two
+// objects high (the scenes changed: seed 8's close-up read its box across
+// either side, the roll estimate flipped by 110 degrees from frame to frame
+// and the descent never finished, until such jumps were refused). But every
+// miss must say
 // why: the behaviour failed for a reason it detected (a blocked descent, a
 // collision foreseen close up, the target lost, no depth), or it finished and
 // the world refused the grasp (the reason the simulator gives). Never by a timeout (stuck without knowing why,
@@ -528,9 +535,10 @@ struct HeightCheck {
   double tcp_error_m = 0.0;     // fingertips minus its grasp height
   double thickness_m = 0.0;     // as the behaviour measured it
 };
-HeightCheck descend_and_check(std::uint64_t seed, bool cluttered) {
+HeightCheck descend_and_check(std::uint64_t seed, bool cluttered,
+                              int levels = vision::SceneOptions{}.clutter_max_levels) {
   const vision::TabletopRenderer renderer;
-  SimPick scene(seed, cluttered, renderer);
+  SimPick scene(seed, cluttered, renderer, levels);
   HeightCheck c;
   const AutonomousStep s = scene.run_goal(PickGoal::kDescend);
   c.done = s.phase == PickPhase::kDone;
@@ -553,18 +561,22 @@ TEST(PickClosedLoop, DISABLED_HeightTable) {
   for (std::uint64_t seed = 1; seed <= 20; ++seed) descend_and_check(seed, std::getenv("VAP_PICK_CLUTTERED") != nullptr);
 }
 
-// Cluttered seed 2: the target stands on another object (3.6 cm high) of
+// The two scenes below were generated before the cluttered generator bounded
+// its piles: with that bound at 8 levels, the draws give the same scenes.
+constexpr int kTowers = 8;
+
+// Cluttered seed 2 (with towers): the target stands on another object (3.6 cm high) of
 // which only a sliver shows beside it (152 of the ~8,700 ring samples); read
 // as the table, the grasp went 1.8 cm too low. The fingertips must stop
 // within the simulator's grasp height tolerance of the middle of its side.
 TEST(PickClosedLoop, ClutteredSeed2StackedTargetIsGraspedAtTheMiddleOfItsSide) {
-  const HeightCheck c = descend_and_check(2, true);
+  const HeightCheck c = descend_and_check(2, true, kTowers);
   ASSERT_TRUE(c.done) << c.failure;
   EXPECT_GT(c.bottom_m, 0.02);  // the premise: stacked
   EXPECT_LT(std::abs(c.tcp_error_m), sim::SimConfig{}.height_tolerance_m);
 }
 
-// Cluttered seed 17: object 6 (7.2 cm thick) stands on object 3 (4.2 cm
+// Cluttered seed 17 (with towers): object 6 (7.2 cm thick) stands on object 3 (4.2 cm
 // high) and touches object 5, whose top (9.9 cm) is lower than its own
 // (11.4 cm). In the band around the mask the neighbour's top looked like the
 // support in 11 of 72 directions: the thickness was read as 1.5 cm and the
@@ -575,7 +587,7 @@ TEST(PickClosedLoop, ClutteredSeed2StackedTargetIsGraspedAtTheMiddleOfItsSide) {
 // the thickness must put the grasp height within the simulator's tolerance.
 TEST(PickClosedLoop, ClutteredSeed17ObjectBesideALowerNeighbourHasItsOwnThickness) {
   const vision::TabletopRenderer renderer;
-  SimPick scene(17, true, renderer);
+  SimPick scene(17, true, renderer, kTowers);
   constexpr int kObject = 6;
   const sim::SimWorld& w = scene.world();
   const double top = w.scene().objects.at(kObject - 1).height_m, bottom = w.object_bottom_m(kObject);
@@ -1280,6 +1292,38 @@ TEST(PickSubtasks, RunnerPauseStopsTheGoalAndItsClock) {
   EXPECT_FALSE(st.paused);
   EXPECT_EQ(st.failure, "cancelled");
   EXPECT_FALSE(rig.loop.status().autonomous);
+}
+
+// The HUD's target box (station and study rig alike): the tracked object, or
+// after the robot's own selection (nothing tracked) the detection under the
+// pick's target, if one is within 40 px.
+TEST(PickSubtasks, TheShownTargetIsTheTrackedObjectOrTheOneUnderThePicksTarget) {
+  vision::VisionResult r;
+  for (const cv::Point2d c : {cv::Point2d(100, 100), cv::Point2d(300, 200), cv::Point2d(330, 210)}) {
+    vision::DetectedObject o;
+    o.id = static_cast<int>(r.objects.size()) + 1;
+    o.centroid_px = c;
+    r.objects.push_back(o);
+  }
+  behaviors::PickRunnerStatus pick;
+  EXPECT_EQ(behaviors::shown_target(r, pick), nullptr);  // the pick has no target yet
+  EXPECT_EQ(behaviors::shown_target(r, std::nullopt), nullptr);
+  pick.target_px = cv::Point2d(322, 206);  // 22 px from object 2, 9 px from object 3
+  ASSERT_NE(behaviors::shown_target(r, pick), nullptr);
+  EXPECT_EQ(behaviors::shown_target(r, pick)->id, 3);
+  pick.target_px = cv::Point2d(200, 150);  // more than 40 px from every object
+  EXPECT_EQ(behaviors::shown_target(r, pick), nullptr);
+  r.target = vision::TrackedTarget{};  // the pipeline tracks object 1: that one, wherever the pick's target is
+  r.target->object_id = 1;
+  pick.target_px = cv::Point2d(330, 210);
+  ASSERT_NE(behaviors::shown_target(r, pick), nullptr);
+  EXPECT_EQ(behaviors::shown_target(r, pick)->id, 1);
+  r.target->track.lost = true;  // the tracker lost it: the pick's own target again
+  ASSERT_NE(behaviors::shown_target(r, pick), nullptr);
+  EXPECT_EQ(behaviors::shown_target(r, pick)->id, 3);
+  r.target->track.lost = false;
+  r.target->object_id = 0;  // a point selection the tracker follows: no box, not the pick's
+  EXPECT_EQ(behaviors::shown_target(r, pick), nullptr);
 }
 
 }  // namespace

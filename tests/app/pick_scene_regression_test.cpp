@@ -250,14 +250,14 @@ TEST(PickSceneRegression, UnclutteredManualYawAfterTheRobotsXYFindsItsObject) {
   EXPECT_LE(most_soft_errors_in_a_row(run, "yaw"), 2);
 }
 
-// Cluttered calibration s02 trial 1, all manual, positioning before the
-// selection: as the camera moved, the pile's segmentation lost the chosen
+// Cluttered calibration s02 trial 1 (on the scenes with towers), all manual,
+// positioning before the selection: as the camera moved, the pile's segmentation lost the chosen
 // object's box for seconds; the operator kept the place it had seen it,
 // 90 px off the object once the view had slid, found no box there and gave
 // up after 29.7 s, eight times until the 240 s limit. Its eye now follows
 // the sliding view.
 TEST(PickSceneRegression, ClutteredStudySubject2Trial1XYFirstKeepsItsObjectWhileItsBoxFlickers) {
-  const Protocol& protocol = bundled_protocol("bin-picking-cluttered.yaml");
+  const Protocol& protocol = cluttered_protocol_with_towers();
   const SceneRun run = study_trial(protocol, 1, 1, manual_calibration_spec(protocol, 1, 0), 70.0);
   int xy_done = 0;
   for (const nlohmann::json& e : run.events)

@@ -63,12 +63,15 @@ TEST(SceneProfile, BundledFileHasTheThesisRegimesWithRealisticValues) {
     EXPECT_GT(p.noise.color_sigma, 0.0) << p.name;
     // The world generates what the profile says.
     EXPECT_EQ(p.world.scene_options.clutter_max_objects, p.scene.clutter_max_objects) << p.name;
+    EXPECT_EQ(p.world.scene_options.clutter_max_levels, p.scene.clutter_max_levels) << p.name;
     EXPECT_EQ(p.world.object_similarity, p.object_similarity) << p.name;
     EXPECT_EQ(p.render.noise.depth_hole_count, p.noise.depth_hole_count) << p.name;
     EXPECT_NO_THROW(SimWorld{p.world}) << p.name;
   }
   // Clutter is harder: look-alike objects.
   EXPECT_GT(c.object_similarity, u.object_similarity);
+  // Piles of two, no towers (thesis §6.1).
+  EXPECT_EQ(c.scene.clutter_max_levels, 2);
   // Units: the file says degrees, the config holds radians (10° tolerance).
   EXPECT_NEAR(u.world.angle_tolerance_rad, 10.0 * 3.14159265358979323846 / 180.0, 1e-12);
 }
@@ -102,6 +105,8 @@ TEST(SceneProfile, ErrorsNameFileLineAndKey) {
       {"integer", head + "    noise:\n      depth_hole_count: 2.5\n",
        "^:5: profiles.a.noise.depth_hole_count: must be an integer"},
       {"section", head + "    grasp: 3\n", "^:4: profiles.a.grasp: must be a map"},
+      {"levels", head + "    scene:\n      clutter_max_levels: 0\n",
+       "^:5: profiles.a.scene.clutter_max_levels: must be in \\[1, 8\\], got 0"},
       {"across keys", head + "    scene:\n      min_objects: 9\n      max_objects: 2\n",
        "^:3: profiles.a: SimConfig.scene_options"},
       {"duplicate", head + "  - name: a\n", "^:4: profiles.a: the name is used twice"},

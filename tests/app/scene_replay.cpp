@@ -25,6 +25,16 @@ const Protocol& bundled_protocol(const std::string& file_name) {
   return it->second;
 }
 
+const Protocol& cluttered_protocol_with_towers() {
+  static const Protocol towers = [] {
+    Protocol p = bundled_protocol("bin-picking-cluttered.yaml");
+    p.profile.scene.clutter_max_levels = 8;
+    p.profile.world.scene_options.clutter_max_levels = 8;
+    return p;
+  }();
+  return towers;
+}
+
 SceneRun study_trial(const Protocol& protocol, int phase, int s, const TrialSpec& spec, double max_trial_s) {
   const fs::path dir = fs::temp_directory_path() / ("vap-scene-replay-" + std::to_string(phase) + "-" +
                                                     std::to_string(spec.scene_seed) + "-" + std::to_string(::getpid()));

@@ -23,6 +23,13 @@ struct SceneRun {
 // A bundled study protocol by its file name under resources/studies, loaded once.
 const Protocol& bundled_protocol(const std::string& file_name);
 
+// The cluttered study's protocol (bin-picking-cluttered.yaml) with the scenes
+// its generator made before piles were bounded: scene.clutter_max_levels 8
+// instead of the bundled 2, towers of up to five objects. The random draws are
+// the same, so the scenes are the ones the cluttered regression tests were
+// found on; the bound only turns away objects that would stand on a third.
+const Protocol& cluttered_protocol_with_towers();
+
 // One trial of `protocol` as vap-study runs it: on subject s's rig of `phase`
 // (study.cpp: rig seed derive_seed(seed, phase, s); 1 calibration,
 // 2 validation), stopped after `max_trial_s` simulated seconds; printed.

@@ -5,11 +5,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace vap::vision {
 namespace {
@@ -236,6 +238,59 @@ TEST_F(TabletopRendererTest, ClutteredScenesHaveTouchingObjectsAndDistractors) {
   }
 }
 
+// How many pickable objects stand one on another at most: an object whose
+// footprint overlaps a lower one's lies one level above it (overlap measured
+// by OpenCV on the outlines in millimetres, at least 1 mm^2).
+int deepest_pile(const TabletopScene& scene) {
+  std::vector<std::vector<cv::Point2f>> outlines;
+  for (const TabletopObject& o : scene.objects) {
+    outlines.emplace_back();
+    for (const cv::Point2d& p : object_outline_world(o))
+      outlines.back().emplace_back(static_cast<float>(p.x * 1000.0), static_cast<float>(p.y * 1000.0));
+  }
+  std::vector<std::size_t> order;
+  for (std::size_t i = 0; i < scene.objects.size(); ++i)
+    if (!scene.objects[i].distractor) order.push_back(i);
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return scene.objects[a].height_m < scene.objects[b].height_m; });
+  std::vector<int> level(scene.objects.size(), 0);
+  int deepest = 0;
+  for (std::size_t n = 0; n < order.size(); ++n) {
+    const std::size_t i = order[n];
+    level[i] = 1;
+    for (std::size_t m = 0; m < n; ++m) {
+      std::vector<cv::Point2f> both;
+      if (scene.objects[order[m]].height_m < scene.objects[i].height_m &&
+          cv::intersectConvexConvex(outlines[i], outlines[order[m]], both) > 1.0f)
+        level[i] = std::max(level[i], level[order[m]] + 1);
+    }
+    deepest = std::max(deepest, level[i]);
+  }
+  return deepest;
+}
+
+// Thesis §6.1: objects in contact and overlapping, no towers. The bound is
+// what keeps them out: without it (8 levels) most scenes have piles of three.
+TEST_F(TabletopRendererTest, ClutteredPilesStandAtMostTheConfiguredLevelsHigh) {
+  int stacked = 0;
+  for (std::uint64_t seed = 0; seed < 30; ++seed) {
+    const int deepest = deepest_pile(make_cluttered_scene(seed));
+    EXPECT_LE(deepest, 2) << "seed " << seed;
+    stacked += deepest == 2 ? 1 : 0;
+  }
+  EXPECT_GE(stacked, 25);  // an object lies on another in most scenes
+  SceneOptions flat;
+  flat.clutter_max_levels = 1;
+  SceneOptions towers;
+  towers.clutter_max_levels = 8;
+  int tall = 0;
+  for (std::uint64_t seed = 0; seed < 30; ++seed) {
+    EXPECT_EQ(deepest_pile(make_cluttered_scene(seed, flat)), 1) << "seed " << seed;
+    tall += deepest_pile(make_cluttered_scene(seed, towers)) >= 3 ? 1 : 0;
+  }
+  EXPECT_GE(tall, 15);
+}
+
 TEST_F(TabletopRendererTest, GraspAngleClosesAcrossTheShortSideCounterClockwiseOnScreen) {
   // Long side along world x (= image +x at roll 0): the fingers close
   // vertically on screen.
@@ -361,6 +416,14 @@ TEST(TabletopOptionsTest, InvalidOptionsNameTheKey) {
   s.min_objects = 7;
   s.max_objects = 3;
   EXPECT_THROW(make_uncluttered_scene(1, s), std::invalid_argument);
+  SceneOptions no_levels;
+  no_levels.clutter_max_levels = 0;
+  try {
+    make_cluttered_scene(1, no_levels);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("clutter_max_levels"), std::string::npos);
+  }
   TabletopScene scene = single_rectangle(0.0);
   scene.objects[0].height_m = 0.6;
   EXPECT_THROW(TabletopRenderer().render(scene), std::invalid_argument);

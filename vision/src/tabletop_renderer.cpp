@@ -398,6 +398,7 @@ void SceneOptions::validate() const {
           "clutter_min_objects/clutter_max_objects", "need 1 <= min <= max");
   require(clutter_min_distractors >= 0 && clutter_max_distractors >= clutter_min_distractors,
           "clutter_min_distractors/clutter_max_distractors", "need 0 <= min <= max");
+  require(clutter_max_levels >= 1, "clutter_max_levels", "must be >= 1");
   require(min_camera_z_m > 0.2 && max_camera_z_m >= min_camera_z_m && max_camera_z_m < 6.0,
           "min_camera_z_m/max_camera_z_m", "need 0.2 < min <= max < 6");
   require(margin_m >= 0.0, "margin_m", "must be >= 0");
@@ -469,7 +470,8 @@ TabletopScene make_cluttered_scene(std::uint64_t seed, const SceneOptions& opt) 
   }
 
   const int n = rng.uniform_int(opt.clutter_min_objects, opt.clutter_max_objects);
-  std::vector<std::size_t> pickable;  // indices of non-distractors
+  std::vector<std::size_t> pickable;                 // indices of non-distractors
+  std::vector<int> levels(scene.objects.size(), 0);  // per object: 1 on the table, 2 on one of those, ...
   for (int i = 0; i < n; ++i) {
     for (int attempt = 0; attempt < 300; ++attempt) {
       TabletopObject o = random_object(rng, 1.0);
@@ -490,14 +492,21 @@ TabletopScene make_cluttered_scene(std::uint64_t seed, const SceneOptions& opt) 
         o.x_m = a.x_m + f * reach * std::cos(dir);
         o.y_m = a.y_m + f * reach * std::sin(dir);
       }
-      // Stack on the highest footprint it overlaps.
+      // Stack on the highest footprint it overlaps, one level above the
+      // highest pickable object it overlaps (a distractor sheet is no level).
       double base = 0.0;
-      for (const TabletopObject& q : scene.objects)
-        if (footprints_overlap(o, q)) base = std::max(base, q.height_m);
+      int level = 1;
+      for (std::size_t q = 0; q < scene.objects.size(); ++q) {
+        if (!footprints_overlap(o, scene.objects[q])) continue;
+        base = std::max(base, scene.objects[q].height_m);
+        level = std::max(level, levels[q] + 1);
+      }
       o.height_m = base + thickness;
-      if (o.height_m > kMaxStack || !top_in_frame(o, scene.camera, k, kEdgePx)) continue;
+      if (level > opt.clutter_max_levels || o.height_m > kMaxStack || !top_in_frame(o, scene.camera, k, kEdgePx))
+        continue;
       pickable.push_back(scene.objects.size());
       scene.objects.push_back(o);
+      levels.push_back(level);
       break;
     }
   }

@@ -95,6 +95,9 @@ struct SceneOptions {
   int clutter_max_objects = 9;
   int clutter_min_distractors = 1;
   int clutter_max_distractors = 3;
+  // Cluttered: how many objects a pile may have one on another (1: nothing
+  // lies on anything; 2: an object may lie on one that stands on the table).
+  int clutter_max_levels = 2;
   double min_camera_z_m = 0.45;
   double max_camera_z_m = 0.6;
   double margin_m = 0.02;   // uncluttered: least gap between footprints (bounding circles)
