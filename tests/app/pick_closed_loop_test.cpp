@@ -379,7 +379,7 @@ SceneOutcome run_scene(std::uint64_t seed, bool cluttered, const vision::Tableto
 // its own world, pipeline and behaviour; the renderer is const and shared),
 // prints one line per scene in seed order and returns the outcomes.
 std::vector<SceneOutcome> run_scenes(const char* name, bool cluttered, int count, const Scenario& scenario,
-                                     int first = 1) {
+                                     std::uint64_t first = 1) {
   const vision::TabletopRenderer renderer;  // default noise, as the simulated robot's camera
   std::vector<SceneOutcome> outcomes(static_cast<std::size_t>(count));
   std::atomic<int> next{0};
@@ -387,7 +387,7 @@ std::vector<SceneOutcome> run_scenes(const char* name, bool cluttered, int count
   auto worker = [&] {
     for (int i = next++; i < count; i = next++)
       outcomes[static_cast<std::size_t>(i)] =
-          run_scene(static_cast<std::uint64_t>(first + i), cluttered, renderer, scenario);
+          run_scene(first + static_cast<std::uint64_t>(i), cluttered, renderer, scenario);
   };
   std::vector<std::thread> threads;
   for (int t = 0; t < std::min(kWorkers, count); ++t) threads.emplace_back(worker);
@@ -413,9 +413,12 @@ int count_held(const std::vector<SceneOutcome>& outcomes) {
       std::count_if(outcomes.begin(), outcomes.end(), [](const SceneOutcome& o) { return o.held; }));
 }
 
+// One scene, to look at: VAP_PICK_SEED (any 64-bit seed, e.g. a study's
+// scene derive_seed(1, 2, j)), VAP_PICK_CLUTTERED=1, VAP_PICK_TRACE=1.
 TEST(PickClosedLoop, DISABLED_Debug) {
   const char* seed = std::getenv("VAP_PICK_SEED");
-  run_scenes("pick", std::getenv("VAP_PICK_CLUTTERED") != nullptr, 1, full_pick, seed ? std::atoi(seed) : 1);
+  run_scenes("pick", std::getenv("VAP_PICK_CLUTTERED") != nullptr, 1, full_pick,
+             seed ? std::strtoull(seed, nullptr, 10) : 1);
 }
 
 TEST(PickClosedLoop, GraspsAndLiftsOnAtLeast18Of20UnclutteredScenes) {
