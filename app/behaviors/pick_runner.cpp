@@ -2,6 +2,8 @@
 
 #include <utility>
 
+#include "vision/nearest_object.hpp"
+
 namespace vap::behaviors {
 
 const vision::DetectedObject* shown_target(const vision::VisionResult& result,
@@ -9,15 +11,7 @@ const vision::DetectedObject* shown_target(const vision::VisionResult& result,
   constexpr double kTargetGatePx = 40.0;
   const vision::DetectedObject* target = result.tracked_object();
   if (target != nullptr || (result.target && !result.target->track.lost) || !pick || !pick->target_px) return target;
-  double best = kTargetGatePx;
-  for (const vision::DetectedObject& o : result.objects) {
-    const double d = cv::norm(o.centroid_px - *pick->target_px);
-    if (d < best) {
-      best = d;
-      target = &o;
-    }
-  }
-  return target;
+  return vision::nearest_object(result.objects, *pick->target_px, kTargetGatePx);
 }
 
 namespace {

@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "operator/human_model.hpp"
+#include "vision/nearest_object.hpp"
 #include "vision/splitmix.hpp"
 
 namespace vap::simop {
@@ -544,16 +545,7 @@ void SimOperator::remember_boxes(const OperatorView& view) {
 
 const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& view, cv::Point2d px,
                                                           double gate_px) const {
-  const vision::DetectedObject* nearest = nullptr;
-  double best = gate_px;
-  for (const vision::DetectedObject& o : view.objects) {
-    const double d = cv::norm(o.centroid_px - px);
-    if (d < best) {
-      best = d;
-      nearest = &o;
-    }
-  }
-  return nearest;
+  return vision::nearest_object(view.objects, px, gate_px);
 }
 
 // The HUD's target when it shows one, else the object it chose followed from
