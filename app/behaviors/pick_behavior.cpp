@@ -7,6 +7,7 @@
 #include <limits>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -163,6 +164,9 @@ void PickBehaviorConfig::validate() const {
   require(palm_radius_m >= 0.0, "palm_radius_m", "must be >= 0");
   require(mount_tolerance_m >= 0.0, "mount_tolerance_m", "must be >= 0");
   require(far_margin_m >= 0.0, "far_margin_m", "must be >= 0");
+  require(select_frames >= 1, "select_frames", "must be >= 1");
+  require(select_match_px > 0.0, "select_match_px", "must be positive");
+  require(select_angle_rad > 0.0, "select_angle_rad", "must be positive");
   require(finger_length_m > 0.0, "finger_length_m", "must be positive");
   require(pile_ring_m > 0.0, "pile_ring_m", "must be positive");
   require(pile_tolerance_m >= 0.0, "pile_tolerance_m", "must be >= 0");
@@ -207,6 +211,7 @@ void PickBehavior::reset() {
   rechecked_ = false;
   retries_ = 0;
   excluded_px_.reset();
+  select_views_.clear();
   last_pose_.reset();
   selected_px_.reset();
   failed_picks_px_.clear();
@@ -226,7 +231,7 @@ void PickBehavior::clear_target() {
   height_samples_ = 0;
   band_support_m_.clear();
   refuted_m_.clear();
-  under_support_m_.reset();
+  under_support_m_.clear();
   target_area_m2_.reset();
   target_top_h_m_.reset();
   estimate_ = {};
@@ -260,6 +265,7 @@ void PickBehavior::begin(PickGoal goal) {
   rechecked_ = false;
   retries_ = 0;
   excluded_px_.reset();
+  select_views_.clear();
   last_pose_.reset();  // the first step's displacement is not counted either way
   switch (goal) {
     case PickGoal::kSelect:
@@ -299,6 +305,7 @@ void PickBehavior::enter(PickPhase phase, double now_s) {
   phase_ = phase;
   phase_start_s_ = now_s;
   lost_frames_ = 0;
+  select_views_.clear();  // a selection looks at frames of its own
 }
 
 void PickBehavior::finish(double now_s) { enter(PickPhase::kDone, now_s); }
@@ -424,8 +431,8 @@ void PickBehavior::check_support_under(const UnderView& under, const std::vector
 // footprint. On the far sides, and straight from above, nothing under the
 // object is in view: nullopt.
 PickBehavior::UnderView PickBehavior::support_seen_under(const cv::Mat& labels_roi, int label, cv::Rect roi,
-                                                        cv::Point2d centroid, const cv::Mat& depth, double plane_m,
-                                                        double top_m) const {
+                                                         cv::Point2d centroid, const cv::Mat& depth, double plane_m,
+                                                         double top_m) const {
   cv::Mat inside;  // distance of every mask pixel to its edge
   cv::distanceTransform(labels_roi == label, inside, cv::DIST_L2, cv::DIST_MASK_5);
   const cv::Point2d c(config_.intrinsics.cx - roi.x, config_.intrinsics.cy - roi.y);
@@ -486,8 +493,8 @@ std::optional<double> PickBehavior::column_top(const cv::Mat& depth, cv::Point2d
   return order_statistic(values, 0.05) / 1000.0;  // the highest surface there, robust to a few noisy samples
 }
 
-std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
-                                            double thickness_m, double far_m, double margin_m) const {
+PickBehavior::Clearance PickBehavior::clearance(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
+                                                double thickness_m, double far_m, double margin_m) const {
   const vision::CameraIntrinsics& k = config_.intrinsics;
   const double grasp_m = top_m + thickness_m / 2.0;  // camera to the fingertips at the grasp height
   const auto mm = [](double m) { return std::to_string(static_cast<int>(std::lround(m * 1000.0))); };
@@ -500,17 +507,20 @@ std::string PickBehavior::clearance_problem(cv::Point2d o_px, double angle_deg, 
   // Each disc widened by the mount tolerance (the fingers land off the
   // camera's axis by up to that) and by margin_m.
   const double widen_m = config_.mount_tolerance_m + margin_m;
-  for (const double side : {-1.0, 1.0}) {
-    const std::optional<double> d =
-        column_top(depth, o_m + side * config_.finger_offset_m * along, config_.finger_radius_m + widen_m, far_m);
-    if (d && *d < grasp_m + config_.finger_clearance_m)
-      return "finger over a surface " + mm(grasp_m - *d) + " mm above the grasp height";
-  }
+  Clearance worst;
+  const auto take = [&](std::optional<double> surface_m, double part_m, const char* part, const char* height) {
+    if (!surface_m) return;
+    const double shortfall = part_m + config_.finger_clearance_m - *surface_m;  // > 0: too little room
+    if (shortfall <= worst.shortfall_m) return;
+    worst.shortfall_m = shortfall;
+    worst.problem = std::string(part) + " over a surface " + mm(part_m - *surface_m) + " mm above the " + height;
+  };
+  for (const double side : {-1.0, 1.0})
+    take(column_top(depth, o_m + side * config_.finger_offset_m * along, config_.finger_radius_m + widen_m, far_m),
+         grasp_m, "finger", "grasp height");
   const double palm_m = grasp_m - config_.finger_length_m;  // camera to the palm at the grasp height
-  const std::optional<double> d = column_top(depth, o_m, config_.palm_radius_m + widen_m, far_m);
-  if (d && *d < palm_m + config_.finger_clearance_m)
-    return "palm over a surface " + mm(palm_m - *d) + " mm above the palm at the grasp height";
-  return "";
+  take(column_top(depth, o_m, config_.palm_radius_m + widen_m, far_m), palm_m, "palm", "palm at the grasp height");
+  return worst;
 }
 
 cv::Point2d PickBehavior::expected_centroid_px(bool stepping) const {
@@ -572,7 +582,12 @@ PickBehavior::Measurement PickBehavior::measure(const vision::VisionResult& visi
 const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& vision, const cv::Mat& depth) const {
   const cv::Point2d centre(config_.intrinsics.cx, config_.intrinsics.cy);
   const std::optional<double> plane = vision.distances.plane_m;
-  double best = std::numeric_limits<double>::infinity();
+  // Rank, in this order: not where a pick of this trial failed; room for the
+  // gripper (then, without room, the least in its way, in whole millimetres,
+  // then those whose reading is not steady); on top of the pile; the nearest
+  // to the image centre.
+  using Rank = std::tuple<bool, int, long, bool, double>;
+  std::optional<Rank> best;
   const vision::DetectedObject* chosen = nullptr;
   for (std::size_t i = 0; i < vision.objects.size(); ++i) {
     const vision::DetectedObject& o = vision.objects[i];
@@ -582,10 +597,9 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
     });
     const std::optional<double> top = depth_at(depth, o.centroid_px);
     if (plane && top && *plane - *top < config_.min_object_height_m) continue;  // flat clutter
-    // Rank: not where a pick of this trial failed, room for the gripper,
-    // then on top of the pile, then the nearest to the image centre (each
-    // rank 1e6 px behind the one before).
-    double d = cv::norm(o.centroid_px - centre) + (failed_before ? 4e6 : 0.0);
+    int room = 0;                                                               // 0: room, 1: none, 2: not steady
+    long in_way_mm = 0;                                                         // without room: how much is in the way
+    bool under = false;                                                         // something higher within the pile ring
     if (plane && top) {
       const std::optional<Surroundings> around = surroundings(vision, static_cast<int>(i) + 1, depth, *plane, *top);
       const double h = *plane - *top;
@@ -593,20 +607,34 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
       // With the band's reading unverified, the gripper needs room at the
       // grasp height of either reading (the lower one seen under the object).
       const double low = around && around->unverified_under_m ? *around->unverified_under_m : support;
+      double shortfall = 0.0;
       for (const double b : {support, low})
-        if (!clearance_problem(o.centroid_px, o.grasp_angle_deg, depth, *top, h - b, *plane, config_.far_margin_m)
-                 .empty()) {
-          d += 2e6;
-          break;
-        }
-      if (around && around->highest_m > h + config_.pile_tolerance_m) d += 1e6;
+        shortfall = std::max(
+            shortfall,
+            clearance(o.centroid_px, o.grasp_angle_deg, depth, *top, h - b, *plane, config_.far_margin_m).shortfall_m);
+      room = !steady(o) ? 2 : shortfall > 0.0 ? 1 : 0;
+      if (room == 1) in_way_mm = std::lround(std::ceil(shortfall * 1000.0));
+      under = around && around->highest_m > h + config_.pile_tolerance_m;
     }
-    if (d < best) {
-      best = d;
+    const Rank rank{failed_before, room, in_way_mm, under, cv::norm(o.centroid_px - centre)};
+    if (!best || rank < *best) {
+      best = rank;
       chosen = &o;
     }
   }
   return chosen;
+}
+
+bool PickBehavior::steady(const vision::DetectedObject& o) const {
+  const auto alike = [&](const vision::DetectedObject& seen) {
+    // Grasp angles are lines: 0° and 180° are the same grasp.
+    const double diff = std::abs(std::remainder(seen.grasp_angle_deg - o.grasp_angle_deg, 180.0));
+    return cv::norm(seen.centroid_px - o.centroid_px) <= config_.select_match_px &&
+           diff * kPi / 180.0 <= config_.select_angle_rad;
+  };
+  return std::all_of(select_views_.begin(), select_views_.end(), [&](const std::vector<vision::DetectedObject>& view) {
+    return std::any_of(view.begin(), view.end(), alike);
+  });
 }
 
 void PickBehavior::collect_height(const Measurement& m, const vision::VisionResult& vision, const cv::Mat& depth,
@@ -617,27 +645,34 @@ void PickBehavior::collect_height(const Measurement& m, const vision::VisionResu
   if (const std::optional<Surroundings> around = surroundings(vision, m.label, depth, plane_m, *m.top_m)) {
     const double support = around->support_m.value_or(0.0);
     if (around->refuted_m) refuted_m_.push_back(*around->refuted_m);
-    if (around->seen_under)
-      under_support_m_ = std::max(under_support_m_.value_or(0.0), support);
-    else
-      band_support_m_.push_back(support);
+    (around->seen_under ? under_support_m_ : band_support_m_).push_back(support);
   }
 }
 
 void PickBehavior::fix_object_height() {
   if (height_m_) return;
   const double h = height_sum_ / height_samples_;
+  const auto frames_at = [](const std::vector<double>& readings, double r) {
+    return std::count_if(readings.begin(), readings.end(), [&](double x) { return std::abs(x - r) < kBinM; });
+  };
   // What was seen under the target (while the camera was off to its side)
-  // is at most as high as its support; the band's readings that no frame
-  // refuted count too (a sliver of the support that came into view later).
+  // is at most as high as its support, so the highest such reading is the
+  // nearest to it; but not one that more frames refuted as a neighbour's
+  // top (on one frame of a pile the view under the target's edge caught the
+  // neighbour that fourteen frames showed beside it). The band's readings
+  // that no frame refuted count too (a sliver of the support that came into
+  // view later).
+  double under = 0.0;
+  for (const double r : under_support_m_)
+    if (frames_at(under_support_m_, r) > frames_at(refuted_m_, r)) under = std::max(under, r);
   double band_sum = 0.0;
   int band_n = 0;
   for (const double r : band_support_m_) {
-    if (std::any_of(refuted_m_.begin(), refuted_m_.end(), [&](double f) { return std::abs(f - r) < kBinM; })) continue;
+    if (frames_at(refuted_m_, r) > 0) continue;
     band_sum += r;
     ++band_n;
   }
-  const double b = std::max(under_support_m_.value_or(0.0), band_n > 0 ? band_sum / band_n : 0.0);
+  const double b = std::max(under, band_n > 0 ? band_sum / band_n : 0.0);
   height_m_ = b < config_.min_object_height_m ? h : std::max(config_.min_object_height_m, h - b);
 }
 
@@ -748,8 +783,16 @@ AutonomousStep PickBehavior::step(const vision::VisionResult& vision, const cv::
 PickBehavior::PhaseStep PickBehavior::step_select(const vision::VisionResult& vision, const cv::Mat& depth,
                                                   double now_s, AutonomousStep& out) {
   PhaseStep p;
+  select_views_.push_back(vision.objects);
+  if (select_views_.size() < static_cast<std::size_t>(config_.select_frames)) {
+    p.still = true;  // looking
+    return p;
+  }
   const vision::DetectedObject* chosen = choose(vision, depth);
-  if (chosen == nullptr) return p;
+  if (chosen == nullptr) {
+    select_views_.erase(select_views_.begin());  // go on looking over the newest frames
+    return p;
+  }
   new_target(chosen->centroid_px);
   selected_px_ = chosen->centroid_px;
   const std::optional<double> chosen_top = depth_at(depth, chosen->centroid_px);
@@ -876,8 +919,9 @@ std::string PickBehavior::recheck_clearance(const Measurement& m, const cv::Mat&
                                             double now_s) {
   if (rechecked_ || !m.found || !m.top_m || *m.top_m > config_.recheck_range_m) return "";
   rechecked_ = true;
-  const std::string problem = clearance_problem(m.centroid_px, m.grasp_angle_deg, depth, *m.top_m, *height_m_,
-                                                plane_m.value_or(config_.depth_max_m), 0.0);
+  const std::string problem = clearance(m.centroid_px, m.grasp_angle_deg, depth, *m.top_m, *height_m_,
+                                        plane_m.value_or(config_.depth_max_m), 0.0)
+                                  .problem;
   if (problem.empty()) return "";
   if (goal_ != PickGoal::kFullPick || retries_ >= config_.max_candidate_retries)
     return "descent would collide: " + problem;

@@ -40,12 +40,16 @@
 // ez = Z - (offset - t/2).
 //
 // Clutter (thesis §6.2: collisions with non-target items are hard faults).
-// The selector ranks the candidates: first those not where a pick of this
-// trial failed (note_run_failed), then those whose fingers and palm have
-// room at the grasp height (see PickBehaviorConfig), among them the ones on
-// top of the pile (no surface higher than their top in a ring around the
-// mask: nothing rests on them, nothing beside them is taller), then the
-// nearest to the image centre. The room is tested where the fingers and the
+// The selector looks at select_frames frames and ranks the candidates of
+// the last: first those not where a pick of this trial failed
+// (note_run_failed), then those whose fingers and palm have room at the
+// grasp height (see PickBehaviorConfig), then those without room by how
+// much is in the way (whole millimetres: the least first), then those whose
+// detection was not steady over the frames (its grasp angle, so where its
+// fingers go, is not known); within each, the ones on top of the pile (no
+// surface higher than their top in a ring around the mask: nothing rests on
+// them, nothing beside them is taller), then the nearest to the image
+// centre. The room is tested where the fingers and the
 // palm will be, in metres across the camera's axis: every depth sample is
 // back-projected, and those whose point lies in a finger's (or the palm's)
 // column count, so the test does not depend on where it is seen from (testing
@@ -177,7 +181,7 @@ struct PickBehaviorConfig {
   // finger_clearance_m below the grasp height, and under the palm
   // (palm_radius_m around the axis, finger_length_m above the fingertips) at
   // least that much below the palm (else the open gripper would land on a
-  // neighbour). With no such object, the nearest is taken. The geometry is
+  // neighbour). With no such object, the one least in the way is taken. The geometry is
   // the simulated gripper's (sim/sim_world.hpp); the radius has a margin for
   // the position error of a finger seen from high up.
   double finger_offset_m = 0.05;  // half the gripper opening
@@ -202,6 +206,18 @@ struct PickBehaviorConfig {
   // cannot resolve from there: the target's centre (its mask takes in the
   // side walls it sees in perspective) and the coarser pixels.
   double far_margin_m = 0.002;
+  // The selection looks at select_frames frames (the arm still) before it
+  // chooses, and takes a candidate's grasp angle as known only when every one
+  // of them shows a detection within select_match_px of it whose angle is
+  // within select_angle_rad of this frame's. In a pile the segmentation cuts
+  // some pieces differently on every frame (a sliver between two objects, its
+  // angle wandering by 20-30°); the clearance from high up was tested where
+  // the fingers would go at that frame's angle, so such a candidate is ranked
+  // with those that have no room, else the close-up re-check refuses it
+  // (thesis §6.2: the refusal is a hard fault).
+  int select_frames = 5;
+  double select_match_px = 8.0;
+  double select_angle_rad = 0.17453292519943295;  // 10°
   // Top of the pile: no surface higher than the object's top by more than
   // pile_tolerance_m (depth noise) within pile_ring_m of its mask.
   double pile_ring_m = 0.02;
@@ -248,9 +264,9 @@ struct PickBehaviorConfig {
   // descent's close-up check then found the pile beside that piece in the
   // fingers' way ("descent would collide", 86 mm over the grasp height).
   double association_height_m = 0.02;
-  int min_height_samples = 3;         // depth samples of the target's height before a descent
-  int depth_window_px = 5;            // half-side of the depth window at the centroid
-  double depth_min_m = 0.11;          // depth samples outside [min, max] are unusable
+  int min_height_samples = 3;  // depth samples of the target's height before a descent
+  int depth_window_px = 5;     // half-side of the depth window at the centroid
+  double depth_min_m = 0.11;   // depth samples outside [min, max] are unusable
   double depth_max_m = 3.0;
   // Frames in a row without the target (before the descent) -> kFailed; in
   // between, the errors are dead reckoned from the last sighting.
@@ -377,13 +393,17 @@ class PickBehavior {
   // back-projected point lies in it; nullopt when too few do (unknown).
   // far_m: the farthest surface there (the table).
   std::optional<double> column_top(const cv::Mat& depth, cv::Point2d centre_m, double radius_m, double far_m) const;
-  // "" when the open fingers and the palm have room at the grasp height of an
+  // Whether the open fingers and the palm have room at the grasp height of an
   // object seen at o_px (grasp angle angle_deg), top_m away and thickness_m
   // thick (the table far_m away), each disc widened by margin_m besides the
-  // mount tolerance; else what is in the way. Unknown depth (out of view,
-  // holes, hidden) is not held against it.
-  std::string clearance_problem(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m,
-                                double thickness_m, double far_m, double margin_m) const;
+  // mount tolerance. Unknown depth (out of view, holes, hidden) is not held
+  // against it.
+  struct Clearance {
+    double shortfall_m = 0.0;  // > 0: the worst part lacks this much of finger_clearance_m
+    std::string problem;       // what is in the way ("" with room)
+  };
+  Clearance clearance(cv::Point2d o_px, double angle_deg, const cv::Mat& depth, double top_m, double thickness_m,
+                      double far_m, double margin_m) const;
   // The target in this frame: the detection nearest where it is expected,
   // within association_gate_px. stepping: a goal moves the arm, so it is
   // expected where the dead-reckoned errors put it, and only a detection of
@@ -398,6 +418,8 @@ class PickBehavior {
   // The selector (see the file comment), or nullptr. Skips the object at
   // excluded_px_ (a rejected candidate).
   const vision::DetectedObject* choose(const vision::VisionResult& vision, const cv::Mat& depth) const;
+  // See select_frames: o (of the newest frame) was seen alike on every one.
+  bool steady(const vision::DetectedObject& o) const;
   void new_target(cv::Point2d centroid_px);  // forgets the measured height and the estimates
   void collect_height(const Measurement& m, const vision::VisionResult& vision, const cv::Mat& depth, double plane_m);
   void fix_object_height();  // from the samples collected high up, once
@@ -450,23 +472,24 @@ class PickBehavior {
   int height_samples_ = 0;
   std::vector<double> band_support_m_;  // the support read in the band, per frame (0 = the table)
   std::vector<double> refuted_m_;       // band readings the view under the target refuted
-  // The highest support seen under the target on any frame: whatever is under
-  // it is at most as high as its support, so the highest is the nearest to it.
-  std::optional<double> under_support_m_;
+  // The support seen under the target, per frame that saw under it
+  // (fix_object_height takes the highest that frames did not refute).
+  std::vector<double> under_support_m_;
   // Last measured errors, dead reckoned with the travel sent since then (ex,
   // ey, eroll from the last sighting; ez from the last good depth sample).
   teleop::ArmError estimate_;
   bool have_xy_estimate_ = false;
-  double sight_range_m_ = 0.4;  // the range of the last sighting (scales estimate_ back to pixels)
+  double sight_range_m_ = 0.4;            // the range of the last sighting (scales estimate_ back to pixels)
   std::optional<double> target_area_m2_;  // the target's area on its top when last seen
   std::optional<double> target_top_h_m_;  // its top's height above the table when last seen
   std::optional<double> ez_estimate_;
   double lift_remaining_m_ = 0.0;
   double stall_ref_m_ = 0.0;  // kDescend: ez at stall_ref_s_
   double stall_ref_s_ = 0.0;
-  bool rechecked_ = false;                  // the descent's close-up clearance check ran
-  int retries_ = 0;                         // candidates rejected in this goal
-  std::optional<cv::Point2d> excluded_px_;  // the rejected candidate, for the next selection
+  bool rechecked_ = false;                                         // the descent's close-up clearance check ran
+  int retries_ = 0;                                                // candidates rejected in this goal
+  std::optional<cv::Point2d> excluded_px_;                         // the rejected candidate, for the next selection
+  std::vector<std::vector<vision::DetectedObject>> select_views_;  // the selection's frames so far
   // Where this behaviour's last selection found its target (the imaging
   // pose), and where the targets of its selections were whose run of the
   // task then failed (note_run_failed): for as long as the behaviour lives.

@@ -533,10 +533,10 @@ TEST(PickClosedLoop, ClutteredScenesFailOnlyForNamedReasons) {
 struct HeightCheck {
   bool done = false;
   std::string failure;
-  int target = -1;              // world object id (1-based)
-  double bottom_m = 0.0;        // what it truly stands on (0: the table)
-  double tcp_error_m = 0.0;     // fingertips minus its grasp height
-  double thickness_m = 0.0;     // as the behaviour measured it
+  int target = -1;           // world object id (1-based)
+  double bottom_m = 0.0;     // what it truly stands on (0: the table)
+  double tcp_error_m = 0.0;  // fingertips minus its grasp height
+  double thickness_m = 0.0;  // as the behaviour measured it
 };
 HeightCheck descend_and_check(std::uint64_t seed, bool cluttered,
                               int levels = vision::SceneOptions{}.clutter_max_levels) {
@@ -561,7 +561,8 @@ HeightCheck descend_and_check(std::uint64_t seed, bool cluttered,
 
 // To look at the heights: VAP_PICK_CLUTTERED=1 for the cluttered profile.
 TEST(PickClosedLoop, DISABLED_HeightTable) {
-  for (std::uint64_t seed = 1; seed <= 20; ++seed) descend_and_check(seed, std::getenv("VAP_PICK_CLUTTERED") != nullptr);
+  for (std::uint64_t seed = 1; seed <= 20; ++seed)
+    descend_and_check(seed, std::getenv("VAP_PICK_CLUTTERED") != nullptr);
 }
 
 // The two scenes below were generated before the cluttered generator bounded
@@ -594,8 +595,8 @@ TEST(PickClosedLoop, ClutteredSeed17ObjectBesideALowerNeighbourHasItsOwnThicknes
   constexpr int kObject = 6;
   const sim::SimWorld& w = scene.world();
   const double top = w.scene().objects.at(kObject - 1).height_m, bottom = w.object_bottom_m(kObject);
-  ASSERT_GT(bottom, 0.02);                             // the premise: stacked,
-  ASSERT_LT(w.scene().objects.at(4).height_m, top);    // beside object 5, lower than its top
+  ASSERT_GT(bottom, 0.02);                              // the premise: stacked,
+  ASSERT_LT(w.scene().objects.at(4).height_m, top);     // beside object 5, lower than its top
   ASSERT_GT(w.scene().objects.at(4).height_m, bottom);  // and higher than its support
   scene.look();
   scene.pick().set_target(scene.project(kObject));
@@ -707,6 +708,7 @@ behaviors::PickBehaviorConfig unit_config() {
   behaviors::PickBehaviorConfig c;  // default intrinsics: 640x480, fx 615, centre (320, 240)
   c.phase_timeout_s = 2.0;
   c.max_lost_frames = 5;
+  c.select_frames = 1;  // one frame decides (the selection's look over frames has tests of its own)
   return c;
 }
 
@@ -945,6 +947,53 @@ TEST(PickSubtasks, SelectPrefersAnObjectOnTopOfThePile) {
     ASSERT_EQ(pick.step(f.vision, f.depth, 0.0, {}).phase, PickPhase::kDone);
     EXPECT_EQ(*pick.target_px(), block ? cv::Point2d(450, 300) : cv::Point2d(340, 240));
   }
+}
+
+// The selection looks at select_frames frames with the arm still, and a
+// candidate whose grasp angle wanders between them (a piece of a pile that
+// the segmentation cuts differently every frame) is passed over for one that
+// stays put, though it is nearer the centre; steady, the nearer one is taken.
+TEST(PickSubtasks, SelectLooksAtSeveralFramesAndPassesOverADetectionWhoseAngleWanders) {
+  behaviors::PickBehaviorConfig config = unit_config();
+  config.select_frames = 5;
+  for (const bool wanders : {false, true}) {
+    behaviors::PickBehavior pick(config);
+    pick.begin(PickGoal::kSelect);
+    AutonomousStep s;
+    for (int i = 0; i < config.select_frames; ++i) {
+      const double angle = wanders && i % 2 == 1 ? 40.0 : 10.0;  // 30° apart: more than select_angle_rad
+      const Synthetic f = frame({{{340, 240}, angle}, {{450, 300}, 0.0}});
+      s = pick.step(f.vision, f.depth, i * kDt, {});
+      if (i + 1 < config.select_frames) {
+        EXPECT_EQ(s.phase, PickPhase::kSelect) << "frame " << i;
+        EXPECT_EQ(s.arm.vx, 0.0);
+        EXPECT_FALSE(pick.target_px());
+      }
+    }
+    ASSERT_EQ(s.phase, PickPhase::kDone);
+    EXPECT_EQ(*pick.target_px(), wanders ? cv::Point2d(450, 300) : cv::Point2d(340, 240)) << wanders;
+  }
+}
+
+// When no candidate leaves the fingers room, the one least in the way is
+// taken (the close-up re-check decides), not the nearest: here a 5 cm block
+// under a finger of the nearer object (3.5 cm above its grasp height) and a
+// 2 cm one under a finger of the farther (0.5 cm above it).
+TEST(PickSubtasks, WithoutRoomTheSelectionTakesTheObjectLeastInTheWay) {
+  Synthetic f = frame({{{330, 240}, 0.0}, {{330, 380}, 0.0}});  // 3 cm tall, grasp height 1.5 cm
+  add_block(f, cv::Rect(388, 230, 20, 20), 0.45);               // 65 px right of the first: its finger
+  add_block(f, cv::Rect(388, 370, 20, 20), 0.48);
+  behaviors::PickBehavior pick(unit_config());
+  pick.begin(PickGoal::kSelect);
+  ASSERT_EQ(pick.step(f.vision, f.depth, 0.0, {}).phase, PickPhase::kDone);
+  EXPECT_EQ(*pick.target_px(), cv::Point2d(330, 380));
+  // Without the second block, the farther object has room and is taken for that.
+  Synthetic g = frame({{{330, 240}, 0.0}, {{330, 380}, 0.0}});
+  add_block(g, cv::Rect(388, 230, 20, 20), 0.48);
+  behaviors::PickBehavior again(unit_config());
+  again.begin(PickGoal::kSelect);
+  ASSERT_EQ(again.step(g.vision, g.depth, 0.0, {}).phase, PickPhase::kDone);
+  EXPECT_EQ(*again.target_px(), cv::Point2d(330, 380));
 }
 
 // A stacked object: a 3 cm box on a 3 cm support that sticks out all round.

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <limits>
 
+#include "vision/object_outline.hpp"
 #include "vision/pipeline.hpp"
 
 namespace vap::ui {
@@ -113,16 +114,9 @@ HudObject to_hud_object(const vision::DetectedObject& object) {
   h.centroid_px = QPointF(object.centroid_px.x, object.centroid_px.y);
   h.grasp_angle_deg = object.grasp_angle_deg;
   h.height_m = object.height_m;
-  if (object.grasp.valid) {
-    for (std::size_t i = 0; i < 4; ++i)
-      h.corners_px[i] =
-          QPointF(static_cast<double>(object.grasp.corners[i].x), static_cast<double>(object.grasp.corners[i].y));
-  } else {
-    cv::Point2f pts[4];
-    object.min_area_rect.points(pts);
-    for (std::size_t i = 0; i < 4; ++i)
-      h.corners_px[i] = QPointF(static_cast<double>(pts[i].x), static_cast<double>(pts[i].y));
-  }
+  const std::array<cv::Point2f, 4> corners = vision::object_outline(object);
+  for (std::size_t i = 0; i < 4; ++i)
+    h.corners_px[i] = QPointF(static_cast<double>(corners[i].x), static_cast<double>(corners[i].y));
   return h;
 }
 
