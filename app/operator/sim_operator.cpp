@@ -3,12 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <opencv2/imgproc.hpp>
 #include <utility>
 
 #include "operator/human_model.hpp"
 #include "vision/nearest_object.hpp"
-#include "vision/object_outline.hpp"
 #include "vision/splitmix.hpp"
 
 namespace vap::simop {
@@ -41,9 +39,8 @@ constexpr double kFlatObjectM = 0.01;
 // A neighbour at least this much lower than the fingertips at the grasp
 // height is passed over by the fingers (they stop above it).
 constexpr double kFingerPassM = 0.01;
-// Taken off the score of an object with a taller one within kClearanceCapPx,
-// or with a box where one of its fingers comes down: more than any
-// difference of room and centring, less than a failed pick. A
+// Taken off the score of an object with a taller one within kClearanceCapPx:
+// more than any difference of room and centring, less than a failed pick. A
 // person takes a pile from the top (thesis §6.2: a collision with another
 // item is a hard fault; the fingers beside a low object come down on its
 // tall neighbour).
@@ -94,12 +91,6 @@ std::optional<ControlMode> mode_needed(const std::string& behavior, const Operat
   if (behavior == "yaw_rotation") return p.prefers_yaw_select ? ControlMode::kYawSelect : ControlMode::kArmRoll;
   if (behavior == "height") return ControlMode::kArmZ;
   return std::nullopt;  // object selection: none; grasp_lift: after the gripper (work_grasp)
-}
-
-// From a point to the outline the HUD draws for an object: negative inside it.
-double outline_gap_px(cv::Point2d p, const vision::DetectedObject& o) {
-  const std::array<cv::Point2f, 4> outline = vision::object_outline(o);
-  return -cv::pointPolygonTest(std::vector<cv::Point2f>(outline.begin(), outline.end()), cv::Point2f(p), true);
 }
 
 double box_gap_px(const cv::Rect& a, const cv::Rect& b) {
@@ -348,28 +339,21 @@ const vision::DetectedObject* SimOperator::choose_object(const OperatorView& vie
     const double support = support_under(view.objects, seen_height, i);
     const std::optional<double> fingertips =
         seen_height[i] ? std::optional<double>((*seen_height[i] + support) / 2.0) : std::nullopt;
-    const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
-    // Where the fingers come down once turned onto the grasp line, and where
-    // they are now (across image x): a run may lower them before it turns.
-    const std::array<cv::Point2d, 2> turned = finger_points(view, seen, o.grasp_angle_deg, fingertips);
-    const std::array<cv::Point2d, 2> now = finger_points(view, seen, 0.0, fingertips);
-    const std::array<cv::Point2d, 4> fingers{turned[0], turned[1], now[0], now[1]};
-    const double finger_px = p.finger_radius_px_m / fingertip_range_m(view, fingertips);
     double clearance = kClearanceCapPx;
     bool overtopped = false;
     for (std::size_t k = 0; k < view.objects.size(); ++k) {
       if (k == i) continue;
-      const vision::DetectedObject& other = view.objects[k];
+      const double gap = box_gap_px(o.bbox, view.objects[k].bbox);
       const bool passed_over = fingertips && seen_height[k] && *seen_height[k] < *fingertips - kFingerPassM;
-      if (!passed_over)
-        for (const cv::Point2d& f : fingers) clearance = std::min(clearance, outline_gap_px(f, other) - finger_px);
-      overtopped |= box_gap_px(o.bbox, other.bbox) < kClearanceCapPx && seen_height[i] && seen_height[k] &&
-                    *seen_height[k] > *seen_height[i] + kFingerPassM;
+      if (!passed_over) clearance = std::min(clearance, gap);
+      overtopped |=
+          gap < kClearanceCapPx && seen_height[i] && seen_height[k] && *seen_height[k] > *seen_height[i] + kFingerPassM;
     }
+    const cv::Point2d seen = o.centroid_px + cv::Point2d(gauss(p.position_noise_px), gauss(p.position_noise_px));
     double score = clearance - kCentrePreference * cv::norm(seen - centre) + gauss(p.position_noise_px);
     if (failed_here(o)) score -= kFailedPickPenalty;
     if (seen_height[i] && *seen_height[i] < kFlatObjectM) score -= kFailedPickPenalty;
-    if (overtopped || clearance <= 0.0) score -= kOvertoppedPenalty;  // a finger would come down on a neighbour
+    if (overtopped) score -= kOvertoppedPenalty;
     if (score > best_score) {
       best_score = score;
       best = &o;
@@ -381,24 +365,6 @@ const vision::DetectedObject* SimOperator::choose_object(const OperatorView& vie
     support_m_ = best_support;
   }
   return best;
-}
-
-// How far the fingertips at the grasp height (`fingertips` above the table;
-// unknown: a typical object's middle) are from the camera, by the side
-// read-outs (the table); 0.5 m, the imaging pose's, before they show any.
-double SimOperator::fingertip_range_m(const OperatorView& view, std::optional<double> fingertips) {
-  const double table = side_reading(view).value_or(0.5);
-  return std::max(0.05, table - fingertips.value_or(kTypicalThicknessM / 2.0));
-}
-
-// Where the open fingers come down: on the object's grasp line, half their
-// span either side of where it sees the object.
-std::array<cv::Point2d, 2> SimOperator::finger_points(const OperatorView& view, cv::Point2d seen, double grasp_deg,
-                                                      std::optional<double> fingertips) const {
-  const double half = subject_.params.finger_span_px_m / 2.0 / fingertip_range_m(view, fingertips);
-  const double a = grasp_deg * kPi / 180.0;  // on screen, counter-clockwise (towards image -y)
-  const cv::Point2d along(std::cos(a) * half, -std::sin(a) * half);
-  return {seen - along, seen + along};
 }
 
 // What object i lies on, as its box and the labels show: the highest label

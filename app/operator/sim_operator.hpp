@@ -44,7 +44,6 @@
 // pushes past the deadzone it has learnt (stick_deadzone, twist_deadzone).
 #pragma once
 
-#include <array>
 #include <cstdint>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -85,16 +84,10 @@ struct OperatorParams {
   double height_tolerance_m = 0.003;  // "at the height"
   double lift_m = 0.05;               // how far it lifts
   double fingertip_offset_m = 0.20;   // camera to fingertips, as the subject was told
-  // How far apart the open fingers look on screen at 1 m and how wide each
-  // is (the camera's 615 px focal length times the gripper's 10 cm opening
-  // and 8 mm finger radius): the subject was shown them in training, and the
-  // span shrinks as 1 / the distance the read-outs show.
-  double finger_span_px_m = 61.5;
-  double finger_radius_px_m = 4.9;
-  double lead_s = 0.15;             // how long the arm coasts after a release, as the subject has learnt it
-  double give_up_s = 20.0;          // a module attempt this long without success: E
-  bool prefers_yaw_select = false;  // yaw by the YAW SELECT gesture instead of ARM ROLL
-  double stick_deadzone = 0.10;     // the stick's deadzones as the subject has learnt them
+  double lead_s = 0.15;               // how long the arm coasts after a release, as the subject has learnt it
+  double give_up_s = 20.0;            // a module attempt this long without success: E
+  bool prefers_yaw_select = false;    // yaw by the YAW SELECT gesture instead of ARM ROLL
+  double stick_deadzone = 0.10;       // the stick's deadzones as the subject has learnt them
   double twist_deadzone = 0.15;
 };
 
@@ -208,9 +201,6 @@ class SimOperator {
   // The object it decides to pick (work_select's judgement), not one where a
   // pick already failed in this trial while another is there.
   const vision::DetectedObject* choose_object(const OperatorView& view);
-  static double fingertip_range_m(const OperatorView& view, std::optional<double> fingertips);
-  std::array<cv::Point2d, 2> finger_points(const OperatorView& view, cv::Point2d seen, double grasp_deg,
-                                           std::optional<double> fingertips) const;
   static double support_under(const std::vector<vision::DetectedObject>& objects,
                               const std::vector<std::optional<double>>& seen_height, std::size_t i);
   bool failed_near(cv::Point2d px, double gate_px) const;

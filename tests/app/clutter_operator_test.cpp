@@ -55,16 +55,11 @@ TEST(ClutterOperator, CalibrationS01Trials2And3DoNotGraspTheFlatSheetAgain) {
 // thickness and kept lowering the fingers onto the tops around the object it
 // chose: twelve collisions, failed at the 240 s limit. With the HUD's height
 // labels it picks an object with room above the grasp height, grasped at
-// half its own thickness above what it lies on. (Judging the room where the
-// fingers come down, it now takes a lone object first, whose fingers come
-// down on a 3 cm neighbour, then misjudges the next one's angle and bumps a
-// third's neighbour: three different faults, none repeated, within a minute.)
+// half its own thickness above what it lies on.
 TEST(ClutterOperator, CalibrationS04Trial2PicksWithoutComingDownOnThePile) {
   const SceneRun run = study_trial(cluttered(), 1, 3, manual_calibration_spec(cluttered(), 3, 1), 120.0);
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success);
-  EXPECT_LE(run.result.hard_faults, 3);
-  for (const int object : {5, 6, 7, 8})  // the pile's tops it came down on, once each at most
-    EXPECT_LE(notes_with(run, "collision with object " + std::to_string(object) + " "), 1) << object;
+  EXPECT_LE(run.result.hard_faults, 2);
 }
 
 }  // namespace

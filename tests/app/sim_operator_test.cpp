@@ -56,7 +56,6 @@ OperatorView module_view(const std::string& behavior, ControlMode mode, cv::Poin
   o.id = 1;
   o.centroid_px = target_px;
   o.bbox = cv::Rect(static_cast<int>(target_px.x) - 20, static_cast<int>(target_px.y) - 12, 40, 24);
-  o.min_area_rect = cv::RotatedRect(cv::Point2f(target_px), cv::Size2f(40, 24), 0.0f);
   v.objects.push_back(o);
   v.target_px = target_px;
   v.target_grasp_deg = 0.0;
@@ -73,7 +72,6 @@ OperatorView selection_view(std::initializer_list<cv::Point2d> centres) {
     o.id = static_cast<int>(v.objects.size()) + 1;
     o.centroid_px = *c;
     o.bbox = cv::Rect(static_cast<int>(c->x) - 20, static_cast<int>(c->y) - 12, 40, 24);
-    o.min_area_rect = cv::RotatedRect(cv::Point2f(*c), cv::Size2f(40, 24), 0.0f);
     v.objects.push_back(o);
   }
   return v;
@@ -572,7 +570,6 @@ TEST(SimOperator, LowersToHalfAStackedObjectsOwnThicknessAboveItsSupport) {
   beneath.id = 2;
   beneath.centroid_px = {375.0, 258.0};        // of what shows of it
   beneath.bbox = cv::Rect(280, 215, 120, 60);  // the object's 40x24 box lies inside it
-  beneath.min_area_rect = cv::RotatedRect(cv::Point2f(340, 245), cv::Size2f(120, 60), 0.0f);
   pile.objects.push_back(beneath);
   for (const bool labelled : {true, false}) {
     int near = 0;
@@ -728,13 +725,12 @@ TEST(SimOperator, LeavesAnObjectLabelledFlatAlone) {
 
 // Room for the fingers is room above the grasp height: a neighbour lower
 // than the fingertips at half the object's height is passed over. A (near
-// the centre) touches a taller neighbour where a finger comes down, B
-// (farther out) one 1 cm high: without labels the two look equally hemmed
-// in and A, nearer, is chosen; with them B has the room.
+// the centre) touches a taller neighbour, B (farther out) touches one 1 cm
+// high: without labels the two look equally hemmed in and A, nearer, is
+// chosen; with them B has the room.
 TEST(SimOperator, ANeighbourBelowTheFingertipsLeavesRoomForThem) {
-  // A, A's neighbour touching it, B, B's neighbour touching it (grasp lines
-  // along x, the fingers 64 px either side at 0.48 m).
-  const OperatorView v = selection_view({{300, 240}, {342, 240}, {470, 240}, {512, 240}});
+  // A, A's neighbour touching it, B, B's neighbour touching it.
+  const OperatorView v = selection_view({{300, 240}, {342, 240}, {420, 240}, {462, 240}});
   for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     double t = 0.0;
     SimOperator unlabelled({"t", OperatorParams{}}, seed);
@@ -745,41 +741,6 @@ TEST(SimOperator, ANeighbourBelowTheFingertipsLeavesRoomForThem) {
     t = 0.0;
     SimOperator reader({"t", OperatorParams{}}, seed);
     EXPECT_EQ(clicked_object(labelled, click_in(reader, labelled, 1, t)), 2u) << seed;
-  }
-}
-
-// The open fingers come down on the grasp line, half their span (64 px at
-// the 0.48 m of these views) either side of the object: A, near the centre,
-// touches a neighbour across its grasp line, where no finger goes, and is
-// taken; B, nearer the centre than its box's gap to its neighbour would
-// suggest, has that neighbour where a finger comes down (all 4 cm tall).
-TEST(SimOperator, ChoosesByWhereTheFingersComeDownNotByTheGapBetweenBoxes) {
-  // A, A's neighbour across the line (2 px gap), B, B's neighbour on its line (40 px gap).
-  OperatorView v = selection_view({{300, 240}, {300, 266}, {340, 330}, {420, 330}});
-  for (vision::DetectedObject& o : v.objects) o.height_m = 0.04;
-  v.objects[1].grasp_angle_deg = 90.0;  // A's neighbour: its own fingers come down beside A and B
-  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    double t = 0.0;
-    SimOperator op({"t", OperatorParams{}}, seed);
-    EXPECT_EQ(clicked_object(v, click_in(op, v, 1, t)), 0u) << seed;
-  }
-}
-
-// A run may lower the fingers before it turns them (the height before the
-// yaw): they then come down across image x, not on the grasp line. A, at the
-// centre, has its grasp line clear (along y) but a neighbour where a finger
-// is now; B, farther out, has room both ways and is taken.
-TEST(SimOperator, WantsRoomWhereTheFingersAreNowAsWellAsOnTheGraspLine) {
-  // A, A's neighbour on image x (64 px), B.
-  OperatorView v = selection_view({{320, 240}, {384, 240}, {450, 380}});
-  for (vision::DetectedObject& o : v.objects) {
-    o.height_m = 0.04;
-    o.grasp_angle_deg = 90.0;
-  }
-  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
-    double t = 0.0;
-    SimOperator op({"t", OperatorParams{}}, seed);
-    EXPECT_EQ(clicked_object(v, click_in(op, v, 1, t)), 2u) << seed;
   }
 }
 
