@@ -608,10 +608,12 @@ const vision::DetectedObject* PickBehavior::choose(const vision::VisionResult& v
       // grasp height of either reading (the lower one seen under the object).
       const double low = around && around->unverified_under_m ? *around->unverified_under_m : support;
       double shortfall = 0.0;
-      for (const double b : {support, low})
+      for (const double b : {support, low}) {
         shortfall = std::max(
             shortfall,
             clearance(o.centroid_px, o.grasp_angle_deg, depth, *top, h - b, *plane, config_.far_margin_m).shortfall_m);
+        if (low == support) break;  // one grasp height: its discs once, not twice
+      }
       room = !steady(o) ? 2 : shortfall > 0.0 ? 1 : 0;
       if (room == 1) in_way_mm = std::lround(std::ceil(shortfall * 1000.0));
       under = around && around->highest_m > h + config_.pile_tolerance_m;
