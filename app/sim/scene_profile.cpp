@@ -89,8 +89,8 @@ class Reader {
 void read_scene(const Reader& r, const YAML::Node& profile, const std::string& p, SceneProfile* out) {
   const YAML::Node n = r.map(profile, "scene", p + ".scene",
                              {"cluttered", "min_objects", "max_objects", "clutter_min_objects", "clutter_max_objects",
-                              "clutter_min_distractors", "clutter_max_distractors", "clutter_max_levels", "margin_m",
-                              "margin_px", "object_similarity"});
+                              "clutter_min_distractors", "clutter_max_distractors", "clutter_max_levels",
+                              "clutter_new_heap_probability", "margin_m", "margin_px", "object_similarity"});
   const std::string s = p + ".scene";
   vision::SceneOptions& o = out->scene;
   r.boolean(n, s, "cluttered", &out->world.cluttered);
@@ -101,6 +101,7 @@ void read_scene(const Reader& r, const YAML::Node& profile, const std::string& p
   r.integer(n, s, "clutter_min_distractors", 0, 10, &o.clutter_min_distractors);
   r.integer(n, s, "clutter_max_distractors", 0, 10, &o.clutter_max_distractors);
   r.integer(n, s, "clutter_max_levels", 1, 8, &o.clutter_max_levels);
+  r.number(n, s, "clutter_new_heap_probability", 0.0, 1.0, &o.clutter_new_heap_probability);
   r.number(n, s, "margin_m", 0.0, 0.2, &o.margin_m);
   r.number(n, s, "margin_px", 0.0, 100.0, &o.margin_px);
   r.number(n, s, "object_similarity", 0.0, 1.0, &out->object_similarity);

@@ -50,6 +50,7 @@ profiles:
       clutter_min_distractors: 1
       clutter_max_distractors: 3
       clutter_max_levels: 2     # an object may lie on one on the table, no towers
+      clutter_new_heap_probability: 0.5   # half the objects start a heap of their own
       object_similarity: 0.3
     lighting:
       shadows: true

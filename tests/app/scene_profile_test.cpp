@@ -64,6 +64,7 @@ TEST(SceneProfile, BundledFileHasTheThesisRegimesWithRealisticValues) {
     // The world generates what the profile says.
     EXPECT_EQ(p.world.scene_options.clutter_max_objects, p.scene.clutter_max_objects) << p.name;
     EXPECT_EQ(p.world.scene_options.clutter_max_levels, p.scene.clutter_max_levels) << p.name;
+    EXPECT_EQ(p.world.scene_options.clutter_new_heap_probability, p.scene.clutter_new_heap_probability) << p.name;
     EXPECT_EQ(p.world.object_similarity, p.object_similarity) << p.name;
     EXPECT_EQ(p.render.noise.depth_hole_count, p.noise.depth_hole_count) << p.name;
     EXPECT_NO_THROW(SimWorld{p.world}) << p.name;
@@ -72,6 +73,10 @@ TEST(SceneProfile, BundledFileHasTheThesisRegimesWithRealisticValues) {
   EXPECT_GT(c.object_similarity, u.object_similarity);
   // Piles of two, no towers (thesis §6.1).
   EXPECT_EQ(c.scene.clutter_max_levels, 2);
+  // Heaps spread out so that module success rates fall in the thesis's
+  // cluttered range (tables 6.1-6.2; docs/simulator.md "Heaps").
+  EXPECT_EQ(c.scene.clutter_new_heap_probability, 0.5);
+  EXPECT_EQ(u.scene.clutter_new_heap_probability, vision::SceneOptions{}.clutter_new_heap_probability);
   // Units: the file says degrees, the config holds radians (10° tolerance).
   EXPECT_NEAR(u.world.angle_tolerance_rad, 10.0 * 3.14159265358979323846 / 180.0, 1e-12);
 }
@@ -107,6 +112,8 @@ TEST(SceneProfile, ErrorsNameFileLineAndKey) {
       {"section", head + "    grasp: 3\n", "^:4: profiles.a.grasp: must be a map"},
       {"levels", head + "    scene:\n      clutter_max_levels: 0\n",
        "^:5: profiles.a.scene.clutter_max_levels: must be in \\[1, 8\\], got 0"},
+      {"heaps", head + "    scene:\n      clutter_new_heap_probability: -0.1\n",
+       "^:5: profiles.a.scene.clutter_new_heap_probability: must be in \\[0, 1\\], got -0.1"},
       {"across keys", head + "    scene:\n      min_objects: 9\n      max_objects: 2\n",
        "^:3: profiles.a: SimConfig.scene_options"},
       {"duplicate", head + "  - name: a\n", "^:4: profiles.a: the name is used twice"},

@@ -29,7 +29,8 @@ const Protocol& cluttered_protocol_with_towers() {
   static const Protocol towers = [] {
     Protocol p = bundled_protocol("bin-picking-cluttered.yaml");
     p.profile.scene.clutter_max_levels = 8;
-    p.profile.world.scene_options.clutter_max_levels = 8;
+    p.profile.scene.clutter_new_heap_probability = 0.2;
+    p.profile.world.scene_options = p.profile.scene;
     return p;
   }();
   return towers;
@@ -72,8 +73,8 @@ namespace {
 TrialSpec calibration_spec(const Protocol& protocol, int s, int k, bool autonomous) {
   const std::vector<int> switchable = protocol.task.switchable();
   TrialSpec spec;
-  spec.plan = autonomous ? planner::plan_with_autonomous(protocol.task, switchable)
-                         : planner::all_manual_plan(protocol.task);
+  spec.plan =
+      autonomous ? planner::plan_with_autonomous(protocol.task, switchable) : planner::all_manual_plan(protocol.task);
   spec.info = {autonomous ? static_cast<int>(switchable.size()) : 0, "fixed"};
   spec.scene_seed = derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s),
                                 static_cast<std::uint64_t>(2 * k + (autonomous ? 1 : 0)));

@@ -24,10 +24,11 @@ struct SceneRun {
 const Protocol& bundled_protocol(const std::string& file_name);
 
 // The cluttered study's protocol (bin-picking-cluttered.yaml) with the scenes
-// its generator made before piles were bounded: scene.clutter_max_levels 8
-// instead of the bundled 2, towers of up to five objects. The random draws are
-// the same, so the scenes are the ones the cluttered regression tests were
-// found on; the bound only turns away objects that would stand on a third.
+// its generator made before piles were bounded and heaps spread out:
+// scene.clutter_max_levels 8 and clutter_new_heap_probability 0.2 instead of
+// the bundled 2 and 0.5, dense heaps with towers of up to five objects. The
+// random draws are the same, so the scenes are the ones the cluttered
+// regression tests were found on.
 const Protocol& cluttered_protocol_with_towers();
 
 // One trial of `protocol` as vap-study runs it: on subject s's rig of `phase`

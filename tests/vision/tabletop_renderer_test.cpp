@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 #include <string>
@@ -238,16 +239,22 @@ TEST_F(TabletopRendererTest, ClutteredScenesHaveTouchingObjectsAndDistractors) {
   }
 }
 
-// How many pickable objects stand one on another at most: an object whose
-// footprint overlaps a lower one's lies one level above it (overlap measured
-// by OpenCV on the outlines in millimetres, at least 1 mm^2).
-int deepest_pile(const TabletopScene& scene) {
+// Every object's outline on the table, in millimetres.
+std::vector<std::vector<cv::Point2f>> outlines_mm(const TabletopScene& scene) {
   std::vector<std::vector<cv::Point2f>> outlines;
   for (const TabletopObject& o : scene.objects) {
     outlines.emplace_back();
     for (const cv::Point2d& p : object_outline_world(o))
       outlines.back().emplace_back(static_cast<float>(p.x * 1000.0), static_cast<float>(p.y * 1000.0));
   }
+  return outlines;
+}
+
+// How many pickable objects stand one on another at most: an object whose
+// footprint overlaps a lower one's lies one level above it (overlap measured
+// by OpenCV on the outlines in millimetres, at least 1 mm^2).
+int deepest_pile(const TabletopScene& scene) {
+  const std::vector<std::vector<cv::Point2f>> outlines = outlines_mm(scene);
   std::vector<std::size_t> order;
   for (std::size_t i = 0; i < scene.objects.size(); ++i)
     if (!scene.objects[i].distractor) order.push_back(i);
@@ -289,6 +296,45 @@ TEST_F(TabletopRendererTest, ClutteredPilesStandAtMostTheConfiguredLevelsHigh) {
     tall += deepest_pile(make_cluttered_scene(seed, towers)) >= 3 ? 1 : 0;
   }
   EXPECT_GE(tall, 15);
+}
+
+// Objects that neither overlap nor touch another pickable object (outlines in
+// millimetres, intersections under 1 mm^2 do not count).
+int lone_objects(const TabletopScene& scene) {
+  const std::vector<std::vector<cv::Point2f>> outlines = outlines_mm(scene);
+  int lone = 0;
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    if (scene.objects[i].distractor) continue;
+    bool alone = true;
+    for (std::size_t j = 0; j < scene.objects.size() && alone; ++j) {
+      std::vector<cv::Point2f> both;
+      alone =
+          j == i || scene.objects[j].distractor || cv::intersectConvexConvex(outlines[i], outlines[j], both) <= 1.0f;
+    }
+    lone += alone ? 1 : 0;
+  }
+  return lone;
+}
+
+// The density knob: with no new heaps every object leans on another (all but
+// a rare polygon, whose inscribed circle is smaller than the generator's
+// min(length, width) reach assumes); the more new heaps, the more objects
+// stand apart.
+TEST_F(TabletopRendererTest, NewHeapProbabilitySetsHowManyClutteredObjectsStandApart) {
+  auto lone_over_seeds = [](double p) {
+    SceneOptions o;
+    o.clutter_new_heap_probability = p;
+    int lone = 0;
+    for (std::uint64_t seed = 0; seed < 30; ++seed) lone += lone_objects(make_cluttered_scene(seed, o));
+    return lone;
+  };
+  const int none = lone_over_seeds(0.0);
+  const int some = lone_over_seeds(0.2);
+  const int many = lone_over_seeds(0.6);
+  std::printf("lone objects in 30 cluttered scenes: %d / %d / %d at 0 / 0.2 / 0.6 new heaps\n", none, some, many);
+  EXPECT_LE(none, 3);
+  EXPECT_GT(some, none);
+  EXPECT_GT(many, some);
 }
 
 TEST_F(TabletopRendererTest, GraspAngleClosesAcrossTheShortSideCounterClockwiseOnScreen) {
@@ -416,14 +462,20 @@ TEST(TabletopOptionsTest, InvalidOptionsNameTheKey) {
   s.min_objects = 7;
   s.max_objects = 3;
   EXPECT_THROW(make_uncluttered_scene(1, s), std::invalid_argument);
+  auto expect_cluttered_refused = [](const SceneOptions& o, const std::string& key) {
+    try {
+      make_cluttered_scene(1, o);
+      ADD_FAILURE() << "expected std::invalid_argument for " << key;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  };
   SceneOptions no_levels;
   no_levels.clutter_max_levels = 0;
-  try {
-    make_cluttered_scene(1, no_levels);
-    FAIL() << "expected std::invalid_argument";
-  } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("clutter_max_levels"), std::string::npos);
-  }
+  expect_cluttered_refused(no_levels, "clutter_max_levels");
+  SceneOptions heaps;
+  heaps.clutter_new_heap_probability = 1.5;
+  expect_cluttered_refused(heaps, "clutter_new_heap_probability");
   TabletopScene scene = single_rectangle(0.0);
   scene.objects[0].height_m = 0.6;
   EXPECT_THROW(TabletopRenderer().render(scene), std::invalid_argument);

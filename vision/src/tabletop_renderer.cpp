@@ -399,6 +399,8 @@ void SceneOptions::validate() const {
   require(clutter_min_distractors >= 0 && clutter_max_distractors >= clutter_min_distractors,
           "clutter_min_distractors/clutter_max_distractors", "need 0 <= min <= max");
   require(clutter_max_levels >= 1, "clutter_max_levels", "must be >= 1");
+  require(clutter_new_heap_probability >= 0.0 && clutter_new_heap_probability <= 1.0, "clutter_new_heap_probability",
+          "must be in [0, 1]");
   require(min_camera_z_m > 0.2 && max_camera_z_m >= min_camera_z_m && max_camera_z_m < 6.0,
           "min_camera_z_m/max_camera_z_m", "need 0.2 < min <= max < 6");
   require(margin_m >= 0.0, "margin_m", "must be >= 0");
@@ -477,7 +479,7 @@ TabletopScene make_cluttered_scene(std::uint64_t seed, const SceneOptions& opt) 
       TabletopObject o = random_object(rng, 1.0);
       const double thickness = rng.uniform(0.015, 0.045);
       // A few loose clusters: most objects lean on an earlier one, some start a new heap.
-      if (pickable.empty() || (pickable.size() >= 2 && rng.uniform() < 0.2)) {
+      if (pickable.empty() || (pickable.size() >= 2 && rng.uniform() < opt.clutter_new_heap_probability)) {
         o.x_m = rng.uniform(-0.55, 0.55) * half.x;
         o.y_m = rng.uniform(-0.55, 0.55) * half.y;
       } else {

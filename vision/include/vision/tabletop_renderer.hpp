@@ -98,6 +98,9 @@ struct SceneOptions {
   // Cluttered: how many objects a pile may have one on another (1: nothing
   // lies on anything; 2: an object may lie on one that stands on the table).
   int clutter_max_levels = 2;
+  // Cluttered: the chance that an object (from the third on) starts a heap
+  // of its own instead of touching or overlapping an earlier one.
+  double clutter_new_heap_probability = 0.2;
   double min_camera_z_m = 0.45;
   double max_camera_z_m = 0.6;
   double margin_m = 0.02;   // uncluttered: least gap between footprints (bounding circles)
