@@ -478,7 +478,8 @@ TabletopScene make_cluttered_scene(std::uint64_t seed, const SceneOptions& opt) 
     for (int attempt = 0; attempt < 300; ++attempt) {
       TabletopObject o = random_object(rng, 1.0);
       const double thickness = rng.uniform(0.015, 0.045);
-      // A few loose clusters: most objects lean on an earlier one, some start a new heap.
+      // Loose clusters: each object from the third on starts a heap of its own
+      // with probability clutter_new_heap_probability, else leans on an earlier one.
       if (pickable.empty() || (pickable.size() >= 2 && rng.uniform() < opt.clutter_new_heap_probability)) {
         o.x_m = rng.uniform(-0.55, 0.55) * half.x;
         o.y_m = rng.uniform(-0.55, 0.55) * half.y;
