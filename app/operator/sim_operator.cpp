@@ -117,16 +117,20 @@ void SimOperator::begin_trial(int practice) {
   key_ = Key::kNone;
   key_free_s_ = 0.0;
   moving_ = false;
-  chosen_px_.reset();
-  choice_px_.reset();
-  support_m_ = 0.0;
-  failed_px_.clear();  // a new scene
-  stale_target_ = false;
-  stale_box_px_.reset();
   last_behavior_.clear();
   task_run_ = 1;
-  line_memory_.reset();
+  new_scene();
   // The internal model of the modes' rates is kept: it is part of practice.
+}
+
+void SimOperator::new_scene() {
+  chosen_px_.reset();
+  choice_px_.reset();  // so the restart's notice does not count it as failed in the new scene
+  support_m_ = 0.0;
+  failed_px_.clear();
+  stale_target_ = false;
+  stale_box_px_.reset();
+  line_memory_.reset();
 }
 
 double SimOperator::gauss(double sd) {

@@ -140,6 +140,10 @@ class SimOperator {
   SimOperator(Subject subject, std::uint64_t seed);
   // A new trial; practice = how many trials this subject has done before + 1.
   void begin_trial(int practice);
+  // The bin was laid out again in front of the operator between two runs of
+  // the task (a study's re-laid scene after a hard fault): what it knew of
+  // the old scene (the object it chose, the ones it failed on) goes.
+  void new_scene();
   OperatorAction act(const OperatorView& view);
   const Subject& subject() const { return subject_; }
   // The speed factor of the current trial (power law of practice, >= 1).

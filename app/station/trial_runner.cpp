@@ -215,6 +215,11 @@ void TrialRunner::set_pick_runner(std::unique_ptr<behaviors::PickRunner> runner)
   frame_pick_ = pick_.get();
 }
 
+void TrialRunner::forget_scene() {
+  set_pick_runner(nullptr);  // made again, with the camera info, when the next goal starts
+  pending_target_.reset();
+}
+
 void TrialRunner::on_frame(const vision::VisionResult& result, const cv::Mat& depth, double stamp_s,
                            teleop::Clock::time_point taken) {
   std::lock_guard<std::mutex> lock(pick_mutex_);

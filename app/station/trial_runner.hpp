@@ -165,6 +165,10 @@ class TrialRunner {
   bool resolve(EstopChoice choice);
 
   void set_target(cv::Point2d image_px);  // a click on the HUD (object selection)
+  // The scene was laid out again between two runs of the task (a study's
+  // re-laid bin after a hard fault): the robot's memory of the old one (its
+  // target, the objects it failed on) goes, and its next goal starts afresh.
+  void forget_scene();
   // Every processed frame (vision thread): the pick runner steps on it.
   void on_frame(const vision::VisionResult& result, const cv::Mat& depth, double stamp_s,
                 teleop::Clock::time_point taken);

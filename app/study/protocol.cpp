@@ -189,6 +189,18 @@ void read_validation(const Reader& r, const YAML::Node& root, Protocol& out) {
   spec.levels = read_levels(r, v, static_cast<int>(out.task.switchable().size()));
 }
 
+void read_restart_scene(const Reader& r, const YAML::Node& root, Protocol& out) {
+  const YAML::Node n = r.child(root, "", "restart_scene", false);
+  if (!n) return;
+  if (n.IsScalar() && n.Scalar() == "same") {
+    out.restart_scene = RestartScene::Same;
+  } else if (n.IsScalar() && n.Scalar() == "new") {
+    out.restart_scene = RestartScene::New;
+  } else {
+    r.fail(Reader::at(root, "restart_scene", n), "restart_scene", "expected same or new, got " + Reader::shown(n));
+  }
+}
+
 // The task file and the scene profile the protocol names are loaded at
 // once, so that a wrong name fails before any trial runs.
 void load_task(const Reader& r, const YAML::Node& root, Protocol& out) {
@@ -227,8 +239,8 @@ Protocol load_protocol(const std::string& path) {
     r.fail_at(e.mark.line + 1, "(yaml)", e.msg);
   }
   r.mapping(root, "(root)",
-            {"format", "name", "task", "profile", "profiles_file", "seed", "max_trial_s", "subjects", "calibration",
-             "validation"});
+            {"format", "name", "task", "profile", "profiles_file", "seed", "max_trial_s", "restart_scene", "subjects",
+             "calibration", "validation"});
   Protocol out;
   out.path = path;
   const YAML::Node format = r.child(root, "", "format", true);
@@ -238,6 +250,7 @@ Protocol load_protocol(const std::string& path) {
   out.name = root["name"] ? r.text(root, "", "name") : out.task.name;
   out.seed = r.number<std::uint64_t>(root, "", "seed", out.seed, 0, std::numeric_limits<std::uint64_t>::max());
   out.max_trial_s = r.number<double>(root, "", "max_trial_s", out.max_trial_s, 1.0, 86400.0);
+  read_restart_scene(r, root, out);
   read_subjects(r, root, out);
   read_calibration(r, root, out);
   read_validation(r, root, out);

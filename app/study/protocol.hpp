@@ -16,6 +16,7 @@
 
 #include "planner/task.hpp"
 #include "sim/scene_profile.hpp"
+#include "study/rig.hpp"
 
 namespace vap::study {
 
@@ -59,16 +60,18 @@ struct ValidationSpec {
 };
 
 struct Protocol {
-  std::string path;            // as given
-  std::string name;            // the study's name (default: the task's)
-  std::string task_path;       // resolved against the protocol's folder
-  planner::Task task;          // loaded and validated
-  std::string profiles_path;   // resolved against the protocol's folder
-  sim::SceneProfile profile;   // the named profile
+  std::string path;           // as given
+  std::string name;           // the study's name (default: the task's)
+  std::string task_path;      // resolved against the protocol's folder
+  planner::Task task;         // loaded and validated
+  std::string profiles_path;  // resolved against the protocol's folder
+  sim::SceneProfile profile;  // the named profile
   int subjects = 25;
   std::uint64_t population_seed = 1;
   std::uint64_t seed = 1;      // scenes and trial noise; vap-study --seed overrides it
   double max_trial_s = 240.0;  // simulated seconds before a trial is stopped
+  // After a hard fault, in both phases: the scene as it is, or laid out again.
+  RestartScene restart_scene = RestartScene::Same;
   CalibrationSpec calibration;
   ValidationSpec validation;
 

@@ -105,6 +105,7 @@ Json study_json(const StudyResult& r, const fs::path& folder) {
       {"mean_abs_error_pct", number(mean_abs_error(r))},
       {"protocol", r.protocol},
       {"profile", r.profile},
+      {"restart_scene", r.restart_scene},
       {"quick", r.quick},
       {"validation", {{"sessions", relative_paths(folder, r.validation_sessions)}, {"trials", validation_trials(r)}}},
       {"assumptions", assumptions},
@@ -175,6 +176,9 @@ void md_header(std::ostream& out, const StudyResult& r, const fs::path& folder) 
   out << "- Format: " << r.format << "\n";
   out << "- Protocol: " << (r.protocol.empty() ? "-" : r.protocol) << "\n";
   out << "- Scene profile: " << (r.profile.empty() ? "-" : r.profile) << "\n";
+  if (!r.restart_scene.empty())
+    out << "- After a hard fault: " << (r.restart_scene == "new" ? "the scene laid out again" : "the same scene")
+        << " (restart_scene: " << r.restart_scene << ")\n";
   out << "- Mode: " << mode_text(r.mode) << "\n";
   out << "- Seed: " << r.seed << (r.quick ? " (--quick)" : "") << "\n";
   out << "- Calibration: " << count(r.calibration_trials, "trial") << " in "

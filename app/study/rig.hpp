@@ -16,13 +16,27 @@
 
 namespace vap::study {
 
+// What a restart after a hard fault (thesis §6.2.1) does to the scene: the
+// arm always goes back to the imaging pose; with New the experimenter also
+// lays the bin out again (a scene of its own seed, relaid_scene_seed), so
+// that a scene the robot or the operator cannot do does not cost every
+// restart of the trial until its limit.
+enum class RestartScene : std::uint8_t { Same, New };
+const char* to_string(RestartScene restart);  // "same", "new" (as the protocol's restart_scene)
+
+// The seed of the scene laid out for run `task_run` (2, 3, ...) of the trial
+// whose first scene is `scene_seed`: the same in both rigs, so a re-laid
+// scene is replayable.
+std::uint64_t relaid_scene_seed(std::uint64_t scene_seed, int task_run);
+
 struct RigConfig {
   planner::Task task;
   std::string task_path;  // recorded in session.json
   sim::SceneProfile profile;
-  std::string session_dir;                  // created; must not hold a session yet
-  std::string condition;                    // session.json condition (e.g. "calibration")
-  double max_trial_s = 240.0;               // simulated seconds before the trial is stopped
+  std::string session_dir;     // created; must not hold a session yet
+  std::string condition;       // session.json condition (e.g. "calibration")
+  double max_trial_s = 240.0;  // simulated seconds before the trial is stopped
+  RestartScene restart_scene = RestartScene::Same;
   const std::atomic<bool>* stop = nullptr;  // set: the running trial is aborted, run_trial returns
 };
 

@@ -10,6 +10,7 @@
 
 #include "behaviors/pick_runner.hpp"
 #include "teleop/teleop_config.hpp"
+#include "vision/splitmix.hpp"
 
 namespace vap::study {
 namespace {
@@ -28,7 +29,17 @@ std::string behavior_of(const planner::Task& task, const std::string& subtask) {
   return {};
 }
 
+// The stream of re-laid scenes within a trial's seed (its frames' noise
+// takes the seed's first streams, one per frame).
+constexpr std::uint64_t kRelaidSceneStream = 0x52454c4149440000ULL;
+
 }  // namespace
+
+const char* to_string(RestartScene restart) { return restart == RestartScene::New ? "new" : "same"; }
+
+std::uint64_t relaid_scene_seed(std::uint64_t scene_seed, int task_run) {
+  return vision::split_seed(vision::split_seed(scene_seed, kRelaidSceneStream), static_cast<std::uint64_t>(task_run));
+}
 
 double thread_cpu_s() {
   timespec ts{};

@@ -220,8 +220,9 @@ class RosTrialRig final : public Rig {
   BranchRotation branches;
   app::Topics topics;
   bool soft_error_held = false;
-  std::uint64_t reset_faults = 0;  // robot faults of reset moves: charged to no module
-  std::uint64_t faults_given = 0;  // the runner's fault count so far (never goes back)
+  std::uint64_t spec_scene_seed = 0;  // the running trial's first scene
+  std::uint64_t reset_faults = 0;     // robot faults of reset moves: charged to no module
+  std::uint64_t faults_given = 0;     // the runner's fault count so far (never goes back)
   bool closed = false;
 };
 
@@ -358,7 +359,9 @@ std::pair<std::string, std::string> RosTrialRig::home_arm(double cost_s) {
 // robot's again), the simulator carries the arm to the scene's imaging pose,
 // and the rig waits the failure's cost in simulated time, the operator's
 // hands off the stick. The move's hard faults (each reply line after the
-// first) are noted and charged to no module.
+// first) are noted and charged to no module. With RestartScene::New the bin
+// is then laid out again (sim/reset with the run's seed, as between trials)
+// and both agents forget the old scene.
 void RosTrialRig::reset_move(double cost_s) {
   station.stick().release();
   const auto [why, reply] = home_arm(cost_s);
@@ -370,6 +373,12 @@ void RosTrialRig::reset_move(double cost_s) {
     recording.note_reset_fault(line);
     ++reset_faults;
   }
+  if (config.restart_scene != RestartScene::New) return;
+  const int run = recording.task_run() + 1;
+  const std::string scene = new_scene(relaid_scene_seed(spec_scene_seed, run));
+  runner.forget_scene();
+  op.new_scene();
+  recording.note("scene laid out again for run " + std::to_string(run) + ": " + scene);
 }
 
 // A new scene (scene_seed), the plan set and the trial started; the session
@@ -378,6 +387,7 @@ void RosTrialRig::begin(const TrialSpec& spec) {
   recording.begin_trial();
   branches.begin(spec.branch_rotation);
   station.stick().release();
+  spec_scene_seed = spec.scene_seed;
   const std::string scene = new_scene(spec.scene_seed);
   op.begin_trial(spec.practice);
   runner.set_plan(spec.plan, spec.info);

@@ -1,9 +1,8 @@
 #include "study/study.hpp"
 
-#include <boost/math/distributions/students_t.hpp>
-
 #include <algorithm>
 #include <atomic>
+#include <boost/math/distributions/students_t.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -362,6 +361,7 @@ RigConfig rig_config(const Protocol& protocol, const planner::Task& task, const 
   c.session_dir = session_dir;
   c.condition = condition;
   c.max_trial_s = protocol.max_trial_s;
+  c.restart_scene = protocol.restart_scene;
   c.stop = options.stop;
   return c;
 }
@@ -508,6 +508,7 @@ StudyResult initial_result(const Protocol& protocol, const StudyOptions& options
   r.task = protocol.task.name;
   r.protocol = protocol.path;
   r.profile = protocol.profile.name;
+  r.restart_scene = to_string(protocol.restart_scene);
   r.mode = to_string(options.mode);
   r.seed = protocol.seed;
   r.quick = options.quick;

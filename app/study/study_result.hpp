@@ -38,6 +38,7 @@ struct StudyResult {
   std::string task;           // task name
   std::string protocol;       // protocol file as given
   std::string profile;        // scene profile name
+  std::string restart_scene;  // the protocol's restart_scene: "same" or "new" ("" in files without it)
   std::string mode = "fast";  // "fast" (lockstep, one process) or "ros"
   unsigned long long seed = 1;
   bool quick = false;

@@ -16,8 +16,8 @@
 #include "teleop/control_loop.hpp"
 #include "teleop/teleop_config.hpp"
 #include "vision/pipeline.hpp"
-#include "vision/tabletop_renderer.hpp"
 #include "vision/splitmix.hpp"
+#include "vision/tabletop_renderer.hpp"
 
 namespace vap::study {
 namespace {
@@ -68,6 +68,7 @@ struct TrialRig::Impl {
   void render_frame();
   void step_world();
   void reset_arm(double cost_s);
+  void relay_scene();
   teleop::Clock::time_point clock(double t_s) const {
     return epoch + std::chrono::duration_cast<teleop::Clock::duration>(std::chrono::duration<double>(t_s));
   }
@@ -126,7 +127,8 @@ TrialRig::Impl::Impl(RigConfig c, simop::Subject s, std::uint64_t seed)
       runner(config.task, loop, rig_runner_options(config.profile), [this] { return clock(now_s); }),
       recorder(recorder_options(now_s, epoch)),
       op(subject, seed),
-      recording(recorder, runner, [this] { return now_s; }, [this](double cost_s) { reset_arm(cost_s); }) {
+      recording(
+          recorder, runner, [this] { return now_s; }, [this](double cost_s) { reset_arm(cost_s); }) {
   loop.set_link_up(true);
   branches.attach(runner);
   open_rig_session(recorder, config, subject.id, "vap-study lockstep rig (profile " + config.profile.name + ")");
@@ -136,8 +138,9 @@ TrialRig::Impl::Impl(RigConfig c, simop::Subject s, std::uint64_t seed)
 // The reset move (a timed, perception-free move: the task files' reset cost
 // R): the gripper opens through the control loop (so the loop's gripper state
 // is the robot's again; what was held drops where it is) and the arm is
-// carried back to the scene's imaging pose over cost_s. The scene stays as it
-// is. The operator's hands are off the stick meanwhile.
+// carried back to the scene's imaging pose over cost_s. The operator's hands
+// are off the stick meanwhile. With RestartScene::New the bin is then laid
+// out again (relay_scene); else the scene stays as it is.
 void TrialRig::Impl::reset_arm(double cost_s) {
   const int ticks = std::max(1, static_cast<int>(std::lround(cost_s * kRateHz)));
   const sim::ArmPose from = world.arm_local();
@@ -160,6 +163,23 @@ void TrialRig::Impl::reset_arm(double cost_s) {
   for (const sim::Fault& f : world.take_faults()) {
     if (sim::is_hard_fault(f.kind)) recording.note_reset_fault(std::string(sim::to_string(f.kind)) + ": " + f.message);
   }
+  if (config.restart_scene == RestartScene::New) relay_scene();
+}
+
+// The experimenter lays the bin out again while the arm is at the imaging
+// pose (no simulated time: the reset's cost covers it), as between trials:
+// the new scene's imaging pose (begin), both agents' memory of the old scene
+// gone, and its first frame rendered for the next tick.
+void TrialRig::Impl::relay_scene() {
+  const int run = recording.task_run() + 1;
+  const std::uint64_t seed = relaid_scene_seed(spec.scene_seed, run);
+  world.reset(seed);
+  home = world.arm_local();
+  pipeline.clear_target();
+  runner.forget_scene();
+  op.new_scene();
+  recording.note("scene laid out again for run " + std::to_string(run) + ": scene seed " + std::to_string(seed));
+  render_frame();
 }
 
 void TrialRig::Impl::step_world() {
@@ -211,7 +231,8 @@ void TrialRig::Impl::operate(teleop::Clock::time_point now) {
   screen.control = loop.status();
   const simop::OperatorAction a = op.act(operator_view(screen, runner, recording));
   joystick.hold(a, now);
-  apply_clicks_and_keys(a, runner, [this](cv::Point p) { pipeline.select_target(p); }, soft_error_held);
+  apply_clicks_and_keys(
+      a, runner, [this](cv::Point p) { pipeline.select_target(p); }, soft_error_held);
 }
 
 void TrialRig::Impl::tick() {

@@ -10,6 +10,11 @@ profile: cluttered
 profiles_file: ../sim/scene-profiles.yaml
 seed: 1
 max_trial_s: 240            # simulated seconds before a trial is stopped (counts as a failure)
+# After a hard fault the bin is laid out again (a new scene), so that every
+# restart is an attempt like the first, as the expected cost assumes: a scene
+# left as it was let one that an agent cannot do fail every restart until the
+# trial's limit (docs/studies.md, "What it does").
+restart_scene: new
 subjects:
   count: 25
   population_seed: 1

@@ -4,6 +4,7 @@
 // rig.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 
 #include "scene_replay.hpp"
@@ -71,4 +72,33 @@ TEST(ClutterAutonomous, S02FirstAutonomousTrialGraspsAtTheRightHeightFirstTime) 
 }
 
 }  // namespace
+// Calibration subject s09's third all-autonomous trial (session trial 6) of
+// the bundled cluttered study (spread heaps). With the scene left as it is
+// after each restart, the robot chose object 3 again and again and misjudged
+// its height every time (fingertips 3.95 cm, grasp height 2.5 cm: "wrong
+// height", 32 times until the 240 s limit). With the protocol's
+// restart_scene `new`, the first restart lays the bin out again (the session
+// says with which seed) and the trial ends: a restart is an attempt like the
+// first, as the expected cost assumes.
+TEST(ClutterAutonomous, S09Trial6StuckOnOneSceneEndsOnceTheBinIsLaidOutAgain) {
+  const Protocol& relaid = bundled_protocol("bin-picking-cluttered.yaml");
+  ASSERT_EQ(relaid.restart_scene, RestartScene::New);
+  const TrialSpec spec = autonomous_calibration_spec(relaid, 8, 2);
+
+  const SceneRun same = study_trial(with_same_scene_restarts("bin-picking-cluttered.yaml"), 1, 8, spec, 60.0);
+  EXPECT_NE(same.result.outcome, planner::TrialOutcome::Success);
+  EXPECT_GE(same.result.hard_faults, 5);
+  for (const std::string& n : same.notes) EXPECT_EQ(n.find("laid out again"), std::string::npos) << n;
+
+  const SceneRun run = study_trial(relaid, 1, 8, spec, 90.0);
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  ASSERT_GE(run.result.hard_faults, 1);  // the first scene is still the one it fails on
+  const std::string first_relay =
+      "scene laid out again for run 2: scene seed " + std::to_string(relaid_scene_seed(spec.scene_seed, 2));
+  int relays = 0;
+  for (const std::string& n : run.notes) relays += n.find("scene laid out again for run ") == 0 ? 1 : 0;
+  EXPECT_EQ(relays, run.result.hard_faults);  // one new scene per restart
+  EXPECT_NE(std::find(run.notes.begin(), run.notes.end(), first_relay), run.notes.end()) << first_relay;
+}
+
 }  // namespace vap::study

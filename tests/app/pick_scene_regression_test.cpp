@@ -28,7 +28,7 @@ namespace vap::study {
 namespace {
 
 // The uncluttered study's protocol, whose scenes these are.
-const Protocol& uncluttered() { return bundled_protocol("bin-picking-uncluttered.yaml"); }
+const Protocol& uncluttered() { return with_same_scene_restarts("bin-picking-uncluttered.yaml"); }
 
 // The scene's premise (what made every attempt collide before the clearance
 // check allowed for the camera mount's tolerance): the object nearest the

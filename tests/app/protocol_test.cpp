@@ -90,6 +90,7 @@ TEST_F(ProtocolFile, BundledProtocolsLoadAsWritten) {
     EXPECT_EQ(p.validation.planner, StudyPlanner::VapPlus);
     EXPECT_EQ(p.validation.trials_per_level, 10);
     EXPECT_EQ(p.validation.levels, (std::vector<int>{0, 1, 2, 3, 4, 5}));  // `all`: the task has 5 switchable
+    EXPECT_EQ(p.restart_scene, vap::study::RestartScene::New);  // restarts independent (the protocol says why)
   }
 }
 
@@ -199,4 +200,21 @@ TEST_F(ProtocolFile, PerNodeIsABooleanDefaultingToFalse) {
   lines[8] = "  per_node: true";
   lines[6] = "  trials_per_mode:";  // a number without a value
   EXPECT_EQ(error_of(lines), file + ":7: calibration.trials_per_mode: expected an integer, got no value");
+}
+
+TEST_F(ProtocolFile, RestartSceneIsSameOrNewDefaultingToSame) {
+  using vap::study::RestartScene;
+  EXPECT_EQ(load_protocol(write(base_lines())).restart_scene, RestartScene::Same);
+  std::vector<std::string> lines = base_lines();
+  lines.push_back("restart_scene: new");  // line 13
+  EXPECT_EQ(load_protocol(write(lines)).restart_scene, RestartScene::New);
+  lines.back() = "restart_scene: same";
+  EXPECT_EQ(load_protocol(write(lines)).restart_scene, RestartScene::Same);
+  const std::string file = (dir / "protocol.yaml").string();
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"restart_scene: shuffled", "'shuffled'"}, {"restart_scene: [new]", "a list"}, {"restart_scene:", "no value"}};
+  for (const auto& [line, shown] : bad) {
+    lines.back() = line;
+    EXPECT_EQ(error_of(lines), file + ":13: restart_scene: expected same or new, got " + shown);
+  }
 }

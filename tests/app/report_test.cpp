@@ -79,6 +79,7 @@ struct ReportTest : ::testing::Test {
     r.task = "bin-picking-uncluttered";
     r.protocol = "resources/studies/bin-picking-uncluttered.yaml";
     r.profile = "uncluttered";
+    r.restart_scene = "new";
     r.mode = "fast";
     r.seed = 7;
     r.quick = true;
@@ -143,6 +144,7 @@ TEST_F(ReportTest, StudyJsonHasTheExampleKeysInOrderThenTheRest) {
                                           "mean_abs_error_pct",
                                           "protocol",
                                           "profile",
+                                          "restart_scene",
                                           "quick",
                                           "validation",
                                           "assumptions",
@@ -186,6 +188,7 @@ TEST_F(ReportTest, StudyJsonCarriesEveryFieldWithRelativePaths) {
   EXPECT_DOUBLE_EQ(j["mean_abs_error_pct"].get<double>(), 3.86);
   EXPECT_EQ(j["protocol"], "resources/studies/bin-picking-uncluttered.yaml");
   EXPECT_EQ(j["profile"], "uncluttered");
+  EXPECT_EQ(j["restart_scene"], "new");
   EXPECT_EQ(j["quick"], true);
   EXPECT_EQ(j["validation"]["sessions"], Json::array({"validation/s01"}));
   EXPECT_EQ(j["validation"]["trials"], 18);  // 10 + 8 + 0
@@ -272,6 +275,7 @@ TEST_F(ReportTest, ReportMdStatesModeOptimaAndAssumptions) {
   const std::string md = read_text(dir / "report.md");
   EXPECT_NE(md.find("- Mode: fast (lockstep in one process, no ROS)"), std::string::npos) << md;
   EXPECT_NE(md.find("- Scene profile: uncluttered"), std::string::npos) << md;
+  EXPECT_NE(md.find("- After a hard fault: the scene laid out again (restart_scene: new)"), std::string::npos) << md;
   EXPECT_NE(md.find("- Predicted optimum: level 1 (20.5 s)"), std::string::npos) << md;
   EXPECT_NE(md.find("- Measured optimum: level 1 (19.5 s)"), std::string::npos) << md;
   EXPECT_NE(md.find("The measured optimum is the predicted one."), std::string::npos) << md;

@@ -25,11 +25,23 @@ const Protocol& bundled_protocol(const std::string& file_name) {
   return it->second;
 }
 
+const Protocol& with_same_scene_restarts(const std::string& file_name) {
+  static std::map<std::string, Protocol> made;
+  auto it = made.find(file_name);
+  if (it == made.end()) {
+    Protocol p = bundled_protocol(file_name);
+    p.restart_scene = RestartScene::Same;
+    it = made.emplace(file_name, std::move(p)).first;
+  }
+  return it->second;
+}
+
 const Protocol& cluttered_protocol_with_towers() {
   static const Protocol towers = [] {
     Protocol p = bundled_protocol("bin-picking-cluttered.yaml");
     p.profile.scene.clutter_max_levels = 8;
     p.profile.scene.clutter_new_heap_probability = 0.2;
+    p.restart_scene = RestartScene::Same;
     p.profile.world.scene_options = p.profile.scene;
     return p;
   }();
@@ -47,6 +59,7 @@ SceneRun study_trial(const Protocol& protocol, int phase, int s, const TrialSpec
   config.session_dir = dir.string();
   config.condition = phase == 1 ? "calibration" : "validation";
   config.max_trial_s = max_trial_s;
+  config.restart_scene = protocol.restart_scene;
   const auto subject = static_cast<std::uint64_t>(s);
   SceneRun run;
   {

@@ -23,12 +23,17 @@ struct SceneRun {
 // A bundled study protocol by its file name under resources/studies, loaded once.
 const Protocol& bundled_protocol(const std::string& file_name);
 
+// A bundled protocol with restart_scene `same`: the regression tests of
+// restarts were found when a restart met the scene as the failed attempt
+// left it, and replay it so.
+const Protocol& with_same_scene_restarts(const std::string& file_name);
+
 // The cluttered study's protocol (bin-picking-cluttered.yaml) with the scenes
 // its generator made before piles were bounded and heaps spread out:
 // scene.clutter_max_levels 8 and clutter_new_heap_probability 0.2 instead of
-// the bundled 2 and 0.5, dense heaps with towers of up to five objects. The
-// random draws are the same, so the scenes are the ones the cluttered
-// regression tests were found on.
+// the bundled 2 and 0.5, dense heaps with towers of up to five objects, and
+// restart_scene `same`. The random draws are the same, so the scenes are the
+// ones the cluttered regression tests were found on.
 const Protocol& cluttered_protocol_with_towers();
 
 // One trial of `protocol` as vap-study runs it: on subject s's rig of `phase`

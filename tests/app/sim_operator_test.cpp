@@ -773,6 +773,29 @@ TEST(SimOperator, AfterTheRobotsHeightFailedItChoosesAnotherObject) {
   }
 }
 
+// The same failure, but the bin was laid out again before the restart (a
+// study's restart_scene `new`: the rig calls new_scene() after the reset
+// move): the failed object belonged to the old scene, so nothing in the new
+// one is avoided, and an object where the failed one was is judged afresh
+// (here the new scene's layout happens to put the best object there).
+TEST(SimOperator, ANewSceneForgetsTheObjectsThatFailedInTheOldOne) {
+  const OperatorView v = two_choices_view();
+  SimOperator op({"t", OperatorParams{}}, 3);
+  double t = 0.0;
+  ASSERT_EQ(clicked_object(v, click_in(op, v, 1, t)), 0u);
+  OperatorView robot_works = v;
+  robot_works.manual_behavior.clear();
+  for (const double end = t + 1.0; t < end; t += kTickS) {
+    robot_works.time_s = t;
+    op.act(robot_works);
+  }
+  op.new_scene();
+  OperatorView restarted = v;
+  restarted.task_run = 2;
+  restarted.failed_behavior = "height";
+  EXPECT_EQ(clicked_object(v, click_in(op, restarted, 2, t)), 0u);
+}
+
 // A plan whose only manual module is the XY (the uncluttered study's
 // level 4, validation s25 trial 2): the operator centred its object, the
 // robot's grasp slipped, the task restarted with the arm back at the

@@ -258,6 +258,14 @@ TEST(TrialRig, TrialTimeoutStopsTheTrialAsAFailureAtTheLimit) {
   fs::remove_all(dir);
 }
 
+// The task file's cost of a failed autonomous grasp: the reset's.
+double autonomous_grasp_failure_cost(const planner::Task& task) {
+  return task.nodes[static_cast<std::size_t>(task.node_index("n_grasp"))]
+      .groups.front()
+      .on_failure[static_cast<std::size_t>(planner::index_of(Mode::Autonomous))]
+      .cost;
+}
+
 // Every grasp slips (the ideal world with a certain slip during the lift):
 // the autonomous grasp is a hard fault, the executive goes back to S paying the task's reset cost,
 // and the rig's reset move takes exactly that long between the failed
@@ -268,10 +276,7 @@ TEST(TrialRig, HardFaultIsFollowedByTheResetMoveOverTheFailureCost) {
   config.profile.world.slip.base_probability = 1.0;
   config.max_trial_s = 20.0;
   const planner::Task task = config.task;
-  const double reset_cost = task.nodes[static_cast<std::size_t>(task.node_index("n_grasp"))]
-                                .groups.front()
-                                .on_failure[static_cast<std::size_t>(planner::index_of(Mode::Autonomous))]
-                                .cost;
+  const double reset_cost = autonomous_grasp_failure_cost(task);
   const TrialResult r = run_trial(std::move(config), all_in(Mode::Autonomous, task, 1), "every grasp slips");
   EXPECT_GE(r.hard_faults, 1);
   EXPECT_NE(r.outcome, planner::TrialOutcome::Success);
@@ -298,6 +303,40 @@ TEST(TrialRig, HardFaultIsFollowedByTheResetMoveOverTheFailureCost) {
   }
   ASSERT_GE(slipped.size(), 2u);
   EXPECT_NE(slipped[0], slipped[1]);
+  fs::remove_all(dir);
+}
+
+// With restart_scene `new` every reset move is followed by a new scene,
+// noted with the seed the run's number gives (so it can be replayed), before
+// the next module starts and without time of its own: the restart still
+// takes exactly the failure's cost.
+TEST(TrialRig, WithRestartSceneNewEveryRestartLaysTheBinOutAgain) {
+  const std::string dir = fresh_dir("relaid");
+  RigConfig config = rig_config(dir, "ideal");
+  config.profile.world.slip.base_probability = 1.0;
+  config.max_trial_s = 20.0;
+  config.restart_scene = RestartScene::New;
+  const TrialSpec spec = all_in(Mode::Autonomous, config.task, 5);
+  const double reset_cost = autonomous_grasp_failure_cost(config.task);
+  const TrialResult r = run_trial(std::move(config), spec, "every grasp slips, new scenes");
+  ASSERT_GE(r.hard_faults, 2);
+  const std::vector<nlohmann::json> events = read_events(dir);
+  int run = 1;
+  for (std::size_t i = 0; i + 3 < events.size(); ++i) {
+    if (events[i].at("event") != "module_end" || events[i].at("outcome") != "hard_fault") continue;
+    ++run;
+    EXPECT_EQ(events[i + 1].value("text", "").rfind("hard fault: ", 0), 0u) << events[i + 1];
+    const nlohmann::json& relaid = events[i + 2];
+    EXPECT_EQ(relaid.value("text", ""), "scene laid out again for run " + std::to_string(run) + ": scene seed " +
+                                            std::to_string(relaid_scene_seed(spec.scene_seed, run)));
+    const nlohmann::json& next = events[i + 3];
+    ASSERT_EQ(next.at("event"), "module_start");
+    EXPECT_EQ(next.at("subtask"), "select");
+    EXPECT_NEAR(next.at("t").get<double>() - events[i].at("t").get<double>(), reset_cost, 1e-5);
+  }
+  EXPECT_GE(run, 3);
+  EXPECT_NE(relaid_scene_seed(spec.scene_seed, 2), relaid_scene_seed(spec.scene_seed, 3));
+  EXPECT_NE(relaid_scene_seed(spec.scene_seed, 2), relaid_scene_seed(spec.scene_seed + 1, 2));
   fs::remove_all(dir);
 }
 
@@ -346,7 +385,7 @@ TEST(TrialRig, TheBranchRotationChoosesAtTheStartNodeToo) {
   EXPECT_EQ(first_node(1, Mode::Manual), "n_select");
   EXPECT_EQ(first_node(2, Mode::Manual), "n_xy_manual_first");
   EXPECT_EQ(first_node(3, Mode::Manual), "n_xy_manual_first");
-  EXPECT_EQ(first_node(-1, Mode::Manual), "n_select");  // the plan's: the cheaper order under the file's p and cost
+  EXPECT_EQ(first_node(-1, Mode::Manual), "n_select");     // the plan's: the cheaper order under the file's p and cost
   EXPECT_EQ(first_node(2, Mode::Autonomous), "n_select");  // xy autonomous: S has one group
 }
 
