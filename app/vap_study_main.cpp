@@ -52,7 +52,9 @@ Two modes (study.json's "mode" and report.md say which ran):
     SDL virtual joystick opened by the station's joystick service, its clicks
     through the station's target selection. Each trial's scene is the same
     seeded scene as in --fast (sim/reset with ~next_scene_seed); after a hard
-    fault the simulator's sim/home_arm makes the reset move. Durations are in
+    fault the simulator's sim/home_arm makes the reset move (and, with the
+    protocol's restart_scene: new, sim/reset lays out a new scene, as
+    --fast does; docs/studies.md). Durations are in
     the simulator's time (/clock); the control loop and the trial runner tick
     in real time, as on the real station, so results are NOT bit-reproducible
     and a trial takes its simulated time divided by --real-time-factor in

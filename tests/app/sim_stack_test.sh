@@ -16,8 +16,9 @@
 #     exits 143 (130) within 5 s, and everything it started is gone by then;
 #     also when the station ignores both signals (a stand-in that does).
 #   task: --cluttered gives the window station the cluttered task, not when
-#     the caller names a task, and not the headless core (stand-ins that print
-#     their arguments).
+#     the caller names a task, and not the headless core, and the simulator
+#     the cluttered scene profile (else the uncluttered one) (stand-ins that
+#     print their arguments).
 set -uo pipefail
 root=$1
 build=$2
@@ -251,7 +252,7 @@ signals)
   ;;
 task)
   mkdir -p "$tmp/fake/app"
-  printf '#!/usr/bin/env bash\nexec sleep 30\n' >"$tmp/fake/app/vap-sim-robot"
+  printf '#!/usr/bin/env bash\necho "sim args: $*"\nexec sleep 30\n' >"$tmp/fake/app/vap-sim-robot"
   for station in vap-station vap-station-cli; do
     printf '#!/usr/bin/env bash\necho "station args: $*"\n' >"$tmp/fake/app/$station"
   done
@@ -266,11 +267,13 @@ task)
   }
   run_fake cluttered --cluttered --duration 1
   grep -q -- "$cluttered_task" "$tmp/cluttered.log" || fail "--cluttered did not pass the cluttered task"
+  grep -q -- "^sim args: .*_profile:=cluttered" "$tmp/cluttered.log" || fail "--cluttered did not start the cluttered profile's world: $(cat "$tmp/cluttered.log")"
   run_fake own --cluttered --station-arg --task --station-arg my.yaml
   grep -q -- "--task my.yaml$" "$tmp/own.log" || fail "the caller's --task was not the only one"
   grep -q "trial2" "$tmp/own.log" && fail "the cluttered task was added beside the caller's"
   run_fake plain --duration 1
   grep -q -- "--task" "$tmp/plain.log" && fail "without --cluttered a task was passed"
+  grep -q -- "^sim args: .*_profile:=uncluttered" "$tmp/plain.log" || fail "without --cluttered the simulator did not get the uncluttered profile: $(cat "$tmp/plain.log")"
   run_fake headless --cluttered --headless
   grep -q -- "--task" "$tmp/headless.log" && fail "the headless core was given --task"
   no_survivors
