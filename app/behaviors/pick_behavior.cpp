@@ -280,7 +280,15 @@ void PickBehavior::begin(PickGoal goal) {
       phase_ = have_target_ ? PickPhase::kAlign : PickPhase::kSelect;
       break;
     case PickGoal::kGraspLift:
-      phase_ = PickPhase::kClose;
+      // A module before it may have been the operator's, who lowers without
+      // re-centring and judges the height by eye: with a target known, the
+      // fingers are brought to its grasp height, centred and aligned, as the
+      // robot's own height leaves them, before they close. Without this the
+      // robot's grasp held 19 of 50 times after the operator's height against
+      // 105 of 156 after its own (the cluttered study), and the plans that mix
+      // the modes cost far more than the modules' rates predict. The descent's
+      // close-up clearance check is not made: the fingers are already down.
+      phase_ = have_target_ ? PickPhase::kCentre : PickPhase::kClose;
       break;
   }
   if (phase_ == PickPhase::kSelect && goal != PickGoal::kSelect && goal != PickGoal::kFullPick)
@@ -860,7 +868,7 @@ bool PickBehavior::centre_align_progress(const teleop::ArmError& error, double n
       (height_m_ || height_samples_ >= config_.min_height_samples)) {
     fix_object_height();
     enter(PickPhase::kDescend, now_s);
-    rechecked_ = false;
+    rechecked_ = goal_ == PickGoal::kGraspLift;  // the grasp's fingers are down already
     stall_ref_s_ = now_s;
     stall_ref_m_ = std::numeric_limits<double>::infinity();
   }

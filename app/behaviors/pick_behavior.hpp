@@ -108,8 +108,12 @@
 //    goal and leaves the fine one (2°, not required for the height's kDone) to
 //    the yaw goal, which then turns at the grasp height; "yaw, then height"
 //    aligns fully first. Both orders end in the same pose.
-//  - kGraspLift (grasp_lift): close, wait close_wait_s, lift lift_m (dead
-//    reckoned); no target needed (it grasps whatever the arm is at).
+//  - kGraspLift (grasp_lift): with a target, first the fingers to its grasp
+//    height, centred and aligned (kCentre, kAlign, kDescend as in the full
+//    pick, without the close-up clearance check: the operator may have
+//    lowered them, off centre or at a misjudged height); then, or at once
+//    without a target (it grasps whatever the arm is at), close, wait
+//    close_wait_s, lift lift_m (dead reckoned).
 // Between goals the target is KEPT (and its measured height): a goal that needs
 // one and has none selects it itself, as the thesis's autonomous selector
 // (nearest the image centre; the step says so in AutonomousStep::note). As a

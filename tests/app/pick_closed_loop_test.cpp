@@ -695,6 +695,46 @@ TEST(PickSubtasks, OperatorSelectionIsTheObjectPicked) {
   EXPECT_GE(held, 5);
 }
 
+// (e) The operator's height, then the robot's grasp (a plan with the height
+// manual and the grasp autonomous): the operator lowered the open fingers
+// beside the selected object 1.5 cm above its grasp height and 6 mm off its
+// centre (beyond the simulator's 1 cm height tolerance, as a person judging
+// depth by eye does), after (odd seeds) the robot centred and aligned, so it
+// knows the object's thickness, or (even seeds) without the robot having
+// measured anything of it but the operator's click. The robot's grasp brings
+// the fingers to the grasp height before closing and holds the object; one
+// that closed where the operator left them missed with "wrong height".
+TEST(PickSubtasks, TheGraspAfterTheOperatorsHeightLowersToTheGraspHeightFirst) {
+  const int held = count_held(run_scenes("operator height", false, 6, [](SimPick& scene, std::string& reason) {
+    if (!run_goals(scene, {PickGoal::kSelect, PickGoal::kCentre, PickGoal::kAlign}, reason)) return false;
+    const int selected = scene.target_object();
+    sim::ArmPose p = scene.world().arm_local();
+    p.z_m = scene.world().grasp_height_m(selected) + 0.015;
+    p.x_m += 0.006;
+    scene.world().set_arm_pose(p);
+    scene.look();
+    if (scene.world().seed() % 2 == 0) {
+      const std::optional<cv::Point2d> followed = scene.pick().target_px();
+      if (!followed) {
+        reason = "test set-up: the target was not followed down";
+        return false;
+      }
+      scene.pick().set_target(*followed);  // a target, no thickness known
+      if (scene.pick().object_height_m()) {
+        reason = "test set-up: the thickness is still known";
+        return false;
+      }
+    }
+    if (!run_goals(scene, {PickGoal::kGraspLift}, reason)) return false;
+    if (scene.world().held_object() != selected) {
+      reason = "held " + std::to_string(scene.world().held_object()) + ", selected " + std::to_string(selected);
+      return false;
+    }
+    return true;
+  }));
+  EXPECT_GE(held, 5);
+}
+
 // ---------------------------------------------------------------------------
 // Unit tests of the goals on synthetic vision results: a 640x480 depth frame
 // of a table plane_m away with one box-shaped object (top top_m away).
