@@ -10,9 +10,11 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "study/study.hpp"
@@ -25,26 +27,48 @@ using vap::study::derive_seed;
 
 namespace {
 
-// The scene seed each trial of a session names ("scene: scene seed N: ..."
-// noted between its trial_start and trial_end), in trial order; 0 for a
-// trial without that note.
-std::vector<std::uint64_t> trial_scene_seeds(const fs::path& session) {
-  std::vector<std::uint64_t> seeds;
-  bool in_trial = false;
+// What each trial of a session says of its scenes, in trial order: the seed
+// of its first scene ("scene: scene seed N: ..." noted between its
+// trial_start and trial_end; 0 without that note), the runs and seeds of the
+// scenes laid out again after a hard fault ("scene laid out again for run R:
+// scene seed N: ..."), and how many hard faults another module followed.
+struct TrialScenes {
+  std::uint64_t first = 0;
+  std::vector<std::pair<int, std::uint64_t>> relaid;
+  int restarts = 0;
+};
+
+std::vector<TrialScenes> trial_scenes(const fs::path& session) {
+  std::vector<TrialScenes> trials;
+  bool in_trial = false, fault_pending = false;
   std::istringstream lines(ts::read_file(session / "events.jsonl"));
   std::string line;
-  const std::string prefix = "scene: scene seed ";
+  const std::string first = "scene: scene seed ", relaid = "scene laid out again for run ";
   while (std::getline(lines, line)) {
     const json e = json::parse(line);
-    if (e.at("event") == "trial_start") {
-      seeds.push_back(0);
+    const std::string kind = e.at("event");
+    const std::string text = e.value("text", "");
+    if (kind == "trial_start") {
+      trials.emplace_back();
       in_trial = true;
-    } else if (e.at("event") == "trial_end") {
+    } else if (kind == "trial_end") {
       in_trial = false;
-    } else if (in_trial && e.at("event") == "note" && e.at("text").get<std::string>().rfind(prefix, 0) == 0) {
-      seeds.back() = std::stoull(e.at("text").get<std::string>().substr(prefix.size()));
+    } else if (in_trial && kind == "note" && text.rfind(first, 0) == 0) {
+      trials.back().first = std::stoull(text.substr(first.size()));
+    } else if (in_trial && kind == "note" && text.rfind(relaid, 0) == 0) {
+      const std::size_t seed_at = text.find(": scene seed ");
+      trials.back().relaid.emplace_back(std::stoi(text.substr(relaid.size())), std::stoull(text.substr(seed_at + 13)));
+    } else if (in_trial && kind == "module_start" && std::exchange(fault_pending, false)) {
+      ++trials.back().restarts;
     }
+    if (kind == "module_end") fault_pending = e.at("outcome") == "hard_fault";
   }
+  return trials;
+}
+
+std::vector<std::uint64_t> trial_scene_seeds(const fs::path& session) {
+  std::vector<std::uint64_t> seeds;
+  for (const TrialScenes& t : trial_scenes(session)) seeds.push_back(t.first);
   return seeds;
 }
 
@@ -90,6 +114,43 @@ TEST(StudyRos, TinyUnclutteredStudyThroughRos) {
   EXPECT_EQ(trial_scene_seeds(out / "validation" / "s01"),
             (std::vector<std::uint64_t>{derive_seed(seed, 2, 0), derive_seed(seed, 2, 0)}));
   EXPECT_NE(ts::read_file(out / "report.md").find("- Mode: ros"), std::string::npos);
+}
+
+// restart_scene `new` through the ROS stack: in a world where every grasp
+// slips (a profile of this test's), every restart after the robot's failed
+// grasp lays the bin out again through sim/reset with the seed the run's
+// number gives, and the session notes the simulator's reply naming it.
+TEST(StudyRos, EveryRestartLaysTheBinOutAgainThroughSimReset) {
+  const StudyDir dir;
+  {
+    std::ofstream profiles(dir.path / "profiles.yaml");
+    profiles << "format: vap-scene-profiles/1\nprofiles:\n  - name: slippery\n    description: every grasp slips\n"
+                "    grasp:\n      slip_base_probability: 1.0\n";
+    std::ofstream protocol(dir.path / "protocol.yaml");
+    protocol << "format: vap-study/1\ntask: " << VAP_RESOURCES_DIR
+             << "/tasks/bin-picking-uncluttered-trial3.yaml\nprofile: slippery\nprofiles_file: profiles.yaml\n"
+                "restart_scene: new\nsubjects: {count: 1}\ncalibration: {trials_per_mode: 1}\n"
+                "validation: {trials_per_level: 1, levels: [5]}\n";
+  }
+  const ts::Outcome r = ts::run(std::string(VAP_STUDY_EXE) + " " + (dir.path / "protocol.yaml").string() +
+                                    " --max-trial-s 14 --out " + dir.out.string(),
+                                dir.path);
+  ASSERT_EQ(r.code, 0) << r.err;
+  int restarts = 0;
+  for (const fs::path session : {dir.out / "calibration" / "s01", dir.out / "validation" / "s01"}) {
+    for (const TrialScenes& t : trial_scenes(session)) {
+      ASSERT_NE(t.first, 0u) << session;
+      ASSERT_EQ(static_cast<int>(t.relaid.size()), t.restarts) << session;
+      for (std::size_t i = 0; i < t.relaid.size(); ++i) {
+        const int run = static_cast<int>(i) + 2;
+        EXPECT_EQ(t.relaid[i].first, run) << session;
+        EXPECT_EQ(t.relaid[i].second, vap::study::relaid_scene_seed(t.first, run)) << session;
+      }
+      restarts += t.restarts;
+    }
+  }
+  // The all-autonomous calibration trial and level 5's: a grasp within 14 s each.
+  EXPECT_GE(restarts, 2) << r.err;
 }
 
 // Ctrl-C in the ROS mode: the running trial is aborted and recorded, the
