@@ -1,5 +1,6 @@
 #include "behaviors/pick_runner.hpp"
 
+#include <cmath>
 #include <utility>
 
 #include "vision/nearest_object.hpp"
@@ -12,6 +13,20 @@ const vision::DetectedObject* shown_target(const vision::VisionResult& result,
   const vision::DetectedObject* target = result.tracked_object();
   if (target != nullptr || (result.target && !result.target->track.lost) || !pick || !pick->target_px) return target;
   return vision::nearest_object(result.objects, *pick->target_px, kTargetGatePx);
+}
+
+std::optional<std::array<cv::Point2d, 2>> finger_marks_px(const vision::DetectedObject& object,
+                                                          const vision::VisionResult& result,
+                                                          const vision::CameraIntrinsics& camera,
+                                                          double finger_offset_m) {
+  constexpr double kMinRangeM = 0.02;  // nearer than this the read-outs are no range
+  if (!object.height_m || !result.distances.plane_m) return std::nullopt;
+  const double range_m = *result.distances.plane_m - *object.height_m;
+  if (!(range_m > kMinRangeM)) return std::nullopt;
+  const double a = object.grasp_angle_deg * CV_PI / 180.0;  // on screen, counter-clockwise (towards image -y)
+  const cv::Point2d half(std::cos(a) * camera.fx * finger_offset_m / range_m,
+                         -std::sin(a) * camera.fy * finger_offset_m / range_m);
+  return std::array<cv::Point2d, 2>{object.centroid_px - half, object.centroid_px + half};
 }
 
 namespace {

@@ -35,6 +35,7 @@
 // Threads: on_frame() on the vision worker; the others from any thread.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <mutex>
 #include <opencv2/core.hpp>
@@ -65,6 +66,18 @@ struct PickRunnerStatus {
 // nullptr: neither.
 const vision::DetectedObject* shown_target(const vision::VisionResult& result,
                                            const std::optional<PickRunnerStatus>& pick);
+
+// Where the open fingers come down on screen for an object: finger_offset_m
+// (PickBehaviorConfig: half the opening) either side of its centroid along
+// its grasp line, at the distance of its top (the table's minus its height),
+// where the robot's clearance check looks for room. The HUD draws the target's
+// finger marks there, so that an operator sees a taller neighbour in their way
+// before confirming a selection. nullopt without the object's height or the
+// table's distance.
+std::optional<std::array<cv::Point2d, 2>> finger_marks_px(const vision::DetectedObject& object,
+                                                          const vision::VisionResult& result,
+                                                          const vision::CameraIntrinsics& camera,
+                                                          double finger_offset_m);
 
 class PickRunner {
  public:

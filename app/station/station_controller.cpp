@@ -592,7 +592,14 @@ void StationController::update_hud(const StationStatus& status) {
     h.left_m = r.distances.left_m;
     h.right_m = r.distances.right_m;
     for (const vision::DetectedObject& o : r.objects) h.objects.push_back(ui::to_hud_object(o));
-    if (const vision::DetectedObject* t = behaviors::shown_target(r, pick)) h.target = ui::to_hud_object(*t);
+    if (const vision::DetectedObject* t = behaviors::shown_target(r, pick)) {
+      h.target = ui::to_hud_object(*t);
+      if (status.link.camera) {
+        if (const auto fingers = behaviors::finger_marks_px(*t, r, *status.link.camera, runner_.finger_offset_m()))
+          h.target->finger_px = {
+              {QPointF((*fingers)[0].x, (*fingers)[0].y), QPointF((*fingers)[1].x, (*fingers)[1].y)}};
+      }
+    }
   }
   const teleop::Twist& v = c.last.arm;
   h.speed_mps = std::sqrt(v.vx * v.vx + v.vy * v.vy + v.vz * v.vz);

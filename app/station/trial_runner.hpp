@@ -179,6 +179,8 @@ class TrialRunner {
   bool trial_running() const;
   TrialView view() const;
   std::optional<behaviors::PickRunnerStatus> pick_status() const;
+  // Half the gripper's opening (the HUD's finger marks, behaviors::finger_marks_px).
+  double finger_offset_m() const { return options_.pick.finger_offset_m; }
   const std::string& last_failure() const { return last_failure_; }
 
  private:

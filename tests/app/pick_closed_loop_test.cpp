@@ -1386,6 +1386,33 @@ TEST(PickSubtasks, RunnerPauseStopsTheGoalAndItsClock) {
   EXPECT_FALSE(rig.loop.status().autonomous);
 }
 
+// The HUD's finger marks: half the opening (5 cm) either side of the centroid
+// along the grasp line, at the object's top: 4 cm high on a table 0.5 m
+// away, 0.46 m from the camera, 615 px focal length: 615 * 0.05 / 0.46 =
+// 66.85 px. On screen the angle turns counter-clockwise (towards image -y).
+TEST(PickSubtasks, TheFingerMarksAreHalfTheOpeningEitherSideAtTheObjectsTop) {
+  vision::VisionResult r;
+  vision::DetectedObject o;
+  o.centroid_px = {300, 200};
+  o.grasp_angle_deg = 90.0;
+  const vision::CameraIntrinsics camera{};
+  EXPECT_FALSE(behaviors::finger_marks_px(o, r, camera, 0.05));  // no height, no table
+  o.height_m = 0.04;
+  EXPECT_FALSE(behaviors::finger_marks_px(o, r, camera, 0.05));  // no table
+  r.distances.plane_m = 0.5;
+  const auto marks = behaviors::finger_marks_px(o, r, camera, 0.05);
+  ASSERT_TRUE(marks);
+  EXPECT_NEAR((*marks)[0].x, 300.0, 1e-9);
+  EXPECT_NEAR((*marks)[0].y, 200.0 + 66.848, 1e-3);
+  EXPECT_NEAR((*marks)[1].y, 200.0 - 66.848, 1e-3);
+  o.grasp_angle_deg = 0.0;
+  o.height_m = 0.2;  // nearer: wider apart on screen (615 * 0.05 / 0.3 = 102.5)
+  const auto near = behaviors::finger_marks_px(o, r, camera, 0.05);
+  ASSERT_TRUE(near);
+  EXPECT_NEAR((*near)[1].x - 300.0, 102.5, 1e-9);
+  EXPECT_NEAR((*near)[1].y, 200.0, 1e-9);
+}
+
 // The HUD's target box (station and study rig alike): the tracked object, or
 // after the robot's own selection (nothing tracked) the detection under the
 // pick's target, if one is within 40 px.

@@ -16,6 +16,7 @@
 #include <QApplication>
 #include <QComboBox>
 #include <QLineEdit>
+#include <QLineF>
 #include <QPlainTextEdit>
 #include <QPushButton>
 #include <QTabWidget>
@@ -70,7 +71,6 @@ bool pump_until(const std::function<bool()>& done, std::chrono::milliseconds lim
 
 const std::string kTaskFile = VAP_RESOURCES_DIR "/tasks/bin-picking-uncluttered-trial2.yaml";
 
-
 int held_object() {
   std::string out;
   if (run_command("/usr/bin/rostopic echo -n 1 /gripper/held", &out, 15) != 0) return -2;
@@ -86,8 +86,8 @@ struct StationE2E : ::testing::Test {
     sdl_ = true;
     if (SDL_NumJoysticks() != 0) GTEST_SKIP() << "a real joystick is attached; these tests need none";
     master_ = std::make_unique<PrivateRosMaster>();
-    sim_ = std::make_unique<Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=5"},
-                                   test_log("station_e2e_sim"));
+    sim_ =
+        std::make_unique<Child>(std::vector<std::string>{VAP_SIM_ROBOT_EXE, "_seed:=5"}, test_log("station_e2e_sim"));
     stick_ = std::make_unique<VirtualStick>("VAP Station Stick", 0x1234, 0x0051);
     StationCoreConfig config;
     config.mapping = vap::teleop::load_mapping(VAP_RESOURCES_DIR "/teleop/joystick.yaml");
@@ -188,6 +188,22 @@ TEST_F(StationE2E, MixedPlanTrialTheOperatorSelectsByClickAndTrigger) {
       << "click at widget (" << at.x() << ", " << at.y() << ") for image (" << target.x << ", " << target.y << ")";
   ASSERT_TRUE(core_->last_selection().selection.has_value());
   EXPECT_FALSE(core_->last_selection().selection->is_point());
+  // The HUD's target shows where the open fingers come down: either side of
+  // its centroid, 5 cm (half the opening) at its top's distance, which at
+  // the imaging pose is 0.2-0.6 m (51-154 px at 615 px focal length).
+  ASSERT_TRUE(pump_until(
+      [&] {
+        const auto& t = window_->hud()->state().target;
+        return t && t->finger_px;
+      },
+      5s));
+  const vap::ui::HudObject t = *window_->hud()->state().target;
+  const QPointF mid = ((*t.finger_px)[0] + (*t.finger_px)[1]) / 2.0;
+  EXPECT_NEAR(mid.x(), t.centroid_px.x(), 1e-6);
+  EXPECT_NEAR(mid.y(), t.centroid_px.y(), 1e-6);
+  const double half_px = QLineF((*t.finger_px)[0], (*t.finger_px)[1]).length() / 2.0;
+  EXPECT_GT(half_px, 0.05 * 615.0 / 0.6);
+  EXPECT_LT(half_px, 0.05 * 615.0 / 0.2);
 
   const int trigger = core_->joystick().mapping().buttons.trigger;
   stick_->button(trigger, true);

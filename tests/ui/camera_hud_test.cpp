@@ -174,6 +174,25 @@ TEST_F(CameraHudTest, ManualStateReticleAndIndicator) {
   EXPECT_FALSE(colour_near(img, left_mid + QPointF(40, 0), CameraHud::kObjectColour, 60));  // inside: the block
 }
 
+// With the target's finger marks known (where the open fingers come down,
+// behaviors::finger_marks_px) the grasp line runs out to them, 100 px from
+// the centroid here; without them it ends a little beyond the box (about 70
+// image px for this one), so 90 px out shows the frame.
+TEST_F(CameraHudTest, TheGraspLineEndsAtTheFingerMarksWhenTheyAreKnown) {
+  HudState s = manual_state();
+  const double g = s.target->grasp_angle_deg * kPi / 180.0;
+  const QPointF along(std::cos(g), -std::sin(g));
+  const QPointF c = s.target->centroid_px;
+  const QPointF at_90 = hud.image_to_widget(c + along * 90.0);
+  hud.set_state(s);
+  EXPECT_FALSE(colour_near(render(hud), at_90, CameraHud::kGraspColour, 60));
+  s.target->finger_px = {{c - along * 100.0, c + along * 100.0}};
+  hud.set_state(s);
+  const QImage img = render(hud);
+  EXPECT_RGB(at(img, at_90), CameraHud::kGraspColour);
+  EXPECT_RGB(at(img, hud.image_to_widget(c - along * 90.0)), CameraHud::kGraspColour);
+}
+
 TEST_F(CameraHudTest, AutoStateIndicatorIsGreenWithOtherText) {
   hud.set_state(manual_state());
   const QImage manual = render(hud);

@@ -340,12 +340,18 @@ void CameraHud::draw_target(QPainter& p, const HudLayout& l) const {
   const QPolygonF poly = box_of(t);
   halo_polygon(p, poly, opaque(kTargetColour), 4.0 * k);
   // Grasp line: through the centroid along the finger closing direction,
-  // a little longer than the box, with finger marks at its ends.
-  double extent = 0;
-  for (const QPointF& c : t.corners_px) extent = std::max(extent, QLineF(c, t.centroid_px).length());
-  const double half = extent * (l.img_r.width() / frame_.width()) + 14 * k;
+  // with finger marks at its ends: where the open fingers come down when
+  // known, else a little beyond the box.
+  const double scale = l.img_r.width() / frame_.width();
   const QPointF c = image_to_widget(t.centroid_px);
   const QPointF d = screen_dir(t.grasp_angle_deg * kPi / 180.0);
+  double half = 0;
+  if (t.finger_px) {
+    half = QLineF((*t.finger_px)[0], (*t.finger_px)[1]).length() / 2.0 * scale;
+  } else {
+    for (const QPointF& corner : t.corners_px) half = std::max(half, QLineF(corner, t.centroid_px).length());
+    half = half * scale + 14 * k;
+  }
   const QPointF n(-d.y(), d.x());
   halo_line(p, QLineF(c - d * half, c + d * half), opaque(kGraspColour), 3.0 * k);
   for (const double e : {-1.0, 1.0}) {

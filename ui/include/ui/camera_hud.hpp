@@ -81,6 +81,10 @@ struct HudObject {
   // metres; labelled in cm beside its number so an operator can tell a flat
   // card from a box and a short object from its tall neighbour.
   std::optional<double> height_m;
+  // The target's: where the open fingers come down (image px,
+  // behaviors::finger_marks_px); the grasp line ends there. nullopt: the marks
+  // go just beyond the box.
+  std::optional<std::array<QPointF, 2>> finger_px;
 };
 
 // From the vision pipeline's object: the minimal box of its grasp pose (or
