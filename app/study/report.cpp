@@ -66,7 +66,8 @@ Json level_json(const LevelResult& l) {
               {"measured_mean", ran ? number(l.measured_mean) : Json(nullptr)},
               {"measured_ci", ran ? interval(l.measured_ci) : none},
               {"error_pct", ran ? number(l.error_pct) : Json(nullptr)},
-              {"successes", l.successes}};
+              {"successes", l.successes},
+              {"measured_sd", ran ? number(l.measured_sd) : Json(nullptr)}};
 }
 
 Json assumption_json(const AssumptionFinding& a) {
@@ -103,6 +104,9 @@ Json study_json(const StudyResult& r, const fs::path& folder) {
       {"predicted_optimum", optimum(r.predicted_optimum)},
       {"measured_optimum", optimum(r.measured_optimum)},
       {"mean_abs_error_pct", number(mean_abs_error(r))},
+      {"sampling_error_pct", std::isfinite(mean_abs_error(r)) ? number(r.sampling_error_pct) : Json(nullptr)},
+      {"trials_for_10pct", r.trials_for_10pct},
+      {"predictions_inside_measured_ci", r.predictions_inside_measured_ci},
       {"protocol", r.protocol},
       {"profile", r.profile},
       {"restart_scene", r.restart_scene},
@@ -209,6 +213,15 @@ void md_levels(std::ostream& out, const StudyResult& r) {
   const double average = mean_abs_error(r);
   out << "\nError % = 100 (measured - predicted) / measured. Average absolute error: "
       << (std::isfinite(average) ? fixed(average) + "%" : "- (no level was measured)") << "\n\n";
+  if (!std::isfinite(average)) return;
+  int levels = 0;
+  for (const auto& l : r.levels) levels += l.trials > 0 && std::isfinite(l.predicted) ? 1 : 0;
+  out << "Sampling alone: with these trials and the spread of their durations, exact predictions would still "
+         "be off by "
+      << fixed(r.sampling_error_pct) << "% on average (sqrt(2/pi) standard errors of each measured mean, "
+      << "relative to it); about " << r.trials_for_10pct << " trials per level would bring that to 10%. "
+      << "Predictions inside the measured mean's 95% interval: " << r.predictions_inside_measured_ci << " of " << levels
+      << ".\n\n";
 }
 
 const LevelResult* find_level(const StudyResult& r, int level) {

@@ -220,13 +220,17 @@ void measure_levels(const std::vector<std::string>& session_dirs, const planner:
       r.successes = s.successes;
       r.measured_mean = s.duration_mean;
       r.measured_ci = t_interval(s.duration_mean, s.duration_var, s.trials);
+      r.measured_sd = s.trials > 1 && std::isfinite(s.duration_var) ? std::sqrt(s.duration_var) : 0.0;
     }
   }
 }
 
 void summarise(StudyResult& result) {
-  double sum = 0.0, best_predicted = planner::kInfeasible, best_measured = planner::kInfeasible;
-  int measured = 0;
+  // E|mean - true mean| = sqrt(2 / pi) standard errors for a normal mean.
+  const double kMeanAbsDeviation = std::sqrt(2.0 / 3.14159265358979323846);
+  double sum = 0.0, sampling = 0.0, best_predicted = planner::kInfeasible, best_measured = planner::kInfeasible;
+  int measured = 0, trials = 0;
+  result.predictions_inside_measured_ci = 0;
   result.predicted_optimum = result.measured_optimum = -1;
   for (LevelResult& r : result.levels) {
     if (r.predicted < best_predicted) {
@@ -240,6 +244,9 @@ void summarise(StudyResult& result) {
     // Relative to the measured cost, as thesis tables 6.3 and 6.4 give it.
     r.error_pct = 100.0 * (r.measured_mean - r.predicted) / r.measured_mean;
     sum += std::abs(r.error_pct);
+    sampling += 100.0 * kMeanAbsDeviation * r.measured_sd / std::sqrt(r.trials) / r.measured_mean;
+    trials += r.trials;
+    if (r.predicted >= r.measured_ci.low && r.predicted <= r.measured_ci.high) ++result.predictions_inside_measured_ci;
     ++measured;
     if (r.measured_mean < best_measured) {
       best_measured = r.measured_mean;
@@ -247,6 +254,11 @@ void summarise(StudyResult& result) {
     }
   }
   result.mean_abs_error_pct = measured > 0 ? sum / measured : 0.0;
+  result.sampling_error_pct = measured > 0 ? sampling / measured : 0.0;
+  // The error of a mean falls as 1 / sqrt(trials).
+  const double per_level = measured > 0 ? static_cast<double>(trials) / measured : 0.0;
+  const double ratio = result.sampling_error_pct / 10.0;
+  result.trials_for_10pct = measured > 0 ? static_cast<int>(std::ceil(per_level * ratio * ratio)) : 0;
 }
 
 // ---- Running the phases

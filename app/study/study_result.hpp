@@ -21,6 +21,7 @@ struct LevelResult {
   double measured_mean = 0.0;  // mean trial duration
   RangeCi measured_ci;         // 95% t interval of the mean
   double error_pct = 0.0;      // 100 (measured - predicted) / measured
+  double measured_sd = 0.0;    // standard deviation of the trial durations
 };
 
 struct AssumptionFinding {
@@ -51,6 +52,13 @@ struct StudyResult {
   int predicted_optimum = -1;
   int measured_optimum = -1;
   double mean_abs_error_pct = 0.0;
+  // What the validation's own sampling explains (summarise()): the average
+  // error exact predictions would still show, the trials per level that
+  // would bring it to 10%, and how many predictions lie inside the measured
+  // mean's 95% interval (of the levels in the average).
+  double sampling_error_pct = 0.0;
+  int trials_for_10pct = 0;
+  int predictions_inside_measured_ci = 0;
   std::vector<AssumptionFinding> assumptions;
   bool complete = true;      // false: interrupted; the report says what ran
   std::string stopped;       // why it stopped early, "" when complete

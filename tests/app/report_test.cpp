@@ -93,6 +93,9 @@ struct ReportTest : ::testing::Test {
     r.predicted_optimum = 1;
     r.measured_optimum = 1;
     r.mean_abs_error_pct = 3.86;
+    r.sampling_error_pct = 12.34;
+    r.trials_for_10pct = 14;
+    r.predictions_inside_measured_ci = 1;
     AssumptionFinding fisher;
     fisher.module = "grasp_lift (manual)";
     fisher.test = "mode-context (Fisher)";
@@ -142,6 +145,9 @@ TEST_F(ReportTest, StudyJsonHasTheExampleKeysInOrderThenTheRest) {
                                           "predicted_optimum",
                                           "measured_optimum",
                                           "mean_abs_error_pct",
+                                          "sampling_error_pct",
+                                          "trials_for_10pct",
+                                          "predictions_inside_measured_ci",
                                           "protocol",
                                           "profile",
                                           "restart_scene",
@@ -157,7 +163,7 @@ TEST_F(ReportTest, StudyJsonHasTheExampleKeysInOrderThenTheRest) {
   EXPECT_EQ(keys(j["calibration"]), (std::vector<std::string>{"sessions", "trials"}));
   EXPECT_EQ(keys(j["levels"][0]),
             (std::vector<std::string>{"level", "autonomous", "predicted", "predicted_ci", "trials", "measured_mean",
-                                      "measured_ci", "error_pct", "successes"}));
+                                      "measured_ci", "error_pct", "successes", "measured_sd"}));
 }
 
 TEST_F(ReportTest, StudyJsonCarriesEveryFieldWithRelativePaths) {
@@ -186,6 +192,9 @@ TEST_F(ReportTest, StudyJsonCarriesEveryFieldWithRelativePaths) {
   EXPECT_EQ(j["predicted_optimum"], 1);
   EXPECT_EQ(j["measured_optimum"], 1);
   EXPECT_DOUBLE_EQ(j["mean_abs_error_pct"].get<double>(), 3.86);
+  EXPECT_DOUBLE_EQ(j["sampling_error_pct"].get<double>(), 12.34);
+  EXPECT_EQ(j["trials_for_10pct"], 14);
+  EXPECT_EQ(j["predictions_inside_measured_ci"], 1);
   EXPECT_EQ(j["protocol"], "resources/studies/bin-picking-uncluttered.yaml");
   EXPECT_EQ(j["profile"], "uncluttered");
   EXPECT_EQ(j["restart_scene"], "new");
@@ -268,6 +277,9 @@ TEST_F(ReportTest, ReportMdHasOneTableRowPerLevel) {
             std::string::npos)
       << md;
   EXPECT_NE(md.find("Average absolute error: 3.9%"), std::string::npos) << md;
+  EXPECT_NE(md.find("exact predictions would still be off by 12.3% on average"), std::string::npos) << md;
+  EXPECT_NE(md.find("about 14 trials per level would bring that to 10%"), std::string::npos) << md;
+  EXPECT_NE(md.find("Predictions inside the measured mean's 95% interval: 1 of 2."), std::string::npos) << md;
 }
 
 TEST_F(ReportTest, ReportMdStatesModeOptimaAndAssumptions) {

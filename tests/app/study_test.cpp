@@ -311,6 +311,34 @@ TEST(StudySteps, SummaryErrorsAndOptima) {
   EXPECT_EQ(r.measured_optimum, 1);
 }
 
+// Ten trials at each of two levels: durations with sd 30 s about a mean of
+// 40 s and sd 3 s about 20 s. Exact predictions would be off by sqrt(2/pi)
+// standard errors: 100 * 0.79788 * 30 / sqrt(10) / 40 = 18.92% and
+// 100 * 0.79788 * 3 / sqrt(10) / 20 = 3.78%, 11.35% on average; 10 * 1.1354^2 =
+// 12.9, so 13 trials per level would bring it to 10%. Level 0's prediction
+// (45) lies inside its measured interval, level 1's (25) outside.
+TEST(StudySteps, SummarySaysWhatTheValidationsOwnSamplingExplains) {
+  study::StudyResult r;
+  study::LevelResult a;
+  a.level = 0;
+  a.predicted = 45;
+  a.trials = 10;
+  a.measured_mean = 40;
+  a.measured_sd = 30;
+  a.measured_ci = {18.5, 61.5};
+  study::LevelResult b = a;
+  b.level = 1;
+  b.predicted = 25;
+  b.measured_mean = 20;
+  b.measured_sd = 3;
+  b.measured_ci = {17.9, 22.1};
+  r.levels = {a, b};
+  study::summarise(r);
+  EXPECT_NEAR(r.sampling_error_pct, 11.354, 1e-3);
+  EXPECT_EQ(r.trials_for_10pct, 13);
+  EXPECT_EQ(r.predictions_inside_measured_ci, 1);
+}
+
 TEST(StudySteps, QuickAndOverridesResizeTheProtocol) {
   study::Protocol p;
   p.calibration.estimate_from_trial = 3;
