@@ -531,20 +531,26 @@ TEST_F(StationE2E, RecordedSessionRoundTripsThroughVapStatsIntoVapPlan) {
   ASSERT_EQ(controller_->executive().plan_info().level, 0);
   QTest::mouseClick(window_->strip()->start_button(), Qt::LeftButton);
   const vap::teleop::JoystickMapping& m = core_->joystick().mapping();
-  auto press = [&](int button) {
+  // Held like a person's press, and until the joystick service has seen it
+  // held and then released: under load a 120 ms press can fall between two
+  // of its polls, and the module never ends.
+  using State = vap::teleop::JoystickState;
+  auto press = [&](int button, bool State::*held) {
     stick_->button(button, true);
     QTest::qWait(120);
+    ASSERT_TRUE(pump_until([&] { return core_->joystick().state().*held; }, 2s)) << "button " << button;
     stick_->button(button, false);
+    ASSERT_TRUE(pump_until([&] { return !(core_->joystick().state().*held); }, 2s)) << "button " << button;
     QTest::qWait(120);
   };
   for (int module = 0; module < 8 && controller_->stats().trials_ended == 1; ++module) {
     const int runs = controller_->executive().state().module_runs;
-    press(m.buttons.mode_cycle);
+    press(m.buttons.mode_cycle, &State::mode_cycle);
     stick_->axis(m.y.index, 12000);
     QTest::qWait(300);
     stick_->axis(m.y.index, 0);
     QTest::qWait(150);
-    press(m.buttons.trigger);
+    press(m.buttons.trigger, &State::trigger);
     ASSERT_TRUE(pump_until(
         [&] { return controller_->executive().state().module_runs > runs || controller_->stats().trials_ended == 2; },
         5s));
