@@ -252,15 +252,20 @@ signals)
   ;;
 task)
   mkdir -p "$tmp/fake/app"
-  printf '#!/usr/bin/env bash\necho "sim args: $*"\nexec sleep 30\n' >"$tmp/fake/app/vap-sim-robot"
+  # The stand-in station waits (up to 5 s) for the stand-in simulator to have
+  # printed its arguments: it exits at once, and sim-stack then stops the
+  # simulator, which under load could be before its line was out.
+  printf '#!/usr/bin/env bash\necho "sim args: $*"\ntouch %q\nexec sleep 30\n' "$tmp/sim-started" >"$tmp/fake/app/vap-sim-robot"
   for station in vap-station vap-station-cli; do
-    printf '#!/usr/bin/env bash\necho "station args: $*"\n' >"$tmp/fake/app/$station"
+    printf '#!/usr/bin/env bash\nfor _ in $(seq 50); do [[ -e %q ]] && break; sleep 0.1; done\necho "station args: $*"\n' \
+      "$tmp/sim-started" >"$tmp/fake/app/$station"
   done
   chmod +x "$tmp/fake/app/"*
   cluttered_task="--task $root/resources/tasks/bin-picking-cluttered-trial2.yaml"
   run_fake() {
     local name=$1
     shift
+    rm -f "$tmp/sim-started"
     QT_QPA_PLATFORM=offscreen VAP_BUILD_DIR=$tmp/fake launch "$name" "$@"
     wait "$script_pid" || fail "sim-stack $* exited $?: $(cat "$tmp/$name.log")"
     grep "^station args:" "$tmp/$name.log" || fail "the stand-in station did not run: $(cat "$tmp/$name.log")"
