@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <boost/math/constants/constants.hpp>
 #include <boost/math/distributions/students_t.hpp>
 #include <chrono>
 #include <cmath>
@@ -227,7 +228,7 @@ void measure_levels(const std::vector<std::string>& session_dirs, const planner:
 
 void summarise(StudyResult& result) {
   // E|mean - true mean| = sqrt(2 / pi) standard errors for a normal mean.
-  const double kMeanAbsDeviation = std::sqrt(2.0 / 3.14159265358979323846);
+  const double kMeanAbsDeviation = std::sqrt(boost::math::constants::two_div_pi<double>());
   double sum = 0.0, sampling = 0.0, best_predicted = planner::kInfeasible, best_measured = planner::kInfeasible;
   int measured = 0, trials = 0;
   result.predictions_inside_measured_ci = 0;
