@@ -562,6 +562,7 @@ const vision::DetectedObject* SimOperator::nearest_object(const OperatorView& vi
 // the selection carried the failed object out of view, the box jumped onto
 // the object the operator was centring, which it then would not follow: it
 // gave up and retried the same way until the trial's limit).
+// When no box is near where it last saw its object, the TARGET box is it.
 std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) {
   if (!chosen_px_ && view.target_px && failed_near(*view.target_px, 0.0)) stale_target_ = true;
   if (stale_target_ && view.target_px) {
@@ -573,6 +574,10 @@ std::optional<cv::Point2d> SimOperator::follow_target(const OperatorView& view) 
   const vision::DetectedObject* o = chosen_px_ ? nearest_object(view, *chosen_px_, kFollowGatePx) : choose_object(view);
   if (o != nullptr && stale_target_ && view.target_px && cv::norm(o->centroid_px - *view.target_px) < kFailedGatePx)
     o = nullptr;
+  // Lost sight of it (a neighbour's box led the eye away while the robot
+  // lowered the camera onto the object): a person looks for the TARGET box.
+  if (o == nullptr && chosen_px_ && view.target_px && !stale_target_ && !failed_near(*view.target_px, 0.0))
+    return chosen_px_ = *view.target_px;
   if (o == nullptr) return std::nullopt;
   return chosen_px_ = o->centroid_px;
 }

@@ -5,9 +5,13 @@
 // every restart until the 240 s limit.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
+#include "planner/task.hpp"
 #include "scene_replay.hpp"
+#include "study/study.hpp"
 
 namespace vap::study {
 namespace {
@@ -60,6 +64,39 @@ TEST(ClutterOperator, CalibrationS04Trial2PicksWithoutComingDownOnThePile) {
   const SceneRun run = study_trial(cluttered(), 1, 3, manual_calibration_spec(cluttered(), 3, 1), 120.0);
   EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success);
   EXPECT_LE(run.result.hard_faults, 2);
+}
+
+// Validation scene j = 10 of the bundled cluttered study at level 3 ({xy,
+// height, grasp} autonomous: the operator selects and turns; subject s01's
+// rig, the plan lowering before it rotates). The operator clicked its
+// object; as the robot lowered the camera onto it the tracker's box slid
+// off onto a neighbour and then settled on the object, now filling the
+// centre of the view, 160 px from where the operator's eye had followed the
+// neighbour. The manual yaw found no object near that place, gave up after
+// 25.6 s and retried the same, nine times until the 240 s limit (the study
+// with 30 trials per level). Having lost its object the operator now takes
+// the HUD's target box for it, as a person looks for the box.
+TEST(ClutterOperator, ValidationLevel3ManualYawAfterTheRobotsHeightFindsItsObject) {
+  const Protocol& protocol = bundled_protocol("bin-picking-cluttered.yaml");
+  TrialSpec spec;
+  std::vector<int> autonomous;
+  for (const char* id : {"xy", "height", "grasp"}) autonomous.push_back(protocol.task.subtask_index(id));
+  spec.plan = planner::plan_with_autonomous(protocol.task, autonomous);
+  spec.info = {3, "vap+"};
+  spec.scene_seed = derive_seed(protocol.seed, 2, 10);
+  spec.branch_rotation = -1;
+  spec.practice = protocol.validation_practice();
+  const SceneRun run = study_trial(protocol, 2, 0, spec, 60.0);
+  int yaw_after_height = 0;
+  std::string previous;
+  for (const nlohmann::json& e : run.events) {
+    if (e.value("event", "") != "module_start") continue;
+    yaw_after_height += e.value("subtask", "") == "yaw" && previous == "height";
+    previous = e.value("subtask", "");
+  }
+  EXPECT_GE(yaw_after_height, 1) << "the trial no longer turns after the robot's height";
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_EQ(most_soft_errors_in_a_row(run, "yaw"), 0);
 }
 
 }  // namespace
