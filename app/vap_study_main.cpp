@@ -34,7 +34,8 @@ constexpr int kExitUsage = 2;
 const char* const kUsage = R"(Usage: vap-study PROTOCOL.yaml --out DIR [--fast] [OPTIONS]
 
 Runs the study a protocol (format vap-study/1) describes: all-manual and
-all-autonomous calibration trials by simulated subjects, the module estimates
+all-autonomous calibration trials by simulated subjects (and the protocol's
+mixed plans, calibration.mixed, in the counted rounds), the module estimates
 from their recorded sessions (as vap-stats --into), the VAP+ (or VAP) plan of
 every autonomy level with its predicted cost and 95% interval, validation
 trials at each level, the measured costs and the model's assumption checks.

@@ -132,15 +132,59 @@ void read_subjects(const Reader& r, const YAML::Node& root, Protocol& out) {
                                                 std::numeric_limits<std::uint64_t>::max());
 }
 
+// One entry of calibration.mixed: `{manual: [ids]}` (the rest autonomous) or
+// `{autonomous: [ids]}` (the rest manual), of switchable subtasks; returns
+// the plan's autonomous subtasks in task order.
+std::vector<int> read_mixed_plan(const Reader& r, const YAML::Node& entry, const std::string& key,
+                                 const planner::Task& task) {
+  r.mapping(entry, key, {"manual", "autonomous"});
+  if (entry.size() != 1) r.fail(entry, key, "expected one of manual: [...] or autonomous: [...]");
+  const std::string side = entry.begin()->first.Scalar();
+  const YAML::Node ids = entry.begin()->second;
+  const std::string list_key = key + "." + side;
+  if (!ids.IsSequence() || ids.size() == 0)
+    r.fail(Reader::at(entry, side, ids), list_key, "expected a list of subtask ids");
+  const std::vector<int> switchable = task.switchable();
+  std::vector<bool> named(task.subtasks.size(), false);
+  for (const YAML::Node& id : ids) {
+    const int s = id.IsScalar() ? task.subtask_index(id.Scalar()) : -1;
+    if (s < 0) r.fail(id, list_key, Reader::shown(id) + " is not a subtask of " + task.name);
+    if (std::find(switchable.begin(), switchable.end(), s) == switchable.end())
+      r.fail(id, list_key, "'" + id.Scalar() + "' has one module only: it cannot be switched");
+    if (named[static_cast<std::size_t>(s)]) r.fail(id, list_key, "'" + id.Scalar() + "' given twice");
+    named[static_cast<std::size_t>(s)] = true;
+  }
+  if (ids.size() == switchable.size())
+    r.fail(ids, list_key, "names every switchable subtask: that is the all-" + side + " plan, run anyway");
+  std::vector<int> autonomous;
+  for (const int s : switchable)
+    if (named[static_cast<std::size_t>(s)] == (side == "autonomous")) autonomous.push_back(s);
+  return autonomous;
+}
+
+void read_mixed(const Reader& r, const YAML::Node& c, CalibrationSpec& spec, const planner::Task& task) {
+  const YAML::Node m = r.child(c, "calibration", "mixed", false);
+  if (!m) return;
+  if (!m.IsSequence()) r.fail(Reader::at(c, "mixed", m), "calibration.mixed", "expected a list of plans");
+  for (std::size_t i = 0; i < m.size(); ++i) {
+    const std::string key = "calibration.mixed[" + std::to_string(i) + "]";
+    std::vector<int> plan = read_mixed_plan(r, m[i], key, task);
+    if (std::find(spec.mixed.begin(), spec.mixed.end(), plan) != spec.mixed.end())
+      r.fail(m[i], key, "the same plan as an earlier entry");
+    spec.mixed.push_back(std::move(plan));
+  }
+}
+
 void read_calibration(const Reader& r, const YAML::Node& root, Protocol& out) {
   const YAML::Node c = r.child(root, "", "calibration", true);
-  r.mapping(c, "calibration", {"trials_per_mode", "estimate_from_trial", "rotate_branches", "per_node"});
+  r.mapping(c, "calibration", {"trials_per_mode", "estimate_from_trial", "rotate_branches", "per_node", "mixed"});
   CalibrationSpec& spec = out.calibration;
   spec.trials_per_mode = r.number<int>(c, "calibration", "trials_per_mode", spec.trials_per_mode, 1, 100);
   spec.estimate_from_trial =
       r.number<int>(c, "calibration", "estimate_from_trial", spec.estimate_from_trial, 1, spec.trials_per_mode);
   spec.rotate_branches = r.boolean(c, "calibration", "rotate_branches", spec.rotate_branches);
   spec.per_node = r.boolean(c, "calibration", "per_node", spec.per_node);
+  read_mixed(r, c, spec, out.task);
 }
 
 std::vector<int> read_levels(const Reader& r, const YAML::Node& v, int max_level) {
@@ -207,7 +251,10 @@ void load_task(const Reader& r, const YAML::Node& root, Protocol& out) {
   const YAML::Node task = r.child(root, "", "task", true);
   out.task_path = resolve(out.path, r.text(root, "", "task"));
   try {
-    out.task = planner::load_task_file(out.task_path);
+    // Kept with the task: the estimates are written into this text at the
+    // calibration's end, where a file edited meanwhile would no longer match.
+    out.task_text = planner::read_task_text(out.task_path);
+    out.task = planner::parse_task(out.task_text, out.task_path);
   } catch (const planner::TaskError& e) {
     r.fail(task, "task", e.what());
   }

@@ -47,6 +47,14 @@ struct CalibrationSpec {
   // subtasks changes how well they go (§6.2.1: lowering before rotating
   // worked better for users), the pooled p predicts neither order.
   bool per_node = false;
+  // Plans besides all-manual and all-autonomous, each as its autonomous
+  // subtasks (task indices, task order): where a module's success depends on
+  // which agent did an earlier subtask (the task graph then carries that as
+  // nodes selected by `when`), the all-or-nothing trials never run it in the
+  // context a mixed level does. They run only in the rounds whose trials
+  // feed the estimates (estimate_from_trial on): a mixed plan has manual
+  // modules, whose earlier rounds are practice.
+  std::vector<std::vector<int>> mixed;
 };
 
 struct ValidationSpec {
@@ -64,6 +72,7 @@ struct Protocol {
   std::string name;           // the study's name (default: the task's)
   std::string task_path;      // resolved against the protocol's folder
   planner::Task task;         // loaded and validated
+  std::string task_text;      // the text `task` was parsed from (the estimates are written into it)
   std::string profiles_path;  // resolved against the protocol's folder
   sim::SceneProfile profile;  // the named profile
   int subjects = 25;

@@ -99,7 +99,10 @@ Json study_json(const StudyResult& r, const fs::path& folder) {
       {"mode", r.mode},
       {"seed", r.seed},
       {"estimated_task", relative_to(folder, r.estimated_task)},
-      {"calibration", {{"sessions", relative_paths(folder, r.calibration_sessions)}, {"trials", r.calibration_trials}}},
+      {"calibration",
+       {{"sessions", relative_paths(folder, r.calibration_sessions)},
+        {"trials", r.calibration_trials},
+        {"mixed", r.calibration_mixed}}},
       {"levels", levels},
       {"predicted_optimum", optimum(r.predicted_optimum)},
       {"measured_optimum", optimum(r.measured_optimum)},
@@ -175,6 +178,18 @@ std::string mode_text(const std::string& mode) {
 
 std::string count(long long n, const char* noun) { return std::to_string(n) + " " + noun + (n == 1 ? "" : "s"); }
 
+// "" without mixed plans, else " (all manual, all autonomous and the mixed
+// plans with autonomous: a, b; c)".
+std::string mixed_plans_text(const std::vector<std::vector<std::string>>& mixed) {
+  if (mixed.empty()) return "";
+  std::string text = " (all manual, all autonomous and the mixed plans with autonomous: ";
+  for (std::size_t i = 0; i < mixed.size(); ++i) {
+    if (i > 0) text += "; ";
+    for (std::size_t k = 0; k < mixed[i].size(); ++k) text += (k > 0 ? ", " : "") + mixed[i][k];
+  }
+  return text + ")";
+}
+
 void md_header(std::ostream& out, const StudyResult& r, const fs::path& folder) {
   out << "# Study: " << r.task << "\n\n";
   out << "- Format: " << r.format << "\n";
@@ -186,7 +201,7 @@ void md_header(std::ostream& out, const StudyResult& r, const fs::path& folder) 
   out << "- Mode: " << mode_text(r.mode) << "\n";
   out << "- Seed: " << r.seed << (r.quick ? " (--quick)" : "") << "\n";
   out << "- Calibration: " << count(r.calibration_trials, "trial") << " in "
-      << count(r.calibration_sessions.size(), "session")
+      << count(r.calibration_sessions.size(), "session") << mixed_plans_text(r.calibration_mixed)
       << "; estimated task: " << (r.estimated_task.empty() ? "-" : relative_to(folder, r.estimated_task)) << "\n";
   out << "- Validation: " << count(validation_trials(r), "trial") << " in "
       << count(r.validation_sessions.size(), "session") << "\n";

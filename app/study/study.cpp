@@ -105,6 +105,30 @@ Protocol sized_protocol(Protocol protocol, const StudyOptions& options) {
   return protocol;
 }
 
+std::vector<TrialSpec> calibration_round(const Protocol& protocol, int s, int k) {
+  const std::vector<int> switchable = protocol.task.switchable();
+  const auto round = static_cast<std::uint64_t>(k);
+  // A mixed plan's scenes come from a stream of their own, so that adding
+  // one leaves every other trial as it was.
+  std::vector<std::pair<std::vector<int>, std::uint64_t>> plans = {{{}, 2 * round}, {switchable, 2 * round + 1}};
+  if (k + 1 >= protocol.calibration.estimate_from_trial) {
+    for (std::size_t m = 0; m < protocol.calibration.mixed.size(); ++m)
+      plans.emplace_back(protocol.calibration.mixed[m], ((m + 1) << 32) + round);
+  }
+  std::vector<TrialSpec> specs;
+  for (const auto& [autonomous, scene] : plans) {
+    TrialSpec spec;
+    spec.plan = planner::plan_with_autonomous(protocol.task, autonomous);
+    spec.info = {static_cast<int>(autonomous.size()), "fixed"};
+    spec.scene_seed = derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s), scene);
+    spec.branch_rotation =
+        protocol.calibration.rotate_branches ? s * protocol.calibration.trials_per_mode + k : -1;  // -1: the policy
+    spec.practice = k + 1;
+    specs.push_back(std::move(spec));
+  }
+  return specs;
+}
+
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, std::uint64_t c) {
   using vision::splitmix64;  // its finaliser applied to each part in turn
   return splitmix64(splitmix64(splitmix64(splitmix64(seed) ^ a) ^ b) ^ c);
@@ -115,7 +139,8 @@ std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b, 
 namespace {
 
 // Each subject's all-manual trials before `from_trial` are practice (thesis
-// table 6.2 reports the third trial); all-autonomous trials always count.
+// table 6.2 reports the third trial); all-autonomous trials always count,
+// and mixed plans run only in the counted rounds (calibration_round).
 std::vector<const planner::TrialRecord*> estimation_trials(const planner::SessionData& data, int from_trial) {
   std::vector<const planner::TrialRecord*> kept;
   std::map<std::pair<std::string, int>, int> seen;  // (events file, level) -> trials so far
@@ -158,10 +183,12 @@ EstimatedTask estimate_task(const Protocol& protocol, const std::vector<std::str
             "subject's trial "
          << protocol.calibration.estimate_from_trial << " on"
          << (protocol.calibration.per_node ? "; edge p per node where a subtask runs at several nodes" : "")
+         << (protocol.calibration.mixed.empty()
+                 ? ""
+                 : "; " + std::to_string(protocol.calibration.mixed.size()) + " mixed calibration plans")
          << "); task file " << protocol.task_path;
-  const std::string text = planner::read_task_text(protocol.task_path);
   const planner::IntoResult into =
-      planner::write_estimates_into(text, protocol.task, out.evidence, header.str(), out.node_evidence);
+      planner::write_estimates_into(protocol.task_text, protocol.task, out.evidence, header.str(), out.node_evidence);
   const std::string why = planner::write_file_atomic(out_path, into.text);
   if (!why.empty()) throw std::runtime_error("cannot write " + why);
   out.task = planner::parse_task(into.text, out_path);
@@ -379,32 +406,21 @@ RigConfig rig_config(const Protocol& protocol, const planner::Task& task, const 
   return c;
 }
 
-// Each subject alternates an all-manual and an all-autonomous trial; with
+// Each subject alternates an all-manual and an all-autonomous trial (then
+// the mixed plans, in the counted rounds: calibration_round); with
 // rotate_branches, branch choices rotate over all of the phase's trials of a
 // mode, so even one trial per subject samples every transition (thesis §5.2).
 std::vector<SubjectWork> calibration_work(const Protocol& protocol, const std::vector<simop::Subject>& subjects,
                                           const StudyOptions& options) {
-  const planner::Task& task = protocol.task;
-  const std::vector<int> switchable = task.switchable();
-  const int per_mode = protocol.calibration.trials_per_mode;
   std::vector<SubjectWork> work;
   for (int s = 0; s < protocol.subjects; ++s) {
     SubjectWork w;
     w.subject = s;
     w.session = subject_dir("calibration", subjects[static_cast<std::size_t>(s)]);
-    w.config = rig_config(protocol, task, protocol.task_path, (fs::path(options.out_dir) / w.session).string(),
+    w.config = rig_config(protocol, protocol.task, protocol.task_path, (fs::path(options.out_dir) / w.session).string(),
                           "calibration", options);
-    for (int k = 0; k < per_mode; ++k) {
-      for (const bool autonomous : {false, true}) {
-        TrialSpec spec;
-        spec.plan = autonomous ? planner::plan_with_autonomous(task, switchable) : planner::all_manual_plan(task);
-        spec.info = {autonomous ? static_cast<int>(switchable.size()) : 0, "fixed"};
-        spec.scene_seed = derive_seed(protocol.seed, 1, static_cast<std::uint64_t>(s),
-                                      static_cast<std::uint64_t>(2 * k + autonomous));
-        spec.branch_rotation = protocol.calibration.rotate_branches ? s * per_mode + k : -1;  // -1: the policy
-        spec.practice = k + 1;
-        w.trials.push_back(std::move(spec));
-      }
+    for (int k = 0; k < protocol.calibration.trials_per_mode; ++k) {
+      for (TrialSpec& spec : calibration_round(protocol, s, k)) w.trials.push_back(std::move(spec));
     }
     work.push_back(std::move(w));
   }
@@ -525,6 +541,11 @@ StudyResult initial_result(const Protocol& protocol, const StudyOptions& options
   r.mode = to_string(options.mode);
   r.seed = protocol.seed;
   r.quick = options.quick;
+  for (const std::vector<int>& plan : protocol.calibration.mixed) {
+    std::vector<std::string> ids;
+    for (const int s : plan) ids.push_back(protocol.task.subtasks[static_cast<std::size_t>(s)].id);
+    r.calibration_mixed.push_back(std::move(ids));
+  }
   return r;
 }
 

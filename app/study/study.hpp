@@ -84,6 +84,14 @@ Protocol sized_protocol(Protocol protocol, const StudyOptions& options);
 // whatever the number of threads.
 std::uint64_t derive_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b = 0, std::uint64_t c = 0);
 
+// Subject s's calibration round k (0-based), in the order it runs: an
+// all-manual trial (scene derive_seed(seed, 1, s, 2k)), an all-autonomous
+// one (2k + 1), then, when the round is counted (k + 1 >=
+// estimate_from_trial), each mixed plan m (scene derive_seed(seed, 1, s,
+// (m + 1) << 32 | k)): every trial at practice k + 1, with the round's branch
+// rotation (s * trials_per_mode + k, or the policy without rotate_branches).
+std::vector<TrialSpec> calibration_round(const Protocol& protocol, int s, int k);
+
 // The estimation step (what `vap-stats SESSIONS --into OUT` does, with the
 // protocol's choice of practice trials): reads the sessions, keeps each
 // subject's all-manual trials from the calibration's estimate_from_trial on

@@ -46,6 +46,8 @@ struct StudyResult {
   std::string estimated_task;  // "estimated-task.yaml"
   std::vector<std::string> calibration_sessions;
   int calibration_trials = 0;
+  // The protocol's calibration.mixed plans, each as its autonomous subtask ids.
+  std::vector<std::vector<std::string>> calibration_mixed;
   std::vector<std::string> estimation_warnings;  // EstimatedTask::warnings
   std::vector<std::string> validation_sessions;
   std::vector<LevelResult> levels;

@@ -5,7 +5,10 @@
 # trial feeding the estimates (§6.1, table 6.2), 10 trials per level (§6.3).
 format: vap-study/1
 name: bin-picking-cluttered
-task: ../tasks/bin-picking-cluttered-trial3.yaml   # its p and cost are only the prior: estimates replace them
+# The thesis's cluttered task (trial 3's table as the prior: estimates replace
+# its p and cost), with who chose the object and who lowered the fingers as
+# part of the graph: see that file for why and the numbers.
+task: ../tasks/bin-picking-cluttered-study.yaml
 profile: cluttered
 profiles_file: ../sim/scene-profiles.yaml
 seed: 1
@@ -31,6 +34,13 @@ calibration:
   # assumption table (its `node (Fisher)` rows). Each node's p rests on fewer
   # runs than the pooled one, so it is less certain (wider intervals).
   per_node: true
+  # Two plans besides all-manual and all-autonomous, in the counted (third)
+  # round: the robot working on the object the operator chose, and its grasp
+  # after the operator lowered the fingers. The task graph gives those
+  # contexts nodes of their own; the all-or-nothing trials never visit them.
+  mixed:
+    - manual: [select]
+    - autonomous: [grasp]
 validation:
   planner: vap+
   trials_per_level: 10

@@ -79,8 +79,10 @@ TEST_F(ProtocolFile, BundledProtocolsLoadAsWritten) {
   for (const std::string name : {"uncluttered", "cluttered"}) {
     const Protocol p = load_protocol(kResources + "/studies/bin-picking-" + name + ".yaml");
     EXPECT_EQ(p.name, "bin-picking-" + name);
-    EXPECT_TRUE(fs::equivalent(p.task_path, kResources + "/tasks/bin-picking-" + name + "-trial3.yaml"));
-    EXPECT_EQ(p.task.name, "bin-picking-" + name + "-trial3");
+    // The cluttered study's graph has who chose the object in it (the task file says why).
+    const std::string task = "bin-picking-" + name + (name == "cluttered" ? "-study" : "-trial3");
+    EXPECT_TRUE(fs::equivalent(p.task_path, kResources + "/tasks/" + task + ".yaml"));
+    EXPECT_EQ(p.task.name, task);
     EXPECT_EQ(p.profile.name, name);
     EXPECT_EQ(p.subjects, 25);
     EXPECT_EQ(p.calibration.trials_per_mode, 3);
@@ -91,7 +93,51 @@ TEST_F(ProtocolFile, BundledProtocolsLoadAsWritten) {
     EXPECT_EQ(p.validation.trials_per_level, 10);
     EXPECT_EQ(p.validation.levels, (std::vector<int>{0, 1, 2, 3, 4, 5}));  // `all`: the task has 5 switchable
     EXPECT_EQ(p.restart_scene, vap::study::RestartScene::New);  // restarts independent (the protocol says why)
+    if (name == "uncluttered") {
+      EXPECT_TRUE(p.calibration.mixed.empty());
+      continue;
+    }
+    // The operator selects and the robot does the rest; the robot grasps and the operator does the rest.
+    const std::vector<int> rest = {p.task.subtask_index("xy"), p.task.subtask_index("yaw"),
+                                   p.task.subtask_index("height"), p.task.subtask_index("grasp")};
+    EXPECT_EQ(p.calibration.mixed, (std::vector<std::vector<int>>{rest, {p.task.subtask_index("grasp")}}));
   }
+}
+
+// calibration.mixed: each entry names its manual or its autonomous subtasks;
+// the plan is kept as its autonomous subtasks in task order (the uncluttered
+// trial-3 task: xy 0, yaw 1, select 2, height 3, grasp 4).
+TEST_F(ProtocolFile, MixedCalibrationPlansNameTheirManualOrAutonomousSubtasks) {
+  EXPECT_TRUE(load_protocol(write(base_lines())).calibration.mixed.empty());  // the thesis: all or nothing
+  std::vector<std::string> lines = base_lines();
+  lines.insert(lines.begin() + 8, {"  mixed:", "    - manual: [height, select]", "    - autonomous: [grasp, xy]"});
+  EXPECT_EQ(load_protocol(write(lines)).calibration.mixed, (std::vector<std::vector<int>>{{0, 1, 4}, {0, 4}}));
+  const std::string file = (dir / "protocol.yaml").string();
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {"    - manual: [lift]",
+       ":10: calibration.mixed[0].manual: 'lift' is not a subtask of bin-picking-uncluttered-trial3"},
+      {"    - manual: [select, select]", ":10: calibration.mixed[0].manual: 'select' given twice"},
+      {"    - manual: []", ":10: calibration.mixed[0].manual: expected a list of subtask ids"},
+      {"    - manual: select", ":10: calibration.mixed[0].manual: expected a list of subtask ids"},
+      {"    - manual: [xy, yaw, select, height, grasp]",
+       ":10: calibration.mixed[0].manual: names every switchable subtask: that is the all-manual plan, run anyway"},
+      {"    - {manual: [xy], autonomous: [yaw]}",
+       ":10: calibration.mixed[0]: expected one of manual: [...] or autonomous: [...]"},
+      {"    - robot: [xy]", ":10: calibration.mixed[0].robot: unknown key"},
+      {"    - autonomous: [yaw, grasp]", ":11: calibration.mixed[1]: the same plan as an earlier entry"}};
+  for (const auto& [line, message] : bad) {
+    std::vector<std::string> broken = lines;
+    if (line.find("[yaw, grasp]") != std::string::npos) {
+      broken[10] = "    - autonomous: [grasp, yaw]";
+      broken[9] = "    - manual: [xy, select, height]";
+    } else {
+      broken[9] = line;
+    }
+    EXPECT_EQ(error_of(broken), file + message) << line;
+  }
+  lines.erase(lines.begin() + 9, lines.begin() + 11);
+  lines[8] = "  mixed: {manual: [xy]}";
+  EXPECT_EQ(error_of(lines), file + ":9: calibration.mixed: expected a list of plans");
 }
 
 TEST_F(ProtocolFile, ReadsEveryKey) {

@@ -160,7 +160,7 @@ TEST_F(ReportTest, StudyJsonHasTheExampleKeysInOrderThenTheRest) {
                                           "elapsed_s",
                                           "simulated_s"};
   EXPECT_EQ(keys(j), expected);
-  EXPECT_EQ(keys(j["calibration"]), (std::vector<std::string>{"sessions", "trials"}));
+  EXPECT_EQ(keys(j["calibration"]), (std::vector<std::string>{"sessions", "trials", "mixed"}));
   EXPECT_EQ(keys(j["levels"][0]),
             (std::vector<std::string>{"level", "autonomous", "predicted", "predicted_ci", "trials", "measured_mean",
                                       "measured_ci", "error_pct", "successes", "measured_sd"}));
@@ -340,6 +340,21 @@ TEST_F(ReportTest, IncompleteStudySaysWhyAndWhatRan) {
   const Json j = read_json(dir / "study.json");
   EXPECT_EQ(j["complete"], false);
   EXPECT_EQ(j["stopped"], "interrupted by SIGINT");
+  EXPECT_EQ(j["calibration"]["mixed"], Json::array());
+}
+
+// The protocol's mixed calibration plans, each as its autonomous subtasks.
+TEST_F(ReportTest, MixedCalibrationPlansAreNamed) {
+  StudyResult r = sample();
+  r.calibration_mixed = {{"xy", "grasp"}, {"grasp"}};
+  vap::study::write_report_md(r, (dir / "report.md").string());
+  const std::string md = read_text(dir / "report.md");
+  EXPECT_NE(md.find("- Calibration: 12 trials in 2 sessions (all manual, all autonomous and the mixed plans with "
+                    "autonomous: xy, grasp; grasp); estimated task: estimated-task.yaml\n"),
+            std::string::npos)
+      << md;
+  vap::study::write_study_json(r, (dir / "study.json").string());
+  EXPECT_EQ(read_json(dir / "study.json")["calibration"]["mixed"], Json::parse(R"([["xy", "grasp"], ["grasp"]])"));
 }
 
 TEST_F(ReportTest, TableCellsEscapePipes) {

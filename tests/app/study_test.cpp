@@ -103,7 +103,8 @@ study::Protocol one_pick_protocol(const fs::path& dir, int estimate_from_trial) 
                  trial(3, 0, {{"hard_fault", 3}, {"soft_error", 4}, {"success", 6}}) + trial(4, 1, {{"success", 4}}));
   study::Protocol p;
   p.task_path = (dir / "one-pick.yaml").string();
-  p.task = planner::load_task_file(p.task_path);
+  p.task_text = planner::read_task_text(p.task_path);
+  p.task = planner::parse_task(p.task_text, p.task_path);
   p.calibration.trials_per_mode = 2;
   p.calibration.estimate_from_trial = estimate_from_trial;
   p.validation.levels = {0, 1};
@@ -207,7 +208,8 @@ study::Protocol two_way_protocol(const fs::path& dir, bool per_node) {
                  trial(5, 0, {{"success", 6}}, "n_right"));
   study::Protocol p;
   p.task_path = (dir / "two-way.yaml").string();
-  p.task = planner::load_task_file(p.task_path);
+  p.task_text = planner::read_task_text(p.task_path);
+  p.task = planner::parse_task(p.task_text, p.task_path);
   p.calibration.trials_per_mode = 3;
   p.calibration.per_node = per_node;
   p.validation.levels = {0, 1};
@@ -256,7 +258,8 @@ TEST(StudySteps, AGroupWithItsAuthorsEdgePIsKeptAndWarnedAbout) {
   const std::string right = "        - to: G            # from the right\n";
   text.replace(text.find(right), right.size(), "        - {to: G, p: {autonomous: 0.8, manual: 0.7}}\n");
   write_file(tmp.path / "two-way.yaml", text);
-  p.task = planner::load_task_file(p.task_path);
+  p.task_text = planner::read_task_text(p.task_path);
+  p.task = planner::parse_task(p.task_text, p.task_path);
   const study::EstimatedTask e =
       study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, (tmp.path / "e.yaml").string());
   // The fixture's session has no session.json: the reader's warning comes too.
@@ -264,6 +267,19 @@ TEST(StudySteps, AGroupWithItsAuthorsEdgePIsKeptAndWarnedAbout) {
   EXPECT_NE(e.warnings[0].find("cannot read session.json"), std::string::npos) << e.warnings[0];
   EXPECT_EQ(e.warnings[1].rfind("group 1 of node 'n_right' (line 22) gives its own edge p", 0), 0u) << e.warnings[1];
   EXPECT_EQ(e.task.nodes[2].groups[0].edges[0].p, (std::array<double, 2>{0.8, 0.7}));
+}
+
+// The estimates go into the text the protocol loaded: a task file edited
+// while the calibration ran (two lines more above the modules) does not
+// throw the value locations off.
+TEST(StudySteps, EstimatesGoIntoTheTaskTextTheProtocolLoaded) {
+  TempDir tmp;
+  const study::Protocol p = two_way_protocol(tmp.path, false);
+  write_file(tmp.path / "two-way.yaml", "# edited\n# meanwhile\n" + std::string(kTwoWayTask));
+  const std::string out = (tmp.path / "estimated-task.yaml").string();
+  const study::EstimatedTask e = study::estimate_task(p, {(tmp.path / "calibration" / "s01").string()}, out);
+  EXPECT_DOUBLE_EQ(module(e.task, planner::Mode::Manual).p, 0.75);
+  EXPECT_EQ(read_file(out).find("# meanwhile"), std::string::npos);
 }
 
 TEST(StudySteps, WithoutPerNodeTheModulesPooledPStands) {
@@ -384,6 +400,34 @@ TEST(StudySteps, LevelsAndTrialLimitOverridesAreChecked) {
   o.levels.reset();
   o.max_trial_s = 0.0;
   EXPECT_THROW(study::sized_protocol(p, o), std::invalid_argument);
+}
+
+// The bundled cluttered protocol's rounds: the mixed plans only in the
+// counted third round, after the all-or-nothing pair, on scenes of their own.
+TEST(StudySteps, MixedCalibrationPlansRunInTheCountedRoundsOnly) {
+  const study::Protocol p = study::load_protocol(kResources + "/studies/bin-picking-cluttered.yaml");
+  const planner::Task& task = p.task;
+  const int select = task.subtask_index("select"), grasp = task.subtask_index("grasp");
+  for (int k = 0; k < 2; ++k) EXPECT_EQ(study::calibration_round(p, 4, k).size(), 2u) << k;
+  const std::vector<study::TrialSpec> round = study::calibration_round(p, 4, 2);
+  ASSERT_EQ(round.size(), 4u);
+  EXPECT_EQ(round[0].plan, planner::all_manual_plan(task));
+  EXPECT_EQ(round[1].plan, planner::plan_with_autonomous(task, task.switchable()));
+  for (int s = 0; s < static_cast<int>(task.subtasks.size()); ++s) {
+    EXPECT_EQ(round[2].plan[s], s == select ? planner::Mode::Manual : planner::Mode::Autonomous) << s;
+    EXPECT_EQ(round[3].plan[s], s == grasp ? planner::Mode::Autonomous : planner::Mode::Manual) << s;
+  }
+  EXPECT_EQ(round[2].info.level, 4);
+  EXPECT_EQ(round[3].info.level, 1);
+  EXPECT_EQ(round[0].scene_seed, study::derive_seed(1, 1, 4, 4));
+  EXPECT_EQ(round[1].scene_seed, study::derive_seed(1, 1, 4, 5));
+  EXPECT_EQ(round[2].scene_seed, study::derive_seed(1, 1, 4, (std::uint64_t{1} << 32) + 2));
+  EXPECT_EQ(round[3].scene_seed, study::derive_seed(1, 1, 4, (std::uint64_t{2} << 32) + 2));
+  for (const study::TrialSpec& t : round) {
+    EXPECT_EQ(t.practice, 3);
+    EXPECT_EQ(t.branch_rotation, 4 * 3 + 2);
+    EXPECT_EQ(t.info.planner, "fixed");
+  }
 }
 
 TEST(StudySteps, DerivedSeedsDependOnEveryPart) {

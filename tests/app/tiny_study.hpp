@@ -97,11 +97,12 @@ inline void expect_predictions_match_vap_plan(const json& s, const fs::path& out
 }
 
 // The assumption table: an entry is testable exactly when its detail does not
-// say otherwise, and the four subtasks the bin-picking graph runs at two nodes
-// (xy, yaw, select, height) each have a node test per mode. The autonomous
-// selector only ever runs at n_select (autonomous xy needs the selection
-// first), so its node test cannot be made.
-inline void expect_assumption_entries(const json& s) {
+// say otherwise, and the subtasks the bin-picking graph runs at two or more
+// nodes each have a node test per mode: xy, yaw, select and height (4), and
+// in the cluttered study's graph the grasp too (5). The autonomous selector
+// only ever runs at n_select (autonomous xy needs the selection first), so
+// its node test cannot be made.
+inline void expect_assumption_entries(const json& s, int subtasks_at_several_nodes) {
   int node_tests = 0;
   for (const json& a : s.at("assumptions")) {
     const std::string detail = a.at("detail");
@@ -112,7 +113,7 @@ inline void expect_assumption_entries(const json& s) {
     EXPECT_FALSE(a.at("testable").get<bool>());
     EXPECT_NE(detail.find("at n_select_after_xy 0 ok / 0 failed"), std::string::npos) << detail;
   }
-  EXPECT_EQ(node_tests, 8);
+  EXPECT_EQ(node_tests, 2 * subtasks_at_several_nodes);
 }
 
 // The output of a tiny study of `subjects` subjects on the bundled protocol
@@ -123,7 +124,13 @@ inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const st
   EXPECT_NE(err.find("vap-study: validation: trial 2/2"), std::string::npos) << err;
   const json s = json::parse(read_file(out / "study.json"));
   EXPECT_EQ(s.at("format"), "vap-study/1");
-  EXPECT_EQ(s.at("task"), "bin-picking-" + profile + "-trial3");
+  // The cluttered protocol: its own graph (who chose the object) and two
+  // mixed calibration plans per subject beside all-manual and all-autonomous.
+  const bool cluttered = profile == "cluttered";
+  const int calibration_trials = (cluttered ? 4 : 2) * subjects;
+  EXPECT_EQ(s.at("task"), "bin-picking-" + profile + (cluttered ? "-study" : "-trial3"));
+  EXPECT_EQ(s.at("calibration").at("mixed"),
+            cluttered ? json::parse(R"([["xy", "yaw", "height", "grasp"], ["grasp"]])") : json::array());
   EXPECT_EQ(s.at("mode"), mode);
   EXPECT_EQ(s.at("seed"), 5);
   EXPECT_EQ(s.at("estimated_task"), "estimated-task.yaml");
@@ -135,17 +142,17 @@ inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const st
     calibration += " " + (out / name).string();
   }
   EXPECT_EQ(s.at("calibration").at("sessions"), sessions);
-  EXPECT_EQ(s.at("calibration").at("trials"), 2 * subjects);
+  EXPECT_EQ(s.at("calibration").at("trials"), calibration_trials);
   expect_predictions_match_vap_plan(s, out, tmp);
   EXPECT_GE(s.at("predicted_optimum").get<int>(), 0);
   EXPECT_GE(s.at("measured_optimum").get<int>(), 0);
   EXPECT_TRUE(fs::exists(out / "report.md"));
   EXPECT_TRUE(fs::exists(out / "cost-curves.png"));
-  expect_assumption_entries(s);
+  expect_assumption_entries(s, cluttered ? 5 : 4);
 
   const Outcome calib = run(std::string(VAP_STATS_EXE) + " --strict --json" + calibration, tmp);
   ASSERT_EQ(calib.code, 0) << calib.err;
-  EXPECT_EQ(json::parse(calib.out).at("trials"), 2 * subjects);
+  EXPECT_EQ(json::parse(calib.out).at("trials"), calibration_trials);
   std::string validation;
   for (const fs::directory_entry& d : fs::directory_iterator(out / "validation")) validation += " " + d.path().string();
   const Outcome valid = run(std::string(VAP_STATS_EXE) + " --strict --json" + validation, tmp);

@@ -24,9 +24,9 @@ std::vector<fs::path> example_files() { return vap::planner::testing::yaml_files
 TEST(Examples, TheSixThesisTasksAreBundled) {
   std::vector<std::string> names;
   for (const auto& f : example_files()) names.push_back(f.stem().string());
-  for (const char* expected : {"bin-picking-uncluttered-trial2", "bin-picking-uncluttered-trial3",
-                               "bin-picking-cluttered-trial2", "bin-picking-cluttered-trial3",
-                               "disinfection-average", "disinfection-low-performer"}) {
+  for (const char* expected :
+       {"bin-picking-uncluttered-trial2", "bin-picking-uncluttered-trial3", "bin-picking-cluttered-trial2",
+        "bin-picking-cluttered-trial3", "disinfection-average", "disinfection-low-performer"}) {
     EXPECT_NE(std::find(names.begin(), names.end(), expected), names.end()) << expected;
   }
 }
@@ -46,6 +46,26 @@ TEST(Examples, EveryPlanOfEveryExampleIsFeasible) {
       const double cost = evaluator.evaluate(plan_with_autonomous(task, autonomous));
       EXPECT_TRUE(std::isfinite(cost) && cost > 0.0) << "plan mask " << mask;
     }
+  }
+}
+
+// The cluttered study's graph only adds who chose the object and who lowered
+// the fingers: with one p per module, as both files give, every plan costs
+// what it costs on the thesis's trial-3 graph.
+TEST(Examples, TheClutteredStudyGraphCostsWhatTheTrial3GraphCosts) {
+  const Task study = load_task_file((fs::path(VAP_TASKS_DIR) / "bin-picking-cluttered-study.yaml").string());
+  const Task trial3 = load_task_file((fs::path(VAP_TASKS_DIR) / "bin-picking-cluttered-trial3.yaml").string());
+  ASSERT_EQ(study.switchable(), trial3.switchable());
+  EXPECT_EQ(study.nodes.size(), 18u);  // trial 3's 11 and a copy of 7 of them for the other chooser
+  Evaluator on_study(study), on_trial3(trial3);
+  const std::vector<int> switchable = study.switchable();
+  for (std::uint64_t mask = 0; mask < (std::uint64_t{1} << switchable.size()); ++mask) {
+    std::vector<int> autonomous;
+    for (std::size_t b = 0; b < switchable.size(); ++b) {
+      if (mask >> b & 1) autonomous.push_back(switchable[b]);
+    }
+    const double expected = on_trial3.evaluate(plan_with_autonomous(trial3, autonomous));
+    EXPECT_NEAR(on_study.evaluate(plan_with_autonomous(study, autonomous)), expected, 1e-9 * expected) << mask;
   }
 }
 
