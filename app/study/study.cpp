@@ -248,6 +248,9 @@ void measure_levels(const std::vector<std::string>& session_dirs, const planner:
       r.successes = s.successes;
       r.measured_mean = s.duration_mean;
       r.measured_ci = t_interval(s.duration_mean, s.duration_var, s.trials);
+      // A trial never costs less than nothing: a t interval wider than its
+      // mean (few trials, one of them long) is cut at 0.
+      r.measured_ci.low = std::max(0.0, r.measured_ci.low);
       r.measured_sd = s.trials > 1 && std::isfinite(s.duration_var) ? std::sqrt(s.duration_var) : 0.0;
     }
   }

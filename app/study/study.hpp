@@ -127,7 +127,8 @@ std::vector<LevelResult> predict_levels(const Protocol& protocol, const Estimate
 RangeCi t_interval(double mean, double variance, int n);
 
 // Fills each level's measured mean, interval and trial counts from the
-// validation sessions' level summaries (the fixed-level summary of vap-stats).
+// validation sessions' level summaries (the fixed-level summary of vap-stats);
+// the interval is the t interval cut at 0 below.
 void measure_levels(const std::vector<std::string>& session_dirs, const planner::Task& task,
                     std::vector<LevelResult>& levels);
 

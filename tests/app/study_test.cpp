@@ -304,6 +304,24 @@ TEST(StudySteps, TIntervalUsesStudentsQuantile) {
   EXPECT_EQ(one.high, 7.0);
 }
 
+// Two validation trials of 1 s and 30 s: mean 15.5 s, t(0.975, 1) = 12.706
+// (any table of Student's t), s = 20.506 s, half width 184.2 s: the interval
+// is cut at 0 below, its top is as the t interval says.
+TEST(StudySteps, MeasuredIntervalsAreNeverBelowZero) {
+  TempDir tmp;
+  write_file(tmp.path / "validation" / "s01" / "events.jsonl",
+             trial(1, 0, {{"success", 1}}) + trial(2, 0, {{"success", 30}}));
+  study::LevelResult level;
+  level.level = 0;
+  std::vector<study::LevelResult> levels = {level};
+  study::measure_levels({(tmp.path / "validation" / "s01").string()}, planner::parse_task(kOnePickTask, "t.yaml"),
+                        levels);
+  EXPECT_EQ(levels[0].trials, 2);
+  EXPECT_DOUBLE_EQ(levels[0].measured_mean, 15.5);
+  EXPECT_EQ(levels[0].measured_ci.low, 0.0);
+  EXPECT_NEAR(levels[0].measured_ci.high, 15.5 + 12.706 * 20.506 / std::sqrt(2.0), 0.1);
+}
+
 TEST(StudySteps, SummaryErrorsAndOptima) {
   study::StudyResult r;
   auto level = [](int l, double predicted, int trials, double measured) {
