@@ -193,6 +193,29 @@ TEST_F(CameraHudTest, TheGraspLineEndsAtTheFingerMarksWhenTheyAreKnown) {
   EXPECT_RGB(at(img, hud.image_to_widget(c - along * 90.0)), CameraHud::kGraspColour);
 }
 
+// The pixels of exactly `colour` in the image.
+int count_of(const QImage& img, QRgb colour) {
+  int n = 0;
+  for (int y = 0; y < img.height(); ++y)
+    for (int x = 0; x < img.width(); ++x) n += (img.pixel(x, y) & 0xffffffu) == (colour & 0xffffffu);
+  return n;
+}
+
+// In clutter a neighbour's label often lies where the target's goes: the
+// target's label is on an opaque dark panel (rgb 8, 10, 14), the others on a
+// translucent one, through which the frame shows.
+TEST_F(CameraHudTest, TheTargetsLabelIsOnAnOpaquePanelOverANeighboursLabel) {
+  HudState s = manual_state();
+  s.objects.push_back(box_object(4, {470, 265}, 50, 30, 0, 0));  // just above the target, its label under the target's
+  const QRgb panel = qRgb(8, 10, 14);
+  hud.set_state(s);
+  const int with_target = count_of(render(hud), panel);
+  s.target.reset();
+  hud.set_state(s);
+  const int without = count_of(render(hud), panel);
+  EXPECT_GT(with_target, without + 500) << with_target << " vs " << without;
+}
+
 TEST_F(CameraHudTest, AutoStateIndicatorIsGreenWithOtherText) {
   hud.set_state(manual_state());
   const QImage manual = render(hud);

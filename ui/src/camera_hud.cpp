@@ -304,15 +304,16 @@ void CameraHud::draw_no_camera(QPainter& p, const HudLayout& l) const {
 namespace {
 
 // An object's label above its box `b` (below the top edge when there is no
-// room above).
-void label_above(QPainter& p, const HudLayout& l, const QRectF& b, const QString& text, const QColor& colour) {
+// room above), on a `panel` backing.
+void label_above(QPainter& p, const HudLayout& l, const QRectF& b, const QString& text, const QColor& colour,
+                 const QColor& panel = kPanel) {
   const QFont label_font = hud_font(l.base, 13 * l.k, true);
   const QPointF anchor(b.center().x(), std::max(l.R.top() + 2.0, b.top() - 4 * l.k));
   const QFontMetricsF fm(label_font);
   const double h = fm.height() + 4 * l.k;
   Qt::Alignment a = Qt::AlignHCenter | Qt::AlignBottom;
   if (anchor.y() - h < l.R.top()) a = Qt::AlignHCenter | Qt::AlignTop;
-  text_panel(p, anchor, a, text, label_font, colour, kPanel, 4 * l.k);
+  text_panel(p, anchor, a, text, label_font, colour, panel, 4 * l.k);
 }
 
 }  // namespace
@@ -364,10 +365,12 @@ void CameraHud::draw_target(QPainter& p, const HudLayout& l) const {
   QString label = QStringLiteral("TARGET") + (t.id > 0 ? QStringLiteral(" #%1").arg(t.id) : QString()) +
                   QStringLiteral("  %1\u00b0").arg(t.grasp_angle_deg, 0, 'f', 0);
   if (t.height_m && std::isfinite(*t.height_m)) label += QStringLiteral("  %1 cm").arg(*t.height_m * 100.0, 0, 'f', 1);
-  // Above the box and the grasp line, so that neither hides the label.
+  // Above the box and the grasp line, so that neither hides the label; on
+  // an opaque panel, since in clutter a neighbour's label often lies under it.
   QPolygonF all = poly;
   all << c - d * half << c + d * half;
-  label_above(p, l, all.boundingRect().adjusted(0, -4 * k, 0, 0), label, opaque(kTargetColour));
+  label_above(p, l, all.boundingRect().adjusted(0, -4 * k, 0, 0), label, opaque(kTargetColour),
+              QColor(kPanel.red(), kPanel.green(), kPanel.blue()));
 }
 
 void CameraHud::draw_yaw_selection(QPainter& p, const HudLayout& l) const {
