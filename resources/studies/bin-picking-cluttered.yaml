@@ -34,13 +34,16 @@ calibration:
   # assumption table (its `node (Fisher)` rows). Each node's p rests on fewer
   # runs than the pooled one, so it is less certain (wider intervals).
   per_node: true
-  # Two plans besides all-manual and all-autonomous, in the counted (third)
-  # round: the robot working on the object the operator chose, and its grasp
-  # after the operator lowered the fingers. The task graph gives those
-  # contexts nodes of their own; the all-or-nothing trials never visit them.
+  # Plans besides all-manual and all-autonomous, in the counted (third)
+  # round: the robot working on the operator's choice; the robot's grasp after
+  # the operator's height; the operator's grasp after the robot's height, on
+  # the operator's choice and on the robot's. The task graph gives those
+  # contexts nodes of their own, which all-or-nothing trials never visit.
   mixed:
     - manual: [select]
     - autonomous: [grasp]
+    - manual: [select, grasp]
+    - manual: [grasp]
 validation:
   planner: vap+
   trials_per_level: 10

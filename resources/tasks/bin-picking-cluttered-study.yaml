@@ -7,7 +7,7 @@
 # columns). Like that file's, this graph is a reconstruction: the thesis's
 # figure 6.2 is not in its text (that file says what it is built from).
 # What this file adds is state the thesis's model leaves out: WHO CHOSE THE
-# OBJECT, and for the robot's grasp, WHO LOWERED THE FINGERS.
+# OBJECT, and for the grasp, WHO LOWERED THE FINGERS.
 #
 # Why: VAP+ takes a module's success to depend on the module only. In the
 # simulated cluttered study it does not. Counted over three full study runs
@@ -19,23 +19,25 @@
 #     descent refuses an object whose finger lands on a taller neighbour;
 #   - the robot's grasp held 309 of 434 times after its own height (0.71),
 #     59 of 111 after the operator's (0.53): it closes from where the
-#     operator left the fingers.
+#     operator left the fingers;
+#   - and the other way round: the operator's grasp held 46% of the time in
+#     all-manual trials, after its own height, but a study whose levels 3
+#     and 4 had the operator grasp after the robot's height measured them at
+#     18.3 and 13.0 s against 31.1 and 20.1 s predicted with that 46%.
 # A plan fixes each subtask's mode, so under one plan the object is always
 # chosen by the same agent: the copies of the nodes below, selected by
 # `when: {select: ...}` and `when: {height: ...}`, are one path per plan, and
 # with the study's per-node estimates each copy gets the success measured in
 # its own context. With one p for every copy this file gives every plan
 # exactly the expected cost of bin-picking-cluttered-trial3.yaml (a test
-# checks it). The calibration samples the contexts the levels need with two
-# mixed plans besides all-manual and all-autonomous (the protocol's
-# calibration.mixed).
+# checks it). The calibration samples the contexts with mixed plans besides
+# all-manual and all-autonomous (the protocol's calibration.mixed); a copy
+# no calibration trial ran keeps the module's pooled estimate.
 #
-# Graph (_r: the robot chose the object; _h: the operator did; the operator's
-# grasp always follows its own choice, as in every plan of the levels):
-#   S --> n_select --(select autonomous)--> n_xy_r --> {height, yaw}_r in either order --> n_grasp_r --> G
-#   |              +-(select manual)------> n_xy_h --> {height, yaw}_h in either order
-#   |                                            --(height manual)--> n_grasp_hm --> G
-#   |                                            +-(height autonomous)-> n_grasp_ha --> G
+# Graph (_r: the robot chose the object, _h: the operator did; the grasp
+# nodes _m after the operator's height, _a after the robot's):
+#   S --> n_select --(select autonomous)--> n_xy_r --> {height, yaw}_r in either order --> n_grasp_rm | n_grasp_ra --> G
+#   |              +-(select manual)------> n_xy_h --> {height, yaw}_h in either order --> n_grasp_hm | n_grasp_ha --> G
 #   +--(xy manual)--> n_xy_manual_first --> n_select_after_xy --> the same branches by the selection's mode
 # Failures: every failure is a hard fault, reset R = 3 s, back to S (as the
 # trial-3 file says why).
@@ -107,7 +109,9 @@ graph:
       on_failure: {cost: 3, goto: S}
     - id: n_yaw_second_r
       subtask: yaw
-      next: [{to: n_grasp_r}]
+      next:
+        - {to: n_grasp_rm, when: {height: manual}}
+        - {to: n_grasp_ra, when: {height: autonomous}}
       on_failure: {cost: 3, goto: S}
     - id: n_yaw_first_r
       subtask: yaw
@@ -115,11 +119,17 @@ graph:
       on_failure: {cost: 3, goto: S}
     - id: n_height_second_r
       subtask: height
-      next: [{to: n_grasp_r}]
+      next:
+        - {to: n_grasp_rm, when: {height: manual}}
+        - {to: n_grasp_ra, when: {height: autonomous}}
       on_failure: {cost: 3, goto: S}
-    - id: n_grasp_r
+    - id: n_grasp_rm             # after the operator's height
       subtask: grasp
       next: [{to: G}]            # a verified lift is the goal (§6.1)
+      on_failure: {cost: 3, goto: S}
+    - id: n_grasp_ra             # after the robot's height
+      subtask: grasp
+      next: [{to: G}]
       on_failure: {cost: 3, goto: S}
     # ---- the operator chose the object
     - id: n_xy_h

@@ -97,10 +97,15 @@ TEST_F(ProtocolFile, BundledProtocolsLoadAsWritten) {
       EXPECT_TRUE(p.calibration.mixed.empty());
       continue;
     }
-    // The operator selects and the robot does the rest; the robot grasps and the operator does the rest.
-    const std::vector<int> rest = {p.task.subtask_index("xy"), p.task.subtask_index("yaw"),
-                                   p.task.subtask_index("height"), p.task.subtask_index("grasp")};
-    EXPECT_EQ(p.calibration.mixed, (std::vector<std::vector<int>>{rest, {p.task.subtask_index("grasp")}}));
+    // The operator selects and the robot does the rest; the robot grasps and
+    // the operator does the rest; the robot lowers, the operator selects (or
+    // not) and grasps.
+    const int xy = p.task.subtask_index("xy"), yaw = p.task.subtask_index("yaw"),
+              select = p.task.subtask_index("select"), height = p.task.subtask_index("height"),
+              grasp = p.task.subtask_index("grasp");
+    EXPECT_EQ(p.calibration.mixed,
+              (std::vector<std::vector<int>>{
+                  {xy, yaw, height, grasp}, {grasp}, {xy, yaw, height}, {xy, yaw, select, height}}));
   }
 }
 

@@ -428,12 +428,14 @@ TEST(StudySteps, MixedCalibrationPlansRunInTheCountedRoundsOnly) {
   const int select = task.subtask_index("select"), grasp = task.subtask_index("grasp");
   for (int k = 0; k < 2; ++k) EXPECT_EQ(study::calibration_round(p, 4, k).size(), 2u) << k;
   const std::vector<study::TrialSpec> round = study::calibration_round(p, 4, 2);
-  ASSERT_EQ(round.size(), 4u);
+  ASSERT_EQ(round.size(), 6u);
   EXPECT_EQ(round[0].plan, planner::all_manual_plan(task));
   EXPECT_EQ(round[1].plan, planner::plan_with_autonomous(task, task.switchable()));
   for (int s = 0; s < static_cast<int>(task.subtasks.size()); ++s) {
     EXPECT_EQ(round[2].plan[s], s == select ? planner::Mode::Manual : planner::Mode::Autonomous) << s;
     EXPECT_EQ(round[3].plan[s], s == grasp ? planner::Mode::Autonomous : planner::Mode::Manual) << s;
+    EXPECT_EQ(round[4].plan[s], s == grasp || s == select ? planner::Mode::Manual : planner::Mode::Autonomous) << s;
+    EXPECT_EQ(round[5].plan[s], s == grasp ? planner::Mode::Manual : planner::Mode::Autonomous) << s;
   }
   EXPECT_EQ(round[2].info.level, 4);
   EXPECT_EQ(round[3].info.level, 1);
@@ -441,6 +443,7 @@ TEST(StudySteps, MixedCalibrationPlansRunInTheCountedRoundsOnly) {
   EXPECT_EQ(round[1].scene_seed, study::derive_seed(1, 1, 4, 5));
   EXPECT_EQ(round[2].scene_seed, study::derive_seed(1, 1, 4, (std::uint64_t{1} << 32) + 2));
   EXPECT_EQ(round[3].scene_seed, study::derive_seed(1, 1, 4, (std::uint64_t{2} << 32) + 2));
+  EXPECT_EQ(round[5].scene_seed, study::derive_seed(1, 1, 4, (std::uint64_t{4} << 32) + 2));
   for (const study::TrialSpec& t : round) {
     EXPECT_EQ(t.practice, 3);
     EXPECT_EQ(t.branch_rotation, 4 * 3 + 2);

@@ -124,13 +124,15 @@ inline void expect_tiny_study(const fs::path& out, const fs::path& tmp, const st
   EXPECT_NE(err.find("vap-study: validation: trial 2/2"), std::string::npos) << err;
   const json s = json::parse(read_file(out / "study.json"));
   EXPECT_EQ(s.at("format"), "vap-study/1");
-  // The cluttered protocol: its own graph (who chose the object) and two
+  // The cluttered protocol: its own graph (who chose the object) and four
   // mixed calibration plans per subject beside all-manual and all-autonomous.
   const bool cluttered = profile == "cluttered";
-  const int calibration_trials = (cluttered ? 4 : 2) * subjects;
+  const int calibration_trials = (cluttered ? 6 : 2) * subjects;
   EXPECT_EQ(s.at("task"), "bin-picking-" + profile + (cluttered ? "-study" : "-trial3"));
   EXPECT_EQ(s.at("calibration").at("mixed"),
-            cluttered ? json::parse(R"([["xy", "yaw", "height", "grasp"], ["grasp"]])") : json::array());
+            cluttered ? json::parse(R"([["xy", "yaw", "height", "grasp"], ["grasp"], ["xy", "yaw", "height"],
+                                            ["xy", "yaw", "select", "height"]])")
+                      : json::array());
   EXPECT_EQ(s.at("mode"), mode);
   EXPECT_EQ(s.at("seed"), 5);
   EXPECT_EQ(s.at("estimated_task"), "estimated-task.yaml");

@@ -56,7 +56,7 @@ TEST(Examples, TheClutteredStudyGraphCostsWhatTheTrial3GraphCosts) {
   const Task study = load_task_file((fs::path(VAP_TASKS_DIR) / "bin-picking-cluttered-study.yaml").string());
   const Task trial3 = load_task_file((fs::path(VAP_TASKS_DIR) / "bin-picking-cluttered-trial3.yaml").string());
   ASSERT_EQ(study.switchable(), trial3.switchable());
-  EXPECT_EQ(study.nodes.size(), 18u);  // trial 3's 11 and a copy of 7 of them for the other chooser
+  EXPECT_EQ(study.nodes.size(), 19u);  // trial 3's 11, a copy of 5 for the other chooser, 4 grasp nodes for 1
   Evaluator on_study(study), on_trial3(trial3);
   const std::vector<int> switchable = study.switchable();
   for (std::uint64_t mask = 0; mask < (std::uint64_t{1} << switchable.size()); ++mask) {
