@@ -215,6 +215,9 @@ OperatorAction SimOperator::act(const OperatorView& view) {
     // levels 2 and 3 once their plans ran the XY autonomously and the yaw
     // manually).
     pursue(view);
+    // And its grasp line: the robot's height can leave the view too close
+    // for a box, and a manual yaw then turns by the line it last saw.
+    if (view.target_grasp_deg && trusts_hud_target(view)) see_line(*view.target_grasp_deg, view.roll_rad);
     remember_boxes(view);
     hold_keys(view.time_s, out);
     return out;

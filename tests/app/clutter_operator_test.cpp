@@ -99,5 +99,29 @@ TEST(ClutterOperator, ValidationLevel3ManualYawAfterTheRobotsHeightFindsItsObjec
   EXPECT_EQ(most_soft_errors_in_a_row(run, "yaw"), 0);
 }
 
+// Validation scene j = 7 of the bundled cluttered study at level 1 (only the
+// height autonomous; subject s18's rig): the operator positioned by hand,
+// selected, and the robot lowered the fingers; so close, the view showed no
+// box near the object and the HUD no target, and the operator, who had
+// watched the robot but not kept the grasp line, gave up the yaw after
+// 23.1 s and retried it ten times until the 240 s limit. It now keeps the
+// line it sees while the robot works.
+TEST(ClutterOperator, ValidationLevel1ManualYawAfterTheRobotsHeightKeepsTheLineItSaw) {
+  const Protocol& protocol = bundled_protocol("bin-picking-cluttered.yaml");
+  TrialSpec spec;
+  spec.plan = planner::plan_with_autonomous(protocol.task, {protocol.task.subtask_index("height")});
+  spec.info = {1, "vap+"};
+  spec.scene_seed = derive_seed(protocol.seed, 2, 7);
+  spec.branch_rotation = -1;
+  spec.practice = protocol.validation_practice();
+  const SceneRun run = study_trial(protocol, 2, 17, spec, 60.0);
+  bool yaw_at_n_yaw_second_h = false;
+  for (const nlohmann::json& e : run.events)
+    yaw_at_n_yaw_second_h |= e.value("event", "") == "module_start" && e.value("node", "") == "n_yaw_second_h";
+  EXPECT_TRUE(yaw_at_n_yaw_second_h) << "the trial no longer turns after the robot's height";
+  EXPECT_EQ(run.result.outcome, planner::TrialOutcome::Success) << run.result.reason;
+  EXPECT_EQ(most_soft_errors_in_a_row(run, "yaw"), 0);
+}
+
 }  // namespace
 }  // namespace vap::study
