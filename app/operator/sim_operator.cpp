@@ -204,34 +204,31 @@ void SimOperator::notice_restart(const OperatorView& view) {
 
 OperatorAction SimOperator::act(const OperatorView& view) {
   OperatorAction out;
-  if (view.manual_behavior.empty()) {
+  const bool robot_works = view.manual_behavior.empty();
+  if (robot_works) {
     behavior_.clear();
     stage_ = Stage::kIdle;
     moving_ = false;
-    // While the robot works a person watches the object it chose slide
-    // across the view. Without this, a manual yaw after the robot's XY
-    // looked for its object where it had clicked it, found nothing there,
-    // gave up and retried until the trial's limit (the uncluttered study's
-    // levels 2 and 3 once their plans ran the XY autonomously and the yaw
-    // manually).
-    pursue(view);
-    // And its grasp line: the robot's height can leave the view too close
-    // for a box, and a manual yaw then turns by the line it last saw.
-    if (view.target_grasp_deg && trusts_hud_target(view)) see_line(*view.target_grasp_deg, view.roll_rad);
-    remember_boxes(view);
-    hold_keys(view.time_s, out);
-    return out;
+  } else if (view.manual_behavior != behavior_ || view.module_attempt != attempt_) {
+    start_attempt(view);
   }
-  if (view.manual_behavior != behavior_ || view.module_attempt != attempt_) start_attempt(view);
+  // While the robot works a person watches the object it chose slide
+  // across the view. Without this, a manual yaw after the robot's XY
+  // looked for its object where it had clicked it, found nothing there,
+  // gave up and retried until the trial's limit (the uncluttered study's
+  // levels 2 and 3 once their plans ran the XY autonomously and the yaw
+  // manually).
   pursue(view);
-  // A person watches the object while doing the modules before the yaw: its
-  // grasp line stays in mind when the yaw's close-up view then loses it (the
-  // study's s08 trial 3: a yaw after the height saw no box from its first
-  // tick, gave up and retried the same empty view until the trial's limit).
+  // It watches the object's grasp line too, while the robot works and in
+  // its own modules before the yaw: the line stays in mind when the yaw's
+  // close-up view then shows no box (the study's s08 trial 3: a yaw after
+  // the height saw no box from its first tick; the cluttered validation's
+  // s18 trial 1 after the robot's height: both gave up and retried the same
+  // empty view until the trial's limit).
   if (behavior_ != "object_selection" && view.target_grasp_deg && trusts_hud_target(view)) {
     see_line(*view.target_grasp_deg, view.roll_rad);
   }
-  if (!view.estop) advance(view, out);
+  if (!robot_works && !view.estop) advance(view, out);
   remember_boxes(view);
   hold_keys(view.time_s, out);
   return out;
